@@ -1,0 +1,1 @@
+//! laserprof-accel: Tri-axis accelerometer normalisation, mounting alignment, calibration and tilt.

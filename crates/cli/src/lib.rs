@@ -1,0 +1,324 @@
+//! laserprof-cli: the plumbing every laserprof tool shares, so that each `main` stays thin.
+//!
+//! Conventions (see `DESIGN.md`):
+//! - exit code 0 on success, 1 when some items failed, 2 on a usage or fatal error;
+//! - a closed pipe on stdout (`laserprof-peak detect ... | head`) ends the tool quietly with 0;
+//! - files are written atomically: into a temporary file beside the target, then renamed;
+//! - progress bars go to stderr and draw nothing when stderr is not a terminal;
+//! - a length on the command line carries its unit (`32.358in`, `821.9mm`); a bare number is
+//!   inches, the dissertation's unit.
+//!
+//! ```
+//! use laserprof_cli::{Length, LengthUnit};
+//! let pq: Length = "821.9mm".parse().unwrap();
+//! assert_eq!(pq.unit, LengthUnit::Mm);
+//! assert!((pq.to_inches() - 32.358).abs() < 1e-3);
+//! let bare: Length = "32.358".parse().unwrap();
+//! assert_eq!(bare.unit, LengthUnit::In);
+//! ```
+
+use std::fmt;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::str::FromStr;
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+/// Exit code for a run in which every item succeeded.
+pub const EXIT_OK: u8 = 0;
+/// Exit code for a run in which some items failed (their error records were written).
+pub const EXIT_SOME_FAILED: u8 = 1;
+/// Exit code for a usage error or a fatal error.
+pub const EXIT_FATAL: u8 = 2;
+
+/// Runs a tool's `run` function and turns its outcome into the process exit code.
+///
+/// An error whose cause is a broken pipe (the reader of stdout went away) is not a failure:
+/// the tool stops quietly with [`EXIT_OK`]. Any other error is printed to stderr with its
+/// whole chain of causes and gives [`EXIT_FATAL`].
+pub fn run_main(run: impl FnOnce() -> anyhow::Result<ExitCode>) -> ExitCode {
+    match run() {
+        Ok(code) => code,
+        Err(err) if is_broken_pipe(&err) => ExitCode::from(EXIT_OK),
+        Err(err) => {
+            let _ = writeln!(io::stderr(), "error: {err:#}");
+            ExitCode::from(EXIT_FATAL)
+        }
+    }
+}
+
+/// True when any cause in the chain is an I/O error of kind [`io::ErrorKind::BrokenPipe`].
+pub fn is_broken_pipe(err: &anyhow::Error) -> bool {
+    err.chain().any(|cause| {
+        cause
+            .downcast_ref::<io::Error>()
+            .is_some_and(|e| e.kind() == io::ErrorKind::BrokenPipe)
+    })
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same directory, then a rename.
+///
+/// # Errors
+/// Fails when the directory does not exist or is not writable, or the rename fails.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    let mut out = AtomicFile::create(path)?;
+    out.write_all(bytes)?;
+    out.commit()
+}
+
+/// A file being written atomically: nothing appears at the target path until
+/// [`AtomicFile::commit`]; dropping it uncommitted removes the temporary file.
+pub struct AtomicFile {
+    target: PathBuf,
+    temp: io::BufWriter<tempfile::NamedTempFile>,
+}
+
+impl AtomicFile {
+    /// Starts writing `path` through a temporary file beside it.
+    ///
+    /// # Errors
+    /// Fails when the temporary file cannot be created in the target's directory.
+    pub fn create(path: &Path) -> io::Result<Self> {
+        let dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        let temp = tempfile::Builder::new()
+            .prefix(".laserprof-")
+            .suffix(".tmp")
+            .tempfile_in(dir)?;
+        Ok(Self {
+            target: path.to_path_buf(),
+            temp: io::BufWriter::new(temp),
+        })
+    }
+
+    /// Flushes and renames the temporary file onto the target path.
+    ///
+    /// # Errors
+    /// Fails when flushing or renaming fails.
+    pub fn commit(self) -> io::Result<()> {
+        let temp = self
+            .temp
+            .into_inner()
+            .map_err(io::IntoInnerError::into_error)?;
+        temp.as_file().sync_all()?;
+        temp.persist(&self.target).map_err(|e| e.error)?;
+        Ok(())
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.temp.write(buf)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        self.temp.flush()
+    }
+}
+
+/// Where a table goes: stdout, or a file (`-o FILE`) written atomically.
+pub enum Output {
+    /// Standard output, buffered.
+    Stdout(io::BufWriter<io::Stdout>),
+    /// A file that appears only when [`Output::finish`] succeeds.
+    File(AtomicFile),
+}
+
+impl Output {
+    /// Opens `path` (atomically) or stdout when `path` is `None` or `-`.
+    ///
+    /// # Errors
+    /// Fails when the file's temporary twin cannot be created.
+    pub fn open(path: Option<&Path>) -> io::Result<Self> {
+        match path {
+            Some(p) if p != Path::new("-") => Ok(Self::File(AtomicFile::create(p)?)),
+            _ => Ok(Self::Stdout(io::BufWriter::new(io::stdout()))),
+        }
+    }
+
+    /// Flushes stdout, or commits the file.
+    ///
+    /// # Errors
+    /// Fails when flushing or renaming fails (a broken pipe included).
+    pub fn finish(self) -> io::Result<()> {
+        match self {
+            Self::Stdout(mut w) => w.flush(),
+            Self::File(f) => f.commit(),
+        }
+    }
+}
+
+impl Write for Output {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        match self {
+            Self::Stdout(w) => w.write(buf),
+            Self::File(f) => f.write(buf),
+        }
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        match self {
+            Self::Stdout(w) => w.flush(),
+            Self::File(f) => f.flush(),
+        }
+    }
+}
+
+/// A progress bar on stderr for `len` items; it draws nothing when stderr is not a terminal
+/// or when `quiet` is set, so logs and pipes stay clean.
+pub fn progress_bar(len: u64, what: &str, quiet: bool) -> ProgressBar {
+    let target = if quiet {
+        ProgressDrawTarget::hidden()
+    } else {
+        ProgressDrawTarget::stderr()
+    };
+    let bar = ProgressBar::with_draw_target(Some(len), target);
+    let template =
+        format!("{what} {{bar:40}} {{pos}}/{{len}} [{{elapsed_precise}} < {{eta}}] {{per_sec}}");
+    if let Ok(style) = ProgressStyle::with_template(&template) {
+        bar.set_style(style);
+    }
+    bar
+}
+
+/// The unit of a length given on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LengthUnit {
+    /// Inches (the default, as in the dissertation).
+    In,
+    /// Millimetres.
+    Mm,
+}
+
+impl LengthUnit {
+    /// The unit's suffix as written in files and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::In => "in",
+            Self::Mm => "mm",
+        }
+    }
+}
+
+impl fmt::Display for LengthUnit {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Millimetres per inch, exact by definition.
+pub const MM_PER_IN: f64 = 25.4;
+
+/// A length with the unit it was given in (`32.358in`, `821.9mm`, or a bare number in inches).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Length {
+    /// The number as given.
+    pub value: f64,
+    /// The unit it was given in.
+    pub unit: LengthUnit,
+}
+
+impl Length {
+    /// The length in inches.
+    pub fn to_inches(self) -> f64 {
+        match self.unit {
+            LengthUnit::In => self.value,
+            LengthUnit::Mm => self.value / MM_PER_IN,
+        }
+    }
+
+    /// The length in millimetres.
+    pub fn to_mm(self) -> f64 {
+        match self.unit {
+            LengthUnit::In => self.value * MM_PER_IN,
+            LengthUnit::Mm => self.value,
+        }
+    }
+
+    /// The length in `unit`.
+    pub fn to_unit(self, unit: LengthUnit) -> f64 {
+        match unit {
+            LengthUnit::In => self.to_inches(),
+            LengthUnit::Mm => self.to_mm(),
+        }
+    }
+}
+
+impl FromStr for Length {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let t = s.trim();
+        let (num, unit) = if let Some(n) = t.strip_suffix("mm") {
+            (n, LengthUnit::Mm)
+        } else if let Some(n) = t.strip_suffix("in") {
+            (n, LengthUnit::In)
+        } else {
+            (t, LengthUnit::In)
+        };
+        let value: f64 = num.trim().parse().map_err(|_| {
+            format!("'{s}' is not a length: expected a number with an optional unit, like 32.358in or 821.9mm")
+        })?;
+        if !value.is_finite() {
+            return Err(format!("'{s}' is not a finite length"));
+        }
+        Ok(Self { value, unit })
+    }
+}
+
+impl fmt::Display for Length {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}{}", self.value, self.unit)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lengths_parse_with_and_without_units() {
+        assert_eq!(
+            "2mm".parse::<Length>().unwrap(),
+            Length {
+                value: 2.0,
+                unit: LengthUnit::Mm
+            }
+        );
+        assert_eq!(" 0.002in ".parse::<Length>().unwrap().to_inches(), 0.002);
+        assert_eq!("1".parse::<Length>().unwrap().to_mm(), 25.4);
+        assert!(
+            "abc"
+                .parse::<Length>()
+                .unwrap_err()
+                .contains("not a length")
+        );
+        assert!("nanmm".parse::<Length>().is_err());
+        assert!("5ft".parse::<Length>().is_err());
+    }
+
+    #[test]
+    fn atomic_write_replaces_the_file_whole() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("model.json");
+        write_atomic(&path, b"first").unwrap();
+        write_atomic(&path, b"second").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"second");
+        // An uncommitted file leaves nothing behind.
+        drop(AtomicFile::create(&dir.path().join("never.json")).unwrap());
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names.len(), 1);
+    }
+
+    #[test]
+    fn broken_pipe_is_recognised_through_context() {
+        let err =
+            anyhow::Error::new(io::Error::from(io::ErrorKind::BrokenPipe)).context("writing csv");
+        assert!(is_broken_pipe(&err));
+        assert!(!is_broken_pipe(&anyhow::anyhow!("other")));
+    }
+}

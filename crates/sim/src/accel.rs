@@ -1,0 +1,1 @@
+//! Accelerometer readings at known orientations.

@@ -1,0 +1,1 @@
+//! Chessboard images through a known camera.

@@ -1,0 +1,1 @@
+//! Jig image sets from a known camera-laser geometry.

@@ -1,0 +1,1 @@
+//! Stripe images whose centre per row is known exactly.

@@ -1,0 +1,1 @@
+//! laserprof-stats: Least squares by QR, regression tables, distributions, intervals and uncertainty propagation.

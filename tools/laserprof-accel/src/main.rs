@@ -1,0 +1,3 @@
+//! `laserprof-accel`: command-line tool over laserprof-accel.
+
+fn main() {}

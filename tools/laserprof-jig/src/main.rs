@@ -1,0 +1,61 @@
+//! `laserprof-jig`: calibrate and certify camera-laser heads on a one-axis jig.
+//!
+//! A thin tool: arguments are parsed here, every computation is in the `laserprof-jig` library.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod apply;
+mod calibrate;
+mod certify;
+mod compare;
+mod corners;
+mod export;
+mod intrinsics;
+mod laser_plane;
+
+/// Calibrate and certify camera-laser heads on a one-axis jig.
+#[derive(Debug, Parser)]
+#[command(name = "laserprof-jig", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Fit a head model to jig images at known distances, certify it, write the model file.
+    Calibrate(calibrate::Args),
+    /// Map pixels to distances through a model file.
+    Apply(apply::Args),
+    /// Re-run the certification verdict of a model file for another tolerance.
+    Certify(certify::Args),
+    /// Drift of one head between two calibrations.
+    Compare(compare::Args),
+    /// Find chessboard corners to sub-pixel accuracy.
+    Corners(corners::Args),
+    /// Calibrate a camera's intrinsics and distortion from chessboard views.
+    Intrinsics(intrinsics::Args),
+    /// Fit the laser plane from images of the laser line on a chessboard.
+    LaserPlane(laser_plane::Args),
+    /// Export a camera model to OpenCV, ROS or mrcal.
+    Export(export::Args),
+}
+
+fn main() -> ExitCode {
+    laserprof_cli::run_main(run)
+}
+
+fn run() -> anyhow::Result<ExitCode> {
+    match Cli::parse().command {
+        Command::Calibrate(args) => calibrate::run(&args),
+        Command::Apply(args) => apply::run(&args),
+        Command::Certify(args) => certify::run(&args),
+        Command::Compare(args) => compare::run(&args),
+        Command::Corners(args) => corners::run(&args),
+        Command::Intrinsics(args) => intrinsics::run(&args),
+        Command::LaserPlane(args) => laser_plane::run(&args),
+        Command::Export(args) => export::run(&args),
+    }
+}

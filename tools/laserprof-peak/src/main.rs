@@ -1,0 +1,3 @@
+//! `laserprof-peak`: command-line tool over laserprof-peak.
+
+fn main() {}

@@ -1,0 +1,49 @@
+//! `laserprof-pipe`: pipe-profile post-processing: rings, pose, corrected wireframes and astm ovality.
+//!
+//! A thin tool: arguments are parsed here, every computation is in the `laserprof-pipe` library.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod pose;
+mod predict;
+mod process;
+mod ring;
+mod simulate;
+
+/// Pipe-profile post-processing: rings, pose, corrected wireframes and ASTM ovality.
+#[derive(Debug, Parser)]
+#[command(name = "laserprof-pipe", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Process a whole scan: raw records and images to corrected rings, ovality and a report.
+    Process(process::Args),
+    /// Centroid, diameters and ovality of one ring.
+    Ring(ring::Args),
+    /// Robot yaw and pitch relative to the pipe from a front and a rear ring.
+    Pose(pose::Args),
+    /// Chapter-3 predictions: erroneous ovality, distance error, bump pitch, liner over-design.
+    Predict(predict::Args),
+    /// Simulate rings or a whole scan of a known pipe along a robot path.
+    Simulate(simulate::Args),
+}
+
+fn main() -> ExitCode {
+    laserprof_cli::run_main(run)
+}
+
+fn run() -> anyhow::Result<ExitCode> {
+    match Cli::parse().command {
+        Command::Process(args) => process::run(&args),
+        Command::Ring(args) => ring::run(&args),
+        Command::Pose(args) => pose::run(&args),
+        Command::Predict(args) => predict::run(&args),
+        Command::Simulate(args) => simulate::run(&args),
+    }
+}

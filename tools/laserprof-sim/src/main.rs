@@ -1,0 +1,41 @@
+//! `laserprof-sim`: generate ground-truth data: stripe images, jig image sets, chessboards.
+//!
+//! A thin tool: arguments are parsed here, every computation is in the `laserprof-sim` library.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod chessboard;
+mod jig;
+mod stripes;
+
+/// Generate ground-truth data: stripe images, jig image sets, chessboards.
+#[derive(Debug, Parser)]
+#[command(name = "laserprof-sim", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Stripe images with a known centre per row, and truth.csv.
+    Stripes(stripes::Args),
+    /// A jig image set for one or two heads from a known camera-laser geometry.
+    Jig(jig::Args),
+    /// Chessboard images through a known camera, with the laser line on the board.
+    Chessboard(chessboard::Args),
+}
+
+fn main() -> ExitCode {
+    laserprof_cli::run_main(run)
+}
+
+fn run() -> anyhow::Result<ExitCode> {
+    match Cli::parse().command {
+        Command::Stripes(args) => stripes::run(&args),
+        Command::Jig(args) => jig::run(&args),
+        Command::Chessboard(args) => chessboard::run(&args),
+    }
+}

@@ -1,0 +1,3 @@
+//! `laserprof-stats`: command-line tool over laserprof-stats.
+
+fn main() {}
