@@ -4,7 +4,11 @@
 //! version) and writes its truth beside its data.
 
 pub mod accel;
+pub mod camera;
 pub mod chessboard;
 pub mod jig;
 pub mod pipe;
 pub mod stripes;
+
+mod error;
+pub use error::SimError;
