@@ -11,6 +11,9 @@ pub enum SimError {
     /// A parameter outside its valid range.
     #[error("invalid parameter: {0}")]
     InvalidParameter(String),
+    /// An image encoder failed.
+    #[error("encoding failed: {0}")]
+    Encode(String),
     /// A file could not be written or read.
     #[error("{}: {source}", path.display())]
     Io {
