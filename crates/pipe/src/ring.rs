@@ -1,0 +1,165 @@
+//! Rings of radial measurements: one revolution of a head at one stop.
+//!
+//! A head measures the radius `r` from its point of measurement (P at the rear, Q at the front)
+//! at angle `theta`, counter-clockwise from the robot's right (+z') toward its top (+y') as seen
+//! from behind the robot (seed Eq. 4.9-4.10, Fig. 4.8): `z = r cos theta`, `y = r sin theta`.
+
+use std::f64::consts::TAU;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::Error;
+
+/// Which radial measuring head took a ring.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Head {
+    /// The rear head, point of measurement P (the origin of the robot frame).
+    Rear,
+    /// The front head, point of measurement Q, `|PQ|` ahead of P along the robot's axis.
+    Front,
+}
+
+impl Head {
+    /// The head's point of measurement on the robot's x axis, given `|PQ|`: 0 for the rear
+    /// head, `pq` for the front head.
+    pub fn axial_position(self, pq: f64) -> f64 {
+        match self {
+            Self::Rear => 0.0,
+            Self::Front => pq,
+        }
+    }
+}
+
+/// One radial measurement: angle (radians, robot frame, CCW from +z' toward +y' seen from
+/// behind) and radius from the head's point of measurement (inches or any one length unit).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RadialSample {
+    /// Angle in radians, counter-clockwise from the robot's right (+z') toward its top (+y').
+    pub angle_rad: f64,
+    /// Radius from the head's point of measurement; zero, negative or non-finite means the head
+    /// returned no measurement at this angle.
+    pub radius: f64,
+}
+
+impl RadialSample {
+    /// A sample from an angle in degrees (as in ring files) and a radius.
+    pub fn from_degrees(angle_deg: f64, radius: f64) -> Self {
+        Self {
+            angle_rad: angle_deg.to_radians(),
+            radius,
+        }
+    }
+
+    /// True when the head returned a usable radius (finite and positive) at a finite angle.
+    pub fn is_valid(&self) -> bool {
+        self.radius.is_finite() && self.radius > 0.0 && self.angle_rad.is_finite()
+    }
+
+    /// The point in the measurement plane, relative to the head's point of measurement.
+    pub fn point(&self) -> SectionPoint {
+        SectionPoint::from_polar(self.angle_rad, self.radius)
+    }
+}
+
+/// A point in a plane perpendicular to the robot's (or the pipe's) x axis: `z` horizontal to the
+/// right, `y` up.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SectionPoint {
+    /// Horizontal coordinate (to the right).
+    pub z: f64,
+    /// Vertical coordinate (up).
+    pub y: f64,
+}
+
+impl SectionPoint {
+    /// The point at `radius` along the direction `angle_rad` (CCW from +z toward +y).
+    pub fn from_polar(angle_rad: f64, radius: f64) -> Self {
+        Self {
+            z: radius * angle_rad.cos(),
+            y: radius * angle_rad.sin(),
+        }
+    }
+}
+
+/// The valid samples of a ring in increasing angle, with the indices of the samples that were
+/// left out because the head returned nothing there (so nothing is dropped silently).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidRing {
+    /// Valid samples, angles reduced to [0, 2 pi) and sorted increasing.
+    pub samples: Vec<RadialSample>,
+    /// Indices (into the input) of the samples that were not valid.
+    pub skipped: Vec<usize>,
+}
+
+impl ValidRing {
+    /// Keeps the valid samples of `samples` in angular order.
+    ///
+    /// # Errors
+    /// [`Error::TooFewPoints`] when fewer than 3 samples are valid (an all-zero ring included),
+    /// naming `what`.
+    pub fn new(what: &str, samples: &[RadialSample]) -> Result<Self, Error> {
+        let mut valid = Vec::with_capacity(samples.len());
+        let mut skipped = Vec::new();
+        for (i, s) in samples.iter().enumerate() {
+            if s.is_valid() {
+                valid.push(RadialSample {
+                    angle_rad: s.angle_rad.rem_euclid(TAU),
+                    radius: s.radius,
+                });
+            } else {
+                skipped.push(i);
+            }
+        }
+        if valid.len() < 3 {
+            return Err(Error::TooFewPoints {
+                what: what.to_string(),
+                found: valid.len(),
+                needed: 3,
+            });
+        }
+        valid.sort_by(|a, b| a.angle_rad.total_cmp(&b.angle_rad));
+        Ok(Self {
+            samples: valid,
+            skipped,
+        })
+    }
+
+    /// The samples as points in the measurement plane, relative to the head.
+    pub fn points(&self) -> Vec<SectionPoint> {
+        self.samples.iter().map(RadialSample::point).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn invalid_samples_are_skipped_and_counted() {
+        let s = [
+            RadialSample::from_degrees(0.0, 6.0),
+            RadialSample::from_degrees(90.0, 0.0),
+            RadialSample::from_degrees(180.0, f64::NAN),
+            RadialSample::from_degrees(270.0, 6.0),
+            RadialSample::from_degrees(-45.0, 6.0),
+        ];
+        let ring = ValidRing::new("test ring", &s).unwrap();
+        assert_eq!(ring.skipped, vec![1, 2]);
+        assert_eq!(ring.samples.len(), 3);
+        // -45 deg became 315 deg and sorts last.
+        assert!((ring.samples[2].angle_rad - 315f64.to_radians()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn an_all_zero_ring_is_an_error_naming_the_ring() {
+        let s: Vec<_> = (0..10)
+            .map(|i| RadialSample::from_degrees(36.0 * f64::from(i), 0.0))
+            .collect();
+        let err = ValidRing::new("rear ring of stop 3", &s).unwrap_err();
+        let msg = err.to_string();
+        assert!(
+            msg.contains("rear ring of stop 3") && msg.contains("0 valid"),
+            "{msg}"
+        );
+    }
+}
