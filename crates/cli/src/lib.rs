@@ -25,6 +25,9 @@ use std::str::FromStr;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
+mod peak_args;
+pub use peak_args::{ChannelArg, MethodArg, PeakArgs, SelectionArg};
+
 /// Exit code for a run in which every item succeeded.
 pub const EXIT_OK: u8 = 0;
 /// Exit code for a run in which some items failed (their error records were written).

@@ -1,0 +1,207 @@
+//! The peak-detection flags every tool that reads laser images shares (`laserprof-peak detect`,
+//! `laserprof-jig calibrate`, `laserprof-pipe process`): one definition, flattened with
+//! `#[command(flatten)]`.
+
+use laserprof_peak::{Channel, DetectorOptions, Method, PeakOptions, Polarity, RowSpec, Selection};
+
+/// Where to look for the laser and how to find it (flatten into a tool's `Args`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct PeakArgs {
+    /// Analyse this row (0-based; repeat or comma-separate for several) [default: the centre
+    /// row, height / 2]
+    #[arg(long, value_delimiter = ',', conflicts_with_all = ["rows", "all_rows"])]
+    pub row: Vec<usize>,
+
+    /// Analyse the rows A-B (inclusive), e.g. 100-200
+    #[arg(long, value_name = "A-B", value_parser = parse_row_range, conflicts_with = "all_rows")]
+    pub rows: Option<(usize, usize)>,
+
+    /// Analyse every row (the whole laser line)
+    #[arg(long)]
+    pub all_rows: bool,
+
+    /// Average rows row-K..=row+K (clipped to the image) into each profile
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    pub band: usize,
+
+    /// Channel: red, green, blue, luma (Rec. 601) or an index
+    #[arg(long, default_value = "red", value_parser = clap::value_parser!(ChannelArg))]
+    pub channel: ChannelArg,
+
+    /// Detector: ni, parabolic3, gauss3, com, blais-rioux, gauss-fit
+    #[arg(long, default_value = "ni", value_parser = clap::value_parser!(MethodArg))]
+    pub method: MethodArg,
+
+    /// Window width of the ni detector (coerced to >= 3)
+    #[arg(long, default_value_t = 5)]
+    pub width: usize,
+
+    /// Ignore peaks whose amplitude is below this (valleys: above it)
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub threshold: f64,
+
+    /// Which peak(s) to keep: max-amplitude, first, last, all
+    #[arg(long = "select", default_value = "max-amplitude", value_parser = clap::value_parser!(SelectionArg))]
+    pub selection: SelectionArg,
+
+    /// Look for valleys (dark lines) instead of peaks
+    #[arg(long)]
+    pub valleys: bool,
+
+    /// Do not retry with smaller widths when the ni detector finds nothing
+    #[arg(long)]
+    pub no_fallback: bool,
+
+    /// Samples at or above this level are clipped (gauss-fit leaves them out) [default: the
+    /// image's full scale, 255 or 65535]
+    #[arg(long, value_name = "LEVEL")]
+    pub saturation: Option<f64>,
+}
+
+/// A [`Channel`] parsed by clap.
+#[derive(Debug, Clone, Copy)]
+pub struct ChannelArg(pub Channel);
+/// A [`Method`] parsed by clap.
+#[derive(Debug, Clone, Copy)]
+pub struct MethodArg(pub Method);
+/// A [`Selection`] parsed by clap.
+#[derive(Debug, Clone, Copy)]
+pub struct SelectionArg(pub Selection);
+
+impl std::str::FromStr for ChannelArg {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        s.parse().map(Self)
+    }
+}
+impl std::str::FromStr for MethodArg {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        s.parse().map(Self)
+    }
+}
+impl std::str::FromStr for SelectionArg {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        s.parse().map(Self)
+    }
+}
+
+fn parse_row_range(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("'{s}' is not a row range: expected A-B with A <= B, like 100-200");
+    let (a, b) = s.split_once('-').ok_or_else(bad)?;
+    let a: usize = a.trim().parse().map_err(|_| bad())?;
+    let b: usize = b.trim().parse().map_err(|_| bad())?;
+    if a > b {
+        return Err(bad());
+    }
+    Ok((a, b))
+}
+
+impl PeakArgs {
+    /// The rows these flags ask for.
+    pub fn row_spec(&self) -> RowSpec {
+        if self.all_rows {
+            RowSpec::All
+        } else if let Some((first, last)) = self.rows {
+            RowSpec::Range { first, last }
+        } else if !self.row.is_empty() {
+            RowSpec::List(self.row.clone())
+        } else {
+            RowSpec::Centre
+        }
+    }
+
+    /// The 1-D detector options these flags ask for.
+    pub fn detector_options(&self) -> DetectorOptions {
+        DetectorOptions {
+            method: self.method.0,
+            width: self.width,
+            threshold: self.threshold,
+            polarity: if self.valleys {
+                Polarity::Valleys
+            } else {
+                Polarity::Peaks
+            },
+            selection: self.selection.0,
+            fallback: !self.no_fallback,
+            saturation: self.saturation,
+        }
+    }
+
+    /// The options of [`laserprof_peak::detect_file`] / [`laserprof_peak::detect_batch`].
+    pub fn to_options(&self) -> PeakOptions {
+        PeakOptions {
+            detector: self.detector_options(),
+            channel: self.channel.0,
+            rows: self.row_spec(),
+            band: self.band,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        peak: PeakArgs,
+    }
+
+    #[test]
+    fn defaults_are_the_seeds_detector_on_the_centre_row() {
+        let o = Cli::try_parse_from(["t"]).unwrap().peak.to_options();
+        assert_eq!(o, PeakOptions::default());
+    }
+
+    #[test]
+    fn flags_map_onto_options() {
+        let o = Cli::try_parse_from([
+            "t",
+            "--rows",
+            "10-20",
+            "--band",
+            "2",
+            "--channel",
+            "luma",
+            "--method",
+            "gauss-fit",
+            "--width",
+            "7",
+            "--threshold",
+            "-3",
+            "--select",
+            "all",
+            "--valleys",
+            "--no-fallback",
+        ])
+        .unwrap()
+        .peak
+        .to_options();
+        assert_eq!(
+            o.rows,
+            RowSpec::Range {
+                first: 10,
+                last: 20
+            }
+        );
+        assert_eq!(o.band, 2);
+        assert_eq!(o.channel, Channel::Luma);
+        assert_eq!(o.detector.method, Method::GaussFit);
+        assert_eq!(o.detector.width, 7);
+        assert_eq!(o.detector.threshold, -3.0);
+        assert_eq!(o.detector.selection, Selection::All);
+        assert_eq!(o.detector.polarity, Polarity::Valleys);
+        assert!(!o.detector.fallback);
+        let rows = Cli::try_parse_from(["t", "--row", "3,5", "--row", "9"])
+            .unwrap()
+            .peak;
+        assert_eq!(rows.row_spec(), RowSpec::List(vec![3, 5, 9]));
+        assert!(Cli::try_parse_from(["t", "--rows", "20-10"]).is_err());
+        assert!(Cli::try_parse_from(["t", "--row", "3", "--all-rows"]).is_err());
+        assert!(Cli::try_parse_from(["t", "--method", "bogus"]).is_err());
+    }
+}

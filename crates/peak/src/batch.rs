@@ -1,0 +1,181 @@
+//! Laser-line extraction from image files, one file at a time or in parallel batches.
+
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+
+use crate::raster::{Channel, RowSpec, read_rows};
+use crate::{DetectorOptions, Peak, PeakError, detect};
+
+/// Everything that says how to find the laser in an image file.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PeakOptions {
+    /// The 1-D detector applied to each row's profile.
+    pub detector: DetectorOptions,
+    /// The channel that makes the profile.
+    pub channel: Channel,
+    /// The rows to analyse.
+    pub rows: RowSpec,
+    /// Average rows `row - band ..= row + band` (clipped to the image) into each profile.
+    pub band: usize,
+}
+
+/// The outcome of one (image, row).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum RowStatus {
+    /// At least one peak was found.
+    Ok,
+    /// The row was read but no peak passed the detector.
+    NoPeak,
+    /// The file or the row could not be read; see the message.
+    Error,
+}
+
+impl RowStatus {
+    /// `ok`, `no_peak` or `error`, as written in the tool's output.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RowStatus::Ok => "ok",
+            RowStatus::NoPeak => "no_peak",
+            RowStatus::Error => "error",
+        }
+    }
+}
+
+/// One output record: the result for one row of one image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RowRecord {
+    /// The image file, as given.
+    pub path: PathBuf,
+    /// The row; `None` when the file could not be read and the row it was asked for depends
+    /// on its height (the centre row, all rows).
+    pub row: Option<usize>,
+    /// Ok, no peak, or error.
+    pub status: RowStatus,
+    /// The selected peaks (empty unless the status is `Ok`), in pixels along the row.
+    pub peaks: Vec<Peak>,
+    /// How many peaks the detector found before selection.
+    pub peaks_found: usize,
+    /// The window width used by the `ni` detector (after the fallback), if it ran.
+    pub width_used: Option<usize>,
+    /// Empty when `Ok`; otherwise what happened, naming the file.
+    pub message: String,
+}
+
+impl RowRecord {
+    fn error(path: &Path, row: Option<usize>, err: &PeakError) -> Self {
+        Self {
+            path: path.to_path_buf(),
+            row,
+            status: RowStatus::Error,
+            peaks: Vec::new(),
+            peaks_found: 0,
+            width_used: None,
+            message: err.to_string(),
+        }
+    }
+}
+
+/// Finds the laser in the requested rows of one image file: one record per requested row,
+/// in request order, or, when the file cannot be read, one error record per requested row
+/// (a single record with `row: None` for the centre row or all rows). Never fails and never
+/// panics on bad input: every problem becomes an error record.
+pub fn detect_file(path: &Path, options: &PeakOptions) -> Vec<RowRecord> {
+    let image = match read_rows(path, options.channel, &options.rows, options.band) {
+        Ok(image) => image,
+        Err(err) => {
+            return match options.rows.known_rows() {
+                Some(rows) => rows
+                    .into_iter()
+                    .map(|r| RowRecord::error(path, Some(r), &err))
+                    .collect(),
+                None => vec![RowRecord::error(path, None, &err)],
+            };
+        }
+    };
+    let mut detector = options.detector.clone();
+    if detector.saturation.is_none() {
+        detector.saturation = image.full_scale;
+    }
+    image
+        .rows
+        .into_iter()
+        .map(
+            |(row, profile)| match profile.and_then(|p| detect(&p, &detector)) {
+                Err(err) => RowRecord::error(path, Some(row), &err),
+                Ok(found) => RowRecord {
+                    path: path.to_path_buf(),
+                    row: Some(row),
+                    status: if found.peaks.is_empty() {
+                        RowStatus::NoPeak
+                    } else {
+                        RowStatus::Ok
+                    },
+                    peaks: found.peaks,
+                    peaks_found: found.peaks_found,
+                    width_used: found.width_used,
+                    message: String::new(),
+                },
+            },
+        )
+        .collect()
+}
+
+/// Images decoded at once per worker thread: enough to keep every thread busy past uneven
+/// files, few enough that memory stays bounded by the chunk, not the batch.
+const IMAGES_PER_THREAD_IN_FLIGHT: usize = 8;
+
+/// Runs [`detect_file`] over `paths` on `jobs` threads (0: one per core) and hands each
+/// image's records to `sink` in input order, as soon as its chunk is done. Memory is bounded
+/// by one chunk of `jobs x 8` images, however many paths there are. The records are identical
+/// for every thread count.
+///
+/// ```
+/// use laserprof_peak::{detect_batch, PeakOptions, RowStatus};
+/// let paths = ["/no/such/image.png"];
+/// let mut seen = Vec::new();
+/// detect_batch(&paths, &PeakOptions::default(), 2, |index, records| {
+///     seen.push((index, records[0].status));
+///     Ok::<(), laserprof_peak::PeakError>(())
+/// })
+/// .unwrap();
+/// assert_eq!(seen, vec![(0, RowStatus::Error)]);
+/// ```
+///
+/// # Errors
+/// [`PeakError::ThreadPool`] (converted into `E`) when the threads cannot start, or the first
+/// error `sink` returns, which stops the batch.
+pub fn detect_batch<P, E, F>(
+    paths: &[P],
+    options: &PeakOptions,
+    jobs: usize,
+    mut sink: F,
+) -> Result<(), E>
+where
+    P: AsRef<Path> + Sync,
+    E: From<PeakError>,
+    F: FnMut(usize, Vec<RowRecord>) -> Result<(), E>,
+{
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|e| PeakError::ThreadPool {
+            jobs,
+            detail: e.to_string(),
+        })?;
+    let chunk = pool.current_num_threads().max(1) * IMAGES_PER_THREAD_IN_FLIGHT;
+    let mut index = 0;
+    for group in paths.chunks(chunk) {
+        let results: Vec<Vec<RowRecord>> = pool.install(|| {
+            group
+                .par_iter()
+                .map(|p| detect_file(p.as_ref(), options))
+                .collect()
+        });
+        for records in results {
+            sink(index, records)?;
+            index += 1;
+        }
+    }
+    Ok(())
+}

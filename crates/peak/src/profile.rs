@@ -1,0 +1,772 @@
+//! 1-D sub-pixel peak detectors on a slice of samples.
+//!
+//! Sample `i` is the value of pixel `i`, whose centre is at coordinate `i` and which covers
+//! `[i - 0.5, i + 0.5]`; every location returned is in that coordinate.
+
+use std::fmt;
+use std::str::FromStr;
+
+use crate::PeakError;
+use crate::fit;
+
+/// A 1-D peak detector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// NI LabVIEW Peak Detector semantics: a least-squares quadratic over each window of
+    /// `width` samples (see the crate docs for the exact rules).
+    Ni,
+    /// Parabola through the maximum sample and its two neighbours.
+    Parabolic3,
+    /// Parabola through the logarithms of the maximum sample and its two neighbours (exact on
+    /// point-sampled Gaussians); falls back to [`Method::Parabolic3`] when a sample is <= 0.
+    Gauss3,
+    /// Centre of mass of the run of samples at or above the threshold, weights `y - threshold`.
+    Com,
+    /// Blais & Rioux (1986): zero crossing of the 4th-order derivative filter
+    /// `g(i) = y(i-2) + y(i-1) - y(i+1) - y(i+2)`, linearly interpolated.
+    BlaisRioux,
+    /// Least-squares fit (Levenberg–Marquardt, analytic Jacobian) of a pixel-integrated
+    /// Gaussian plus a constant background; samples at or above the saturation level are
+    /// left out, so it stays unbiased on clipped, flat-topped stripes.
+    GaussFit,
+}
+
+impl Method {
+    /// Every method, in the order the docs list them.
+    pub const ALL: [Method; 6] = [
+        Method::Ni,
+        Method::Parabolic3,
+        Method::Gauss3,
+        Method::Com,
+        Method::BlaisRioux,
+        Method::GaussFit,
+    ];
+
+    /// The method's name on the command line and in files (`ni`, `parabolic3`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Ni => "ni",
+            Method::Parabolic3 => "parabolic3",
+            Method::Gauss3 => "gauss3",
+            Method::Com => "com",
+            Method::BlaisRioux => "blais-rioux",
+            Method::GaussFit => "gauss-fit",
+        }
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<_> = Method::ALL.iter().map(|m| m.name()).collect();
+                format!("unknown method '{s}': expected one of {}", names.join(", "))
+            })
+    }
+}
+
+/// Which of several peaks found in one profile to keep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Selection {
+    /// The peak of largest fitted amplitude (the seed's choice); for valleys, the deepest.
+    #[default]
+    MaxAmplitude,
+    /// The peak of smallest location.
+    First,
+    /// The peak of largest location.
+    Last,
+    /// Every peak, in order of location.
+    All,
+}
+
+impl Selection {
+    /// The selection's name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Selection::MaxAmplitude => "max-amplitude",
+            Selection::First => "first",
+            Selection::Last => "last",
+            Selection::All => "all",
+        }
+    }
+}
+
+impl FromStr for Selection {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        [
+            Selection::MaxAmplitude,
+            Selection::First,
+            Selection::Last,
+            Selection::All,
+        ]
+        .into_iter()
+        .find(|m| m.name() == s)
+        .ok_or_else(|| {
+            format!("unknown selection '{s}': expected one of max-amplitude, first, last, all")
+        })
+    }
+}
+
+/// Whether to look for maxima or minima.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Polarity {
+    /// Maxima; peaks whose amplitude is below the threshold are ignored.
+    #[default]
+    Peaks,
+    /// Minima; valleys whose amplitude is above the threshold are ignored. Second derivatives
+    /// of valleys are positive.
+    Valleys,
+}
+
+/// Options of the 1-D detector.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectorOptions {
+    /// The detector.
+    pub method: Method,
+    /// Window width of [`Method::Ni`] (coerced to >= 3); the other methods ignore it.
+    pub width: usize,
+    /// Peaks whose amplitude is below it (valleys: above it) are ignored.
+    pub threshold: f64,
+    /// Peaks or valleys.
+    pub polarity: Polarity,
+    /// Which peaks to keep.
+    pub selection: Selection,
+    /// The seed's fallback for [`Method::Ni`]: when nothing is found, decrement the width
+    /// down to 3 and search again. Other methods have no width and ignore it.
+    pub fallback: bool,
+    /// Samples at or above this level are clipped: [`Method::GaussFit`] leaves them out of
+    /// the fit. `None`: nothing is clipped. Raster sources set it to the full scale of
+    /// integer images (255, 65535) when it is `None`. Ignored for valleys.
+    pub saturation: Option<f64>,
+}
+
+impl Default for DetectorOptions {
+    /// `ni`, width 5, threshold 0, peaks, max-amplitude, fallback on, no saturation level.
+    fn default() -> Self {
+        Self {
+            method: Method::Ni,
+            width: 5,
+            threshold: 0.0,
+            polarity: Polarity::Peaks,
+            selection: Selection::MaxAmplitude,
+            fallback: true,
+            saturation: None,
+        }
+    }
+}
+
+/// One peak (or valley) in sample coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Peak {
+    /// Fractional sample index of the peak.
+    pub location: f64,
+    /// The detector's estimate of the profile's value at the peak.
+    pub amplitude: f64,
+    /// Second derivative of the fitted curve at the peak, per sample squared (dt = 1);
+    /// negative for peaks, positive for valleys.
+    pub second_derivative: f64,
+}
+
+/// What the detector found in one profile.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detection {
+    /// The selected peaks, in order of location (one unless the selection is `All`; none when
+    /// nothing was found).
+    pub peaks: Vec<Peak>,
+    /// How many peaks were found before selection.
+    pub peaks_found: usize,
+    /// The window width that produced the result ([`Method::Ni`] only: the coerced width, or
+    /// the smaller width the fallback reached).
+    pub width_used: Option<usize>,
+}
+
+/// Detects peaks (or valleys) in `samples`, applies the fallback and the selection.
+///
+/// ```
+/// use laserprof_peak::{detect, DetectorOptions};
+/// let y: Vec<f64> = (0..20).map(|i| 100.0 - (i as f64 - 7.25).powi(2)).collect();
+/// let found = detect(&y, &DetectorOptions::default()).unwrap();
+/// assert!((found.peaks[0].location - 7.25).abs() < 1e-9);
+/// assert!((found.peaks[0].second_derivative + 2.0).abs() < 1e-9);
+/// ```
+///
+/// # Errors
+/// [`PeakError::NonFinite`] when a sample is NaN or infinite.
+pub fn detect(samples: &[f64], options: &DetectorOptions) -> Result<Detection, PeakError> {
+    if let Some((index, &value)) = samples.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(PeakError::NonFinite { index, value });
+    }
+    let negated: Vec<f64>;
+    let (y, threshold, saturation) = match options.polarity {
+        Polarity::Peaks => (samples, options.threshold, options.saturation),
+        Polarity::Valleys => {
+            negated = samples.iter().map(|v| -v).collect();
+            (negated.as_slice(), -options.threshold, None)
+        }
+    };
+    let (mut peaks, width_used) = if options.method == Method::Ni {
+        let mut width = options.width.max(3);
+        let mut peaks = ni_peaks(y, width, threshold);
+        while peaks.is_empty() && options.fallback && width > 3 {
+            width -= 1;
+            peaks = ni_peaks(y, width, threshold);
+        }
+        (peaks, Some(width))
+    } else {
+        (find_peaks(y, options.method, threshold, saturation), None)
+    };
+    let peaks_found = peaks.len();
+    peaks = select(peaks, options.selection);
+    if options.polarity == Polarity::Valleys {
+        for p in &mut peaks {
+            p.amplitude = -p.amplitude;
+            p.second_derivative = -p.second_derivative;
+        }
+    }
+    Ok(Detection {
+        peaks,
+        peaks_found,
+        width_used,
+    })
+}
+
+/// Keeps the peaks `selection` asks for; `peaks` must be in order of location.
+pub fn select(mut peaks: Vec<Peak>, selection: Selection) -> Vec<Peak> {
+    let keep = match selection {
+        Selection::All => return peaks,
+        Selection::First => peaks.first().copied(),
+        Selection::Last => peaks.last().copied(),
+        // `max_by` keeps the last of equals; the first of equal amplitudes is wanted.
+        Selection::MaxAmplitude => peaks.iter().rev().copied().max_by(|a, b| {
+            a.amplitude
+                .partial_cmp(&b.amplitude)
+                .unwrap_or(std::cmp::Ordering::Equal)
+        }),
+    };
+    peaks.clear();
+    peaks.extend(keep);
+    peaks
+}
+
+/// Every peak of a non-NI `method` in `y` (maxima only), in order of location. Candidates are
+/// the local maxima (the middle of a plateau) with a sample at or above `threshold` and a
+/// neighbour on each side; [`Method::Com`] uses runs above the threshold instead.
+/// For [`Method::Ni`] this calls [`ni_peaks`] with width 3.
+pub fn find_peaks(y: &[f64], method: Method, threshold: f64, saturation: Option<f64>) -> Vec<Peak> {
+    match method {
+        Method::Ni => ni_peaks(y, 3, threshold),
+        Method::Com => com_peaks(y, threshold),
+        _ => local_maxima(y, threshold)
+            .into_iter()
+            .filter_map(|c| match method {
+                Method::Parabolic3 => Some(parabolic3_at(y, c)),
+                Method::Gauss3 => Some(gauss3_at(y, c)),
+                Method::BlaisRioux => blais_rioux_at(y, c),
+                _ => fit::gauss_fit_at(y, c, saturation),
+            })
+            .filter(|p| p.amplitude >= threshold)
+            .collect(),
+    }
+}
+
+/// Indices of local maxima at or above `threshold` with a lower sample on each side; a
+/// plateau of equal samples gives its middle index (the left one of two).
+fn local_maxima(y: &[f64], threshold: f64) -> Vec<usize> {
+    let n = y.len();
+    let mut out = Vec::new();
+    let mut i = 1;
+    while i + 1 < n {
+        if y[i] > y[i - 1] {
+            let mut j = i;
+            while j + 1 < n && y[j + 1] == y[i] {
+                j += 1;
+            }
+            if j + 1 < n && y[j + 1] < y[i] && y[i] >= threshold {
+                out.push((i + j) / 2);
+            }
+            i = j + 1;
+        } else {
+            i += 1;
+        }
+    }
+    out
+}
+
+/// 3-point parabola through `c - 1`, `c`, `c + 1` (needs `1 <= c <= len - 2`).
+fn parabolic3_at(y: &[f64], c: usize) -> Peak {
+    let (l, m, r) = (y[c - 1], y[c], y[c + 1]);
+    let curvature = l - 2.0 * m + r;
+    let delta = if curvature < 0.0 {
+        (l - r) / (2.0 * curvature)
+    } else {
+        0.0
+    };
+    Peak {
+        location: c as f64 + delta,
+        amplitude: m - 0.25 * (l - r) * delta,
+        second_derivative: curvature,
+    }
+}
+
+/// 3-point log-parabola (Gaussian) through `c - 1`, `c`, `c + 1`.
+fn gauss3_at(y: &[f64], c: usize) -> Peak {
+    let (l, m, r) = (y[c - 1], y[c], y[c + 1]);
+    if l <= 0.0 || m <= 0.0 || r <= 0.0 {
+        return parabolic3_at(y, c);
+    }
+    let (ll, lm, lr) = (l.ln(), m.ln(), r.ln());
+    let curvature = ll - 2.0 * lm + lr;
+    if curvature >= 0.0 {
+        return parabolic3_at(y, c);
+    }
+    let delta = (ll - lr) / (2.0 * curvature);
+    let amplitude = (lm - 0.25 * (ll - lr) * delta).exp();
+    Peak {
+        location: c as f64 + delta,
+        amplitude,
+        // d2/dx2 exp(q(x)) at the vertex of q is exp(q) q''.
+        second_derivative: amplitude * curvature,
+    }
+}
+
+/// The Blais–Rioux zero crossing next to candidate `c`: `g` goes from <= 0 to > 0 between
+/// `k` and `k + 1`, with `k` in `c - 1 ..= c`.
+fn blais_rioux_at(y: &[f64], c: usize) -> Option<Peak> {
+    let n = y.len();
+    let g = |k: usize| y[k - 2] + y[k - 1] - y[k + 1] - y[k + 2];
+    let k = (c.saturating_sub(1)..=c)
+        .find(|&k| k >= 2 && k + 3 < n && g(k) <= 0.0 && g(k + 1) > 0.0)?;
+    let (g0, g1) = (g(k), g(k + 1));
+    let location = k as f64 - g0 / (g1 - g0);
+    let near = location.round() as usize;
+    let frac = location - k as f64;
+    let second_derivative = if near >= 1 && near + 1 < n {
+        y[near - 1] - 2.0 * y[near] + y[near + 1]
+    } else {
+        0.0
+    };
+    Some(Peak {
+        location,
+        amplitude: y[k] + frac * (y[k + 1] - y[k]),
+        second_derivative,
+    })
+}
+
+/// Centre of mass of each maximal run of samples at or above `threshold`, weights
+/// `y - threshold`; amplitude is the run's largest sample, second derivative the 3-point
+/// second difference there (0 at the ends of the profile).
+fn com_peaks(y: &[f64], threshold: f64) -> Vec<Peak> {
+    let n = y.len();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < n {
+        if y[i] < threshold {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        let (mut moment, mut mass, mut top) = (0.0, 0.0, start);
+        while i < n && y[i] >= threshold {
+            let w = y[i] - threshold;
+            moment += w * i as f64;
+            mass += w;
+            if y[i] > y[top] {
+                top = i;
+            }
+            i += 1;
+        }
+        if mass > 0.0 {
+            let second_derivative = if top >= 1 && top + 1 < n {
+                y[top - 1] - 2.0 * y[top] + y[top + 1]
+            } else {
+                0.0
+            };
+            out.push(Peak {
+                location: moment / mass,
+                amplitude: y[top],
+                second_derivative,
+            });
+        }
+    }
+    out
+}
+
+/// One window's least-squares quadratic `a0 + a1 t + a2 t^2`, `t` measured from the
+/// window's centre.
+#[derive(Debug, Clone, Copy)]
+struct WindowFit {
+    centre: f64,
+    a0: f64,
+    a1: f64,
+    a2: f64,
+}
+
+/// The least-squares quadratic of every window of `width` consecutive samples.
+///
+/// The design matrix `[1, t, t^2]` of a window is the same for every window; its QR
+/// factorisation is the discrete orthogonal (Gram) polynomial basis `1, t, t^2 - mean(t^2)`,
+/// so each coefficient is a projection onto one basis vector — no normal equations.
+fn window_fits(y: &[f64], width: usize) -> Vec<WindowFit> {
+    let n = y.len();
+    if width < 3 || n < width {
+        return Vec::new();
+    }
+    let half = (width - 1) as f64 / 2.0;
+    let t: Vec<f64> = (0..width).map(|k| k as f64 - half).collect();
+    let mean_t2 = t.iter().map(|v| v * v).sum::<f64>() / width as f64;
+    let p2: Vec<f64> = t.iter().map(|v| v * v - mean_t2).collect();
+    let norm_t: f64 = t.iter().map(|v| v * v).sum();
+    let norm_p2: f64 = p2.iter().map(|v| v * v).sum();
+    (0..=n - width)
+        .map(|s| {
+            let win = &y[s..s + width];
+            let (mut c0, mut c1, mut c2) = (0.0, 0.0, 0.0);
+            for k in 0..width {
+                c0 += win[k];
+                c1 += t[k] * win[k];
+                c2 += p2[k] * win[k];
+            }
+            let a2 = c2 / norm_p2;
+            WindowFit {
+                centre: s as f64 + half,
+                a0: c0 / width as f64 - a2 * mean_t2,
+                a1: c1 / norm_t,
+                a2,
+            }
+        })
+        .collect()
+}
+
+/// Every peak of `y` found with NI Peak Detector semantics (width coerced to >= 3), in order
+/// of location. The rules are in the crate docs, "The NI detector".
+///
+/// ```
+/// use laserprof_peak::ni_peaks;
+/// let y = [0.0, 1.0, 4.0, 9.0, 4.0, 1.0, 0.0, 3.0, 5.0, 3.0, 0.0];
+/// let peaks = ni_peaks(&y, 3, 4.5);
+/// assert_eq!(peaks.len(), 2);
+/// assert!((peaks[0].location - 3.0).abs() < 1e-12);
+/// assert!((peaks[1].amplitude - 5.0).abs() < 1e-12);
+/// ```
+pub fn ni_peaks(y: &[f64], width: usize, threshold: f64) -> Vec<Peak> {
+    let width = width.max(3);
+    let fits = window_fits(y, width);
+    let mut out = Vec::new();
+    let last_sample = y.len() as f64 - 1.0;
+    let half_span = width as f64 / 2.0;
+    let mut accept = |range: &[WindowFit]| {
+        let best = range
+            .iter()
+            .filter(|f| f.a2 < 0.0)
+            .map(|f| (f, -f.a1 / (2.0 * f.a2)))
+            .min_by(|a, b| {
+                a.1.abs()
+                    .partial_cmp(&b.1.abs())
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            });
+        if let Some((f, vertex)) = best {
+            let location = f.centre + vertex;
+            let amplitude = f.a0 - f.a1 * f.a1 / (4.0 * f.a2);
+            if vertex.abs() <= half_span
+                && (0.0..=last_sample).contains(&location)
+                && amplitude >= threshold
+            {
+                out.push(Peak {
+                    location,
+                    amplitude,
+                    second_derivative: 2.0 * f.a2,
+                });
+            }
+        }
+    };
+    // `rising`: index of the latest window with a positive slope not yet followed by a
+    // negative one; `seen_slope`: whether any window had a non-zero slope.
+    let mut rising: Option<usize> = None;
+    let mut seen_slope = false;
+    for (s, f) in fits.iter().enumerate() {
+        if f.a1 > 0.0 {
+            rising = Some(s);
+            seen_slope = true;
+        } else if f.a1 < 0.0 {
+            match rising.take() {
+                Some(r) => accept(&fits[r..=s]),
+                // A falling first slope: the peak may lie in the first half-window.
+                None if !seen_slope => accept(&fits[..=s]),
+                None => {}
+            }
+            seen_slope = true;
+        }
+    }
+    // A rising last slope: the peak may lie in the last half-window.
+    if let Some(r) = rising {
+        accept(&fits[r..]);
+    } else if !seen_slope && !fits.is_empty() {
+        // Every slope is exactly zero (one symmetric window, or flat data).
+        accept(&fits);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quadratic(n: usize, x0: f64, top: f64, a: f64) -> Vec<f64> {
+        (0..n).map(|i| top - a * (i as f64 - x0).powi(2)).collect()
+    }
+
+    fn point_gaussian(n: usize, x0: f64, sigma: f64, height: f64) -> Vec<f64> {
+        (0..n)
+            .map(|i| height * (-(i as f64 - x0).powi(2) / (2.0 * sigma * sigma)).exp())
+            .collect()
+    }
+
+    #[test]
+    fn ni_is_exact_on_quadratics_for_every_width() {
+        for width in [3, 4, 5, 7, 8, 11] {
+            for x0 in [9.0, 9.3, 9.5, 9.77] {
+                let y = quadratic(21, x0, 50.0, 0.5);
+                let peaks = ni_peaks(&y, width, 0.0);
+                assert_eq!(peaks.len(), 1, "width {width} x0 {x0}");
+                assert!(
+                    (peaks[0].location - x0).abs() < 1e-9,
+                    "width {width} x0 {x0}"
+                );
+                assert!((peaks[0].amplitude - 50.0).abs() < 1e-9);
+                assert!((peaks[0].second_derivative + 1.0).abs() < 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn ni_coerces_width_to_three() {
+        let y = quadratic(9, 3.4, 10.0, 1.0);
+        for w in [0, 1, 2] {
+            assert_eq!(ni_peaks(&y, w, 0.0), ni_peaks(&y, 3, 0.0));
+        }
+        let d = detect(
+            &y,
+            &DetectorOptions {
+                width: 1,
+                ..DetectorOptions::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(d.width_used, Some(3));
+    }
+
+    #[test]
+    fn ni_threshold_rejects_low_fitted_amplitudes() {
+        let mut y = point_gaussian(40, 10.2, 2.0, 100.0);
+        for (i, v) in point_gaussian(40, 28.6, 2.0, 40.0).iter().enumerate() {
+            y[i] += v;
+        }
+        let all = ni_peaks(&y, 5, 0.0);
+        assert_eq!(all.len(), 2);
+        let high = ni_peaks(&y, 5, 50.0);
+        assert_eq!(high.len(), 1);
+        assert!((high[0].location - 10.2).abs() < 0.05);
+        // The fitted amplitude, not the sample, is tested: a threshold just above the fitted
+        // amplitude of the small peak removes it.
+        let small = all[1].amplitude;
+        assert_eq!(ni_peaks(&y, 5, small + 1e-9).len(), 1);
+        assert_eq!(ni_peaks(&y, 5, small - 1e-9).len(), 2);
+    }
+
+    #[test]
+    fn ni_finds_several_peaks_each_once_and_valleys() {
+        let centres = [5.3, 17.8, 30.5, 44.1];
+        let mut y = vec![0.0; 50];
+        for (k, c) in centres.iter().enumerate() {
+            for (i, v) in point_gaussian(50, *c, 1.8, 50.0 + 10.0 * k as f64)
+                .iter()
+                .enumerate()
+            {
+                y[i] += v;
+            }
+        }
+        for width in [3, 5, 7] {
+            let peaks = ni_peaks(&y, width, 10.0);
+            assert_eq!(peaks.len(), 4, "width {width}");
+            for (p, c) in peaks.iter().zip(centres) {
+                assert!((p.location - c).abs() < 0.15, "{} vs {c}", p.location);
+                assert!(p.second_derivative < 0.0);
+            }
+        }
+        let inverted: Vec<f64> = y.iter().map(|v| 100.0 - v).collect();
+        let valleys = detect(
+            &inverted,
+            &DetectorOptions {
+                polarity: Polarity::Valleys,
+                threshold: 90.0,
+                selection: Selection::All,
+                ..DetectorOptions::default()
+            },
+        )
+        .unwrap();
+        let peaks = ni_peaks(&y, 5, 10.0);
+        assert_eq!(valleys.peaks.len(), 4);
+        for (v, p) in valleys.peaks.iter().zip(&peaks) {
+            assert!((v.location - p.location).abs() < 1e-12);
+            assert!((v.amplitude - (100.0 - p.amplitude)).abs() < 1e-9);
+            assert!(v.second_derivative > 0.0);
+        }
+        // The seed's selection keeps the deepest valley (the tallest peak).
+        let deepest = detect(
+            &inverted,
+            &DetectorOptions {
+                polarity: Polarity::Valleys,
+                threshold: 90.0,
+                ..DetectorOptions::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(deepest.peaks_found, 4);
+        assert!((deepest.peaks[0].location - 44.1).abs() < 0.15);
+    }
+
+    #[test]
+    fn ni_reports_peaks_at_the_edges_but_not_outside() {
+        // Vertex in the first half-window.
+        let y = quadratic(12, 0.7, 20.0, 1.0);
+        let p = ni_peaks(&y, 5, -1e9);
+        assert_eq!(p.len(), 1);
+        assert!((p[0].location - 0.7).abs() < 1e-9);
+        // Vertex in the last half-window.
+        let y = quadratic(12, 10.6, 20.0, 1.0);
+        let p = ni_peaks(&y, 5, -1e9);
+        assert_eq!(p.len(), 1);
+        assert!((p[0].location - 10.6).abs() < 1e-9);
+        // Vertex outside the data: nothing.
+        let y = quadratic(12, -1.5, 20.0, 1.0);
+        assert!(ni_peaks(&y, 5, -1e9).is_empty());
+        let y = quadratic(12, 12.5, 20.0, 1.0);
+        assert!(ni_peaks(&y, 5, -1e9).is_empty());
+        // Flat and too short.
+        assert!(ni_peaks(&[3.0; 10], 3, 0.0).is_empty());
+        assert!(ni_peaks(&[1.0, 2.0], 3, 0.0).is_empty());
+        assert!(ni_peaks(&[], 3, 0.0).is_empty());
+    }
+
+    #[test]
+    fn fallback_decrements_the_width_and_records_it() {
+        // A narrow peak on 7 samples: no window of 9 fits, so width 9 finds nothing.
+        let y = [0.0, 1.0, 6.0, 10.0, 6.0, 1.0, 0.0];
+        let opts = DetectorOptions {
+            width: 9,
+            ..DetectorOptions::default()
+        };
+        let d = detect(&y, &opts).unwrap();
+        assert_eq!(d.width_used, Some(7));
+        assert_eq!(d.peaks.len(), 1);
+        assert!((d.peaks[0].location - 3.0).abs() < 1e-12);
+        let off = detect(
+            &y,
+            &DetectorOptions {
+                fallback: false,
+                ..opts
+            },
+        )
+        .unwrap();
+        assert!(off.peaks.is_empty());
+        assert_eq!(off.width_used, Some(9));
+        assert_eq!(off.peaks_found, 0);
+    }
+
+    #[test]
+    fn three_point_methods_are_exact_on_their_models() {
+        for x0 in [10.0, 10.2, 10.5, 10.81] {
+            let q = quadratic(21, x0, 80.0, 2.0);
+            let p = find_peaks(&q, Method::Parabolic3, 0.0, None);
+            assert_eq!(p.len(), 1);
+            assert!((p[0].location - x0).abs() < 1e-12);
+            assert!((p[0].amplitude - 80.0).abs() < 1e-9);
+            assert!((p[0].second_derivative + 4.0).abs() < 1e-9);
+            let b = find_peaks(&q, Method::BlaisRioux, 0.0, None);
+            assert_eq!(b.len(), 1);
+            assert!((b[0].location - x0).abs() < 1e-12, "blais-rioux {x0}");
+            let g = point_gaussian(21, x0, 1.3, 200.0);
+            let p = find_peaks(&g, Method::Gauss3, 1.0, None);
+            assert_eq!(p.len(), 1);
+            assert!((p[0].location - x0).abs() < 1e-12);
+            assert!((p[0].amplitude - 200.0).abs() < 1e-9);
+            assert!((p[0].second_derivative + 200.0 / 1.69).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn gauss3_falls_back_to_parabola_on_non_positive_samples() {
+        let y = [0.0, 0.0, 5.0, 8.0, 0.0, 0.0];
+        let g = find_peaks(&y, Method::Gauss3, 0.0, None);
+        let p = find_peaks(&y, Method::Parabolic3, 0.0, None);
+        assert_eq!(g, p);
+        assert_eq!(g.len(), 1);
+    }
+
+    #[test]
+    fn com_is_exact_on_symmetric_profiles() {
+        // The sampled centre of mass is exact when the profile's Fourier transform vanishes
+        // at the non-zero integers: a triangle of integer half-width, and (to 1e-9) a
+        // Gaussian of sigma >= 1.
+        for x0 in [7.0, 7.25, 7.5, 7.9] {
+            let tri: Vec<f64> = (0..16)
+                .map(|i| (2.0 - (i as f64 - x0).abs()).max(0.0))
+                .collect();
+            let p = find_peaks(&tri, Method::Com, 0.0, None);
+            assert_eq!(p.len(), 1);
+            assert!((p[0].location - x0).abs() < 1e-12);
+            let g = point_gaussian(30, x0 + 5.0, 1.5, 100.0);
+            let p = find_peaks(&g, Method::Com, 0.0, None);
+            assert!((p[0].location - x0 - 5.0).abs() < 1e-6);
+        }
+        // Two runs above the threshold are two peaks.
+        let y = [0.0, 5.0, 7.0, 5.0, 0.0, 0.0, 6.0, 6.0, 0.0];
+        let p = find_peaks(&y, Method::Com, 1.0, None);
+        assert_eq!(p.len(), 2);
+        assert!((p[0].location - 2.0).abs() < 1e-12);
+        assert!((p[1].location - 6.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn selection_picks_as_documented() {
+        let mk = |l, a| Peak {
+            location: l,
+            amplitude: a,
+            second_derivative: -1.0,
+        };
+        let peaks = vec![mk(1.0, 5.0), mk(2.0, 9.0), mk(3.0, 9.0), mk(4.0, 2.0)];
+        assert_eq!(
+            select(peaks.clone(), Selection::MaxAmplitude),
+            vec![mk(2.0, 9.0)]
+        );
+        assert_eq!(select(peaks.clone(), Selection::First), vec![mk(1.0, 5.0)]);
+        assert_eq!(select(peaks.clone(), Selection::Last), vec![mk(4.0, 2.0)]);
+        assert_eq!(select(peaks.clone(), Selection::All), peaks);
+        assert!(select(Vec::new(), Selection::MaxAmplitude).is_empty());
+    }
+
+    #[test]
+    fn non_finite_samples_are_an_error_naming_the_index() {
+        let err = detect(&[1.0, f64::NAN, 2.0], &DetectorOptions::default()).unwrap_err();
+        assert!(err.to_string().contains("sample 1"), "{err}");
+    }
+
+    #[test]
+    fn names_round_trip() {
+        for m in Method::ALL {
+            assert_eq!(m.name().parse::<Method>().unwrap(), m);
+        }
+        assert!("bogus".parse::<Method>().unwrap_err().contains("gauss-fit"));
+        assert_eq!("all".parse::<Selection>().unwrap(), Selection::All);
+    }
+}

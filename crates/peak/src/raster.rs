@@ -1,0 +1,661 @@
+//! Raster sources: decode an image file's rows of one channel into 1-D profiles.
+//!
+//! PNG (non-interlaced) is decoded row by row and decoding stops after the last row needed;
+//! uncompressed 24/32-bit BMP is read by seeking straight to the rows needed. Other PNG and
+//! BMP files, JPEG and TIFF are decoded whole through `image`; OpenEXR through `exr`.
+
+use std::fmt;
+use std::fs::File;
+use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::path::Path;
+use std::str::FromStr;
+
+use crate::PeakError;
+
+/// Which channel of the image makes the profile.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Channel {
+    /// Red (the seed's); the grey value of a grey image; EXR channel `R` (else `Y`).
+    #[default]
+    Red,
+    /// Green; the grey value of a grey image; EXR channel `G` (else `Y`).
+    Green,
+    /// Blue; the grey value of a grey image; EXR channel `B` (else `Y`).
+    Blue,
+    /// Rec. 601 luma `0.299 R + 0.587 G + 0.114 B`; the grey value of a grey image; EXR `Y`
+    /// when present.
+    Luma,
+    /// The channel of this index in the file's order (EXR: alphabetical, as stored).
+    Index(usize),
+}
+
+impl fmt::Display for Channel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Channel::Red => f.write_str("red"),
+            Channel::Green => f.write_str("green"),
+            Channel::Blue => f.write_str("blue"),
+            Channel::Luma => f.write_str("luma"),
+            Channel::Index(i) => write!(f, "{i}"),
+        }
+    }
+}
+
+impl FromStr for Channel {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "red" | "r" => Ok(Channel::Red),
+            "green" | "g" => Ok(Channel::Green),
+            "blue" | "b" => Ok(Channel::Blue),
+            "luma" | "y" => Ok(Channel::Luma),
+            _ => s.parse().map(Channel::Index).map_err(|_| {
+                format!("unknown channel '{s}': expected red, green, blue, luma or an index")
+            }),
+        }
+    }
+}
+
+/// Which rows of an image to analyse.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Default)]
+pub enum RowSpec {
+    /// Row `height / 2` (row 384 of a 768-row image: the seed's centre raster).
+    #[default]
+    Centre,
+    /// These rows, in this order.
+    List(Vec<usize>),
+    /// Rows `first..=last`.
+    Range {
+        /// First row.
+        first: usize,
+        /// Last row, included.
+        last: usize,
+    },
+    /// Every row, top to bottom.
+    All,
+}
+
+impl RowSpec {
+    /// The rows requested of an image of `height` rows, in output order; rows of a list or
+    /// range may lie outside the image (they become error records).
+    pub fn rows(&self, height: usize) -> Vec<usize> {
+        match self {
+            RowSpec::Centre => vec![height / 2],
+            RowSpec::List(rows) => rows.clone(),
+            RowSpec::Range { first, last } => (*first..=*last).collect(),
+            RowSpec::All => (0..height).collect(),
+        }
+    }
+
+    /// The rows requested when the height is unknown (the file cannot be read): `Some` for a
+    /// list or a range, `None` for the centre row and all rows.
+    pub fn known_rows(&self) -> Option<Vec<usize>> {
+        match self {
+            RowSpec::List(_) | RowSpec::Range { .. } => Some(self.rows(0)),
+            RowSpec::Centre | RowSpec::All => None,
+        }
+    }
+}
+
+/// The profiles read from one image.
+#[derive(Debug)]
+pub struct ImageRows {
+    /// Image width in pixels (the length of every profile).
+    pub width: usize,
+    /// Image height in pixels.
+    pub height: usize,
+    /// Full scale of an integer image (255 or 65535); `None` for floating point.
+    pub full_scale: Option<f64>,
+    /// One entry per requested row, in request order: the row and its profile (averaged over
+    /// the band), or the row's error (out of range).
+    pub rows: Vec<(usize, Result<Vec<f64>, PeakError>)>,
+}
+
+/// How a decoded row's bytes are laid out.
+#[derive(Debug, Clone, Copy)]
+enum SampleKind {
+    U8,
+    U16Be,
+    U16Ne,
+    F32Ne,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    channels: usize,
+    kind: SampleKind,
+    /// BMP stores blue, green, red.
+    bgr: bool,
+}
+
+impl Layout {
+    fn full_scale(&self) -> Option<f64> {
+        match self.kind {
+            SampleKind::U8 => Some(255.0),
+            SampleKind::U16Be | SampleKind::U16Ne => Some(65535.0),
+            SampleKind::F32Ne => None,
+        }
+    }
+
+    fn sample(&self, bytes: &[u8], index: usize) -> f64 {
+        match self.kind {
+            SampleKind::U8 => f64::from(bytes[index]),
+            SampleKind::U16Be => {
+                f64::from(u16::from_be_bytes([bytes[2 * index], bytes[2 * index + 1]]))
+            }
+            SampleKind::U16Ne => {
+                f64::from(u16::from_ne_bytes([bytes[2 * index], bytes[2 * index + 1]]))
+            }
+            SampleKind::F32Ne => f64::from(f32::from_ne_bytes([
+                bytes[4 * index],
+                bytes[4 * index + 1],
+                bytes[4 * index + 2],
+                bytes[4 * index + 3],
+            ])),
+        }
+    }
+
+    /// Which stored channels make `channel`, with weights.
+    fn weights(&self, channel: Channel, path: &Path) -> Result<Vec<(usize, f64)>, PeakError> {
+        // Colour channels exist only in images of 3 or more channels; grey (+alpha) images
+        // give their grey value for every colour.
+        let colour = self.channels >= 3;
+        let rgb = |k: usize| if self.bgr { 2 - k } else { k };
+        Ok(match channel {
+            Channel::Red if colour => vec![(rgb(0), 1.0)],
+            Channel::Green if colour => vec![(rgb(1), 1.0)],
+            Channel::Blue if colour => vec![(rgb(2), 1.0)],
+            Channel::Luma if colour => vec![(rgb(0), 0.299), (rgb(1), 0.587), (rgb(2), 0.114)],
+            Channel::Red | Channel::Green | Channel::Blue | Channel::Luma => vec![(0, 1.0)],
+            Channel::Index(k) if k < self.channels => vec![(k, 1.0)],
+            Channel::Index(_) => {
+                return Err(PeakError::ChannelMissing {
+                    path: path.to_path_buf(),
+                    channel: channel.to_string(),
+                    channels: self.channels,
+                });
+            }
+        })
+    }
+}
+
+/// Accumulates the band sums of the requested rows as decoded rows stream past.
+struct BandAccumulator {
+    width: usize,
+    height: usize,
+    band: usize,
+    /// (requested row, running sum, rows summed), in request order.
+    targets: Vec<(usize, Vec<f64>, usize)>,
+    /// Last decoded row any target needs; decoding can stop after it.
+    last_needed: Option<usize>,
+}
+
+impl BandAccumulator {
+    fn new(width: usize, height: usize, rows: &[usize], band: usize) -> Self {
+        let targets: Vec<_> = rows.iter().map(|&r| (r, Vec::new(), 0)).collect();
+        let last_needed = rows
+            .iter()
+            .filter(|&&r| r < height)
+            .map(|&r| (r + band).min(height - 1))
+            .max();
+        Self {
+            width,
+            height,
+            band,
+            targets,
+            last_needed,
+        }
+    }
+
+    fn needs(&self, row: usize) -> bool {
+        self.targets
+            .iter()
+            .any(|(r, _, _)| *r < self.height && row + self.band >= *r && row <= r + self.band)
+    }
+
+    fn add(&mut self, row: usize, bytes: &[u8], layout: &Layout, weights: &[(usize, f64)]) {
+        let band = self.band;
+        let height = self.height;
+        let width = self.width;
+        let mut profile: Option<Vec<f64>> = None;
+        for (r, sum, count) in &mut self.targets {
+            if *r >= height || row + band < *r || row > *r + band {
+                continue;
+            }
+            let values = profile.get_or_insert_with(|| {
+                (0..width)
+                    .map(|x| {
+                        weights
+                            .iter()
+                            .map(|&(c, w)| w * layout.sample(bytes, x * layout.channels + c))
+                            .sum()
+                    })
+                    .collect()
+            });
+            if sum.is_empty() {
+                sum.clone_from(values);
+            } else {
+                for (s, v) in sum.iter_mut().zip(values.iter()) {
+                    *s += v;
+                }
+            }
+            *count += 1;
+        }
+    }
+
+    fn finish(self, path: &Path, full_scale: Option<f64>) -> ImageRows {
+        let height = self.height;
+        let rows = self
+            .targets
+            .into_iter()
+            .map(|(r, mut sum, count)| {
+                if r >= height {
+                    return (
+                        r,
+                        Err(PeakError::RowOutOfRange {
+                            path: path.to_path_buf(),
+                            row: r,
+                            height,
+                        }),
+                    );
+                }
+                if count == 0 {
+                    // Only when a decoder ended early; the decoders report that as an error.
+                    return (
+                        r,
+                        Err(PeakError::Decode {
+                            path: path.to_path_buf(),
+                            detail: format!("row {r} was not decoded"),
+                        }),
+                    );
+                }
+                let scale = 1.0 / count as f64;
+                for v in &mut sum {
+                    *v *= scale;
+                }
+                (r, Ok(sum))
+            })
+            .collect();
+        ImageRows {
+            width: self.width,
+            height,
+            full_scale,
+            rows,
+        }
+    }
+}
+
+/// The file formats recognised by their first bytes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Format {
+    Png,
+    Bmp,
+    Jpeg,
+    Tiff,
+    Exr,
+}
+
+fn sniff(path: &Path) -> Result<Format, PeakError> {
+    let io = |source| PeakError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut file = File::open(path).map_err(io)?;
+    let mut head = [0u8; 8];
+    let mut got = 0;
+    while got < head.len() {
+        let n = file.read(&mut head[got..]).map_err(io)?;
+        if n == 0 {
+            break;
+        }
+        got += n;
+    }
+    if got == 0 {
+        return Err(PeakError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    let head = &head[..got];
+    if head.starts_with(b"\x89PNG\r\n\x1a\n") {
+        Ok(Format::Png)
+    } else if head.starts_with(b"BM") {
+        Ok(Format::Bmp)
+    } else if head.starts_with(&[0xFF, 0xD8, 0xFF]) {
+        Ok(Format::Jpeg)
+    } else if head.starts_with(b"II*\0") || head.starts_with(b"MM\0*") {
+        Ok(Format::Tiff)
+    } else if head.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+        Ok(Format::Exr)
+    } else {
+        Err(PeakError::UnsupportedFormat {
+            path: path.to_path_buf(),
+            detail: format!(
+                "not a PNG, JPEG, BMP, TIFF or OpenEXR file (first bytes {})",
+                head.iter().map(|b| format!("{b:02x}")).collect::<String>()
+            ),
+        })
+    }
+}
+
+/// Reads the profiles of `rows` (each averaged over rows `row - band ..= row + band`, clipped
+/// to the image) of `channel` from the image at `path`.
+///
+/// # Errors
+/// A [`PeakError`] naming the file when it cannot be opened, is empty, is not an image of a
+/// supported format, cannot be decoded (corrupt or truncated), or lacks the channel. Rows
+/// outside the image are per-row errors inside the result.
+pub fn read_rows(
+    path: &Path,
+    channel: Channel,
+    rows: &RowSpec,
+    band: usize,
+) -> Result<ImageRows, PeakError> {
+    match sniff(path)? {
+        Format::Png => read_png_streaming(path, channel, rows, band),
+        Format::Bmp => match read_bmp_seeking(path, channel, rows, band)? {
+            Some(found) => Ok(found),
+            None => read_decoded(path, channel, rows, band),
+        },
+        Format::Jpeg | Format::Tiff => read_decoded(path, channel, rows, band),
+        Format::Exr => read_exr(path, channel, rows, band),
+    }
+}
+
+/// Reads rows through `image`, decoding the whole file (the fallback for every format).
+///
+/// # Errors
+/// As [`read_rows`].
+pub fn read_decoded(
+    path: &Path,
+    channel: Channel,
+    rows: &RowSpec,
+    band: usize,
+) -> Result<ImageRows, PeakError> {
+    let reader = image::ImageReader::open(path)
+        .map_err(|source| PeakError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?
+        .with_guessed_format()
+        .map_err(|source| PeakError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    let img = reader.decode().map_err(|e| match e {
+        image::ImageError::Unsupported(u) => PeakError::UnsupportedFormat {
+            path: path.to_path_buf(),
+            detail: u.to_string(),
+        },
+        other => PeakError::Decode {
+            path: path.to_path_buf(),
+            detail: other.to_string(),
+        },
+    })?;
+    let color = img.color();
+    let channels = usize::from(color.channel_count());
+    let kind = match color.bytes_per_pixel() / color.channel_count() {
+        1 => SampleKind::U8,
+        2 => SampleKind::U16Ne,
+        _ => SampleKind::F32Ne,
+    };
+    let layout = Layout {
+        channels,
+        kind,
+        bgr: false,
+    };
+    let (width, height) = (img.width() as usize, img.height() as usize);
+    let weights = layout.weights(channel, path)?;
+    let wanted = rows.rows(height);
+    let mut acc = BandAccumulator::new(width, height, &wanted, band);
+    let bytes = img.as_bytes();
+    let stride = width * usize::from(color.bytes_per_pixel());
+    for r in 0..height {
+        if acc.needs(r) {
+            acc.add(r, &bytes[r * stride..(r + 1) * stride], &layout, &weights);
+        }
+    }
+    Ok(acc.finish(path, layout.full_scale()))
+}
+
+fn png_error(path: &Path, e: png::DecodingError) -> PeakError {
+    match e {
+        png::DecodingError::IoError(source)
+            if source.kind() != std::io::ErrorKind::UnexpectedEof =>
+        {
+            PeakError::Io {
+                path: path.to_path_buf(),
+                source,
+            }
+        }
+        other => PeakError::Decode {
+            path: path.to_path_buf(),
+            detail: other.to_string(),
+        },
+    }
+}
+
+/// Reads rows of a PNG row by row, stopping after the last row needed.
+fn read_png_streaming(
+    path: &Path,
+    channel: Channel,
+    rows: &RowSpec,
+    band: usize,
+) -> Result<ImageRows, PeakError> {
+    let file = File::open(path).map_err(|source| PeakError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut decoder = png::Decoder::new(BufReader::new(file));
+    decoder.set_transformations(png::Transformations::EXPAND);
+    decoder.set_ignore_text_chunk(true);
+    let mut reader = decoder.read_info().map_err(|e| png_error(path, e))?;
+    if reader.info().interlaced {
+        // Adam7 rows arrive out of order: decode the whole image.
+        return read_decoded(path, channel, rows, band);
+    }
+    let (color, depth) = reader.output_color_type();
+    let layout = Layout {
+        channels: color.samples(),
+        kind: if depth == png::BitDepth::Sixteen {
+            SampleKind::U16Be
+        } else {
+            SampleKind::U8
+        },
+        bgr: false,
+    };
+    let info = reader.info();
+    let (width, height) = (info.width as usize, info.height as usize);
+    let weights = layout.weights(channel, path)?;
+    let wanted = rows.rows(height);
+    let mut acc = BandAccumulator::new(width, height, &wanted, band);
+    if let Some(last) = acc.last_needed {
+        for r in 0..=last {
+            let row = reader.next_row().map_err(|e| png_error(path, e))?;
+            let Some(row) = row else {
+                return Err(PeakError::Decode {
+                    path: path.to_path_buf(),
+                    detail: format!("image data ends before row {r}"),
+                });
+            };
+            if acc.needs(r) {
+                acc.add(r, row.data(), &layout, &weights);
+            }
+        }
+    }
+    Ok(acc.finish(path, layout.full_scale()))
+}
+
+fn le_u16(b: &[u8], at: usize) -> u16 {
+    u16::from_le_bytes([b[at], b[at + 1]])
+}
+
+fn le_u32(b: &[u8], at: usize) -> u32 {
+    u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
+}
+
+/// Reads rows of an uncompressed 24- or 32-bit BMP by seeking to them; `Ok(None)` for any
+/// other kind of BMP (decoded whole instead).
+fn read_bmp_seeking(
+    path: &Path,
+    channel: Channel,
+    rows: &RowSpec,
+    band: usize,
+) -> Result<Option<ImageRows>, PeakError> {
+    let io = |source| PeakError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let corrupt = |detail: String| PeakError::Decode {
+        path: path.to_path_buf(),
+        detail,
+    };
+    let mut file = File::open(path).map_err(io)?;
+    let file_len = file.metadata().map_err(io)?.len();
+    let mut header = [0u8; 54];
+    file.read_exact(&mut header)
+        .map_err(|_| corrupt("BMP header is truncated".to_string()))?;
+    let data_offset = u64::from(le_u32(&header, 10));
+    let dib_size = le_u32(&header, 14);
+    let width = le_u32(&header, 18) as i32;
+    let raw_height = le_u32(&header, 22) as i32;
+    let bpp = le_u16(&header, 28);
+    let compression = le_u32(&header, 30);
+    // BI_RGB, or BI_BITFIELDS with a 32-bit BITMAPV4/V5 header (masks assumed standard BGRA
+    // only when the decoder would agree: otherwise decode whole).
+    if dib_size < 40
+        || compression != 0
+        || !(bpp == 24 || bpp == 32)
+        || width <= 0
+        || raw_height == 0
+    {
+        return Ok(None);
+    }
+    let width = width as usize;
+    let height = raw_height.unsigned_abs() as usize;
+    let bottom_up = raw_height > 0;
+    let bytes_pp = usize::from(bpp / 8);
+    let stride = (width * bytes_pp).div_ceil(4) * 4;
+    let needed = data_offset + (stride * height) as u64;
+    if file_len < needed {
+        return Err(corrupt(format!(
+            "BMP is truncated: {file_len} bytes, its header needs {needed}"
+        )));
+    }
+    let layout = Layout {
+        channels: bytes_pp,
+        kind: SampleKind::U8,
+        bgr: true,
+    };
+    let weights = layout.weights(channel, path)?;
+    let wanted = rows.rows(height);
+    let mut acc = BandAccumulator::new(width, height, &wanted, band);
+    let mut buf = vec![0u8; stride];
+    if let Some(last) = acc.last_needed {
+        for r in 0..=last {
+            if !acc.needs(r) {
+                continue;
+            }
+            let stored = if bottom_up { height - 1 - r } else { r };
+            file.seek(SeekFrom::Start(data_offset + (stored * stride) as u64))
+                .map_err(io)?;
+            file.read_exact(&mut buf).map_err(io)?;
+            acc.add(r, &buf, &layout, &weights);
+        }
+    }
+    Ok(Some(acc.finish(path, layout.full_scale())))
+}
+
+/// Reads rows of the first layer of an OpenEXR file (every sample converted to f64).
+fn read_exr(
+    path: &Path,
+    channel: Channel,
+    rows: &RowSpec,
+    band: usize,
+) -> Result<ImageRows, PeakError> {
+    use exr::prelude::*;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| match e {
+            exr::error::Error::NotSupported(what) => PeakError::UnsupportedFormat {
+                path: path.to_path_buf(),
+                detail: format!("OpenEXR feature not supported: {what}"),
+            },
+            exr::error::Error::Io(source) if source.kind() != std::io::ErrorKind::UnexpectedEof => {
+                PeakError::Io {
+                    path: path.to_path_buf(),
+                    source,
+                }
+            }
+            other => PeakError::Decode {
+                path: path.to_path_buf(),
+                detail: other.to_string(),
+            },
+        })?;
+    let layer = &image.layer_data;
+    let (width, height) = (layer.size.width(), layer.size.height());
+    let list = &layer.channel_data.list;
+    let find = |names: &[&str]| {
+        names.iter().find_map(|want| {
+            list.iter().position(|c| {
+                let name = c.name.to_string();
+                name == *want || name.ends_with(&format!(".{want}"))
+            })
+        })
+    };
+    let missing = || PeakError::ChannelMissing {
+        path: path.to_path_buf(),
+        channel: channel.to_string(),
+        channels: list.len(),
+    };
+    let weights: Vec<(usize, f64)> = match channel {
+        Channel::Red => vec![(find(&["R", "Y"]).ok_or_else(missing)?, 1.0)],
+        Channel::Green => vec![(find(&["G", "Y"]).ok_or_else(missing)?, 1.0)],
+        Channel::Blue => vec![(find(&["B", "Y"]).ok_or_else(missing)?, 1.0)],
+        Channel::Luma => match find(&["Y"]) {
+            Some(y) => vec![(y, 1.0)],
+            None => vec![
+                (find(&["R"]).ok_or_else(missing)?, 0.299),
+                (find(&["G"]).ok_or_else(missing)?, 0.587),
+                (find(&["B"]).ok_or_else(missing)?, 0.114),
+            ],
+        },
+        Channel::Index(k) if k < list.len() => vec![(k, 1.0)],
+        Channel::Index(_) => return Err(missing()),
+    };
+    // Re-pack the chosen channels of each needed row as interleaved native f32.
+    let layout = Layout {
+        channels: weights.len(),
+        kind: SampleKind::F32Ne,
+        bgr: false,
+    };
+    let packed_weights: Vec<(usize, f64)> = weights
+        .iter()
+        .enumerate()
+        .map(|(k, &(_, w))| (k, w))
+        .collect();
+    let wanted = rows.rows(height);
+    let mut acc = BandAccumulator::new(width, height, &wanted, band);
+    let mut buf = Vec::with_capacity(width * weights.len() * 4);
+    for r in 0..height {
+        if !acc.needs(r) {
+            continue;
+        }
+        buf.clear();
+        for x in 0..width {
+            for &(c, _) in &weights {
+                let v = list[c]
+                    .sample_data
+                    .value_by_flat_index(r * width + x)
+                    .to_f32();
+                buf.extend_from_slice(&v.to_ne_bytes());
+            }
+        }
+        acc.add(r, &buf, &layout, &packed_weights);
+    }
+    Ok(acc.finish(path, None))
+}
