@@ -73,11 +73,11 @@ use std::f64::consts::{PI, SQRT_2};
 use std::io::{Cursor, Write};
 use std::ops::Range;
 
+use libm::{erf, erfc};
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Gamma, StandardNormal};
 use rayon::prelude::*;
-use statrs::function::erf::{erf, erfc};
 
 use crate::SimError;
 
@@ -94,7 +94,9 @@ pub const MAX_SIDE_PX: usize = 16_384;
 ///
 /// Computed from `erf` where the pixel straddles the centre and from differences of `erfc` in the
 /// tails, so that the relative accuracy stays near 1e-15 even far from the centre (a difference
-/// of two `erf` values near 1 would lose it). The result is exactly symmetric:
+/// of two `erf` values near 1 would lose it). `erf`/`erfc` are `libm`'s (fdlibm, under 1 ulp);
+/// `statrs` 0.19's `erf` was measured off by up to 5e-11 relative for arguments above 0.5, too
+/// coarse for 0.001-px bias work. The result is exactly symmetric:
 /// `pixel_integrated_gaussian(-d, s) == pixel_integrated_gaussian(d, s)` bit for bit. Returns NaN
 /// when `sigma` is not positive and finite.
 pub fn pixel_integrated_gaussian(offset: f64, sigma: f64) -> f64 {
@@ -104,12 +106,14 @@ pub fn pixel_integrated_gaussian(offset: f64, sigma: f64) -> f64 {
     let scale = sigma * SQRT_2;
     let lo = (offset - 0.5) / scale;
     let hi = (offset + 0.5) / scale;
-    let erf_difference = if lo >= 0.0 {
+    // In the tails (both ends beyond 0.5 on one side) a difference of erfc keeps the relative
+    // accuracy; nearer the centre erf is the better-conditioned of the two.
+    let erf_difference = if lo >= 0.5 {
         erfc(lo) - erfc(hi)
-    } else if hi <= 0.0 {
+    } else if hi <= -0.5 {
         erfc(-hi) - erfc(-lo)
     } else {
-        // Both terms positive; the sum is commutative, which keeps the mirror case bit-identical.
+        // erf is exactly odd and the sum commutative: the mirror pixel gives the same bits.
         erf(hi) + erf(-lo)
     };
     // integral = sigma sqrt(pi / 2) (erf(hi) - erf(lo)).
@@ -225,7 +229,9 @@ impl StripeLine {
 
     /// The centre of every row of an image `height` rows tall (all `Some`).
     pub fn centres(&self, height: usize) -> Vec<Option<f64>> {
-        (0..height).map(|row| Some(self.centre(row, height))).collect()
+        (0..height)
+            .map(|row| Some(self.centre(row, height)))
+            .collect()
     }
 }
 
@@ -458,7 +464,10 @@ pub fn render_stripe(
             centres.len()
         )));
     }
-    if let Some(row) = centres.iter().position(|c| c.is_some_and(|c| !c.is_finite())) {
+    if let Some(row) = centres
+        .iter()
+        .position(|c| c.is_some_and(|c| !c.is_finite()))
+    {
         return Err(SimError::InvalidParameter(format!(
             "centre of row {row} is not finite"
         )));
@@ -628,8 +637,7 @@ impl RenderedStripe {
     pub fn truth(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
         let right = self.raster.width() as f64 - 0.5;
         self.centres.iter().enumerate().filter_map(move |(row, c)| {
-            c.filter(|&c| (-0.5..=right).contains(&c))
-                .map(|c| (row, c))
+            c.filter(|&c| (-0.5..=right).contains(&c)).map(|c| (row, c))
         })
     }
 }
@@ -768,11 +776,7 @@ pub fn encode_raster(raster: &RgbRaster, format: ImageFormat) -> Result<Vec<u8>,
     let mut out = Cursor::new(Vec::new());
     match format {
         ImageFormat::Png8 | ImageFormat::Bmp | ImageFormat::Jpeg { .. } => {
-            let bytes: Vec<u8> = raster
-                .data
-                .iter()
-                .map(|&x| quantise(x, fs, 255))
-                .collect();
+            let bytes: Vec<u8> = raster.data.iter().map(|&x| quantise(x, fs, 255)).collect();
             let buffer = image::RgbImage::from_raw(dims.0, dims.1, bytes)
                 .ok_or_else(|| encode_error(format, "buffer size"))?;
             match format {
@@ -881,6 +885,410 @@ mod tests {
             for i in 0..=mirror {
                 assert_eq!(p[i], p[mirror - i], "centre {centre}, pixel {i}");
             }
+        }
+    }
+
+    /// Relative error of `pixel_integrated_gaussian` against 50-digit mpmath values, within
+    /// `4e-16 (1 + 2 x^2)`, `x = (|d| + 0.5) / (sigma sqrt 2)`: a couple of ulp, times the
+    /// condition number `~2 x^2` of `erfc(x)` in the tails, where the argument's own rounding
+    /// dominates. Measured: at most 3.5e-16 where x < 1, and within
+    /// 3e-16 (1 + 2 x^2) everywhere (1.4e-14 at d = 17.3, sigma = 1.5, a value of 1e-28).
+    #[test]
+    fn pixel_integral_matches_high_precision_reference() {
+        let table = include_str!("../fixtures/stripes/pixel_integral_mpmath.csv");
+        let mut checked = 0;
+        for line in table.lines().skip(1) {
+            let f: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+            let (d, sigma, reference) = (f[0], f[1], f[2]);
+            let got = pixel_integrated_gaussian(d, sigma);
+            let rel = ((got - reference) / reference).abs();
+            let x = (d.abs() + 0.5) / (sigma * SQRT_2);
+            let tol = 4e-16 * (1.0 + 2.0 * x * x);
+            assert!(
+                rel <= tol,
+                "d {d} sigma {sigma}: {got:e} vs {reference:e} (rel {rel:e})"
+            );
+            checked += 1;
+        }
+        assert!(checked > 90);
+    }
+
+    fn wide_style(sigma_px: f64) -> StripeStyle {
+        StripeStyle {
+            sigma_px,
+            amplitude: 180.0,
+            background: 12.0,
+            ..StripeStyle::default()
+        }
+    }
+
+    /// On a noise-free, unclipped row the intensity-weighted centroid of (value - background) is
+    /// the true centre to within exp(-2 pi^2 sigma^2) / pi (Poisson summation: the box of the
+    /// pixel kills every other alias term); at sigma 2 that is ~1e-35, so only rounding remains.
+    #[test]
+    fn truth_centre_is_the_row_centroid() {
+        let line = StripeLine {
+            x0: 150.3137,
+            slope: 0.071,
+            curvature: -2.3e-4,
+        };
+        let (w, h) = (300, 64);
+        let centres = line.centres(h);
+        let raster = render_stripe(w, h, &centres, &wide_style(2.0), 3).unwrap();
+        for (v, centre) in centres.iter().enumerate() {
+            let row = raster.channel_row(0, v);
+            let (mut m0, mut m1) = (0.0, 0.0);
+            for (u, x) in row.iter().enumerate() {
+                m0 += x - 12.0;
+                m1 += u as f64 * (x - 12.0);
+            }
+            let c = centre.unwrap();
+            assert!((m1 / m0 - c).abs() < 1e-10, "row {v}: {} vs {c}", m1 / m0);
+            // Every row is exactly the 1-D profile at its centre.
+            assert_eq!(row, stripe_profile(w, c, 2.0, 180.0, 12.0).unwrap());
+        }
+        // Green and blue hold only the background without crosstalk.
+        assert!(raster.channel_row(1, 5).iter().all(|&x| x == 12.0));
+    }
+
+    fn busy_style() -> StripeStyle {
+        StripeStyle {
+            sigma_px: 1.5,
+            amplitude: 220.0,
+            background: 20.0,
+            texture: Some(BackgroundTexture {
+                amplitude: 8.0,
+                wavelength_px: 40.0,
+            }),
+            shot_noise_gain: 0.5,
+            read_noise: 2.0,
+            speckle_contrast: 0.2,
+            reflection: Some(Reflection {
+                offset_px: 12.0,
+                relative_amplitude: 0.4,
+                sigma_px: 2.0,
+                rows: 4..12,
+            }),
+            crosstalk_green: 0.05,
+            crosstalk_blue: 0.02,
+            ..StripeStyle::default()
+        }
+    }
+
+    fn small_set(seed: u64) -> StripeSet {
+        StripeSet {
+            width: 64,
+            height: 24,
+            x0_px: 20.0..40.0,
+            slope: -0.1..0.1,
+            curvature: -1e-3..1e-3,
+            style: busy_style(),
+            seed,
+        }
+    }
+
+    #[test]
+    fn renders_are_reproducible_from_the_seed() {
+        let set = small_set(11);
+        let a = set.render(3).unwrap();
+        let b = set.render(3).unwrap();
+        assert_eq!(a, b);
+        let other_index = set.render(4).unwrap();
+        assert_ne!(a.line, other_index.line);
+        let other_seed = small_set(12).render(3).unwrap();
+        assert_ne!(a.raster, other_seed.raster);
+        // The truth does not depend on the noise: only on (seed, index).
+        let mut clean = small_set(11);
+        clean.style = StripeStyle::default();
+        assert_eq!(clean.render(3).unwrap().centres, a.centres);
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(8))]
+        #[test]
+        fn parallel_render_equals_sequential(seed in proptest::prelude::any::<u64>(), n in 1usize..10) {
+            let set = small_set(seed);
+            let sequential: Vec<_> = (0..n).map(|i| set.render(i).unwrap()).collect();
+            let parallel = par_render_set(&set, 0..n, |_, r| r.unwrap());
+            proptest::prop_assert_eq!(sequential, parallel);
+            // And on a pool of one thread.
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+            let single = pool.install(|| par_render_set(&set, 0..n, |_, r| r.unwrap()));
+            let again = par_render_set(&set, 0..n, |_, r| r.unwrap());
+            proptest::prop_assert_eq!(single, again);
+        }
+    }
+
+    #[test]
+    fn saturation_gives_flat_tops() {
+        let style = StripeStyle {
+            sigma_px: 2.0,
+            amplitude: 600.0,
+            background: 10.0,
+            ..StripeStyle::default()
+        };
+        let raster = render_stripe(100, 1, &[Some(50.3)], &style, 0).unwrap();
+        let row = raster.channel_row(0, 0);
+        let clipped: Vec<usize> = (0..100).filter(|&u| row[u] == 255.0).collect();
+        let over: Vec<usize> = (0..100)
+            .filter(|&u| 10.0 + 600.0 * pixel_integrated_gaussian(u as f64 - 50.3, 2.0) >= 255.0)
+            .collect();
+        assert_eq!(clipped, over);
+        assert!(clipped.len() >= 5, "{clipped:?}");
+        assert_eq!(clipped.last().unwrap() - clipped[0] + 1, clipped.len());
+        let mid = (clipped[0] + clipped.last().unwrap()) as f64 / 2.0;
+        assert!((mid - 50.3).abs() <= 0.5);
+        assert!(row.iter().all(|&x| (0.0..=255.0).contains(&x)));
+    }
+
+    #[test]
+    fn noise_speckle_texture_and_crosstalk_have_their_stated_statistics() {
+        let (w, h) = (400, 200);
+        // Read noise alone, on a flat background.
+        let read_only = StripeStyle {
+            amplitude: 0.0,
+            background: 50.0,
+            read_noise: 3.0,
+            ..StripeStyle::default()
+        };
+        let r = render_stripe(w, h, &vec![None; h], &read_only, 5).unwrap();
+        let (mean, sd) = mean_sd(r.as_slice());
+        // 240,000 samples: the standard errors are 0.006 (mean) and 0.3 % (sd).
+        assert!((mean - 50.0).abs() < 0.03, "{mean}");
+        assert!((sd / 3.0 - 1.0).abs() < 0.015, "{sd}");
+        // Shot noise: variance gain * signal.
+        let shot = StripeStyle {
+            shot_noise_gain: 0.8,
+            read_noise: 0.0,
+            ..read_only.clone()
+        };
+        let (_, sd) = mean_sd(
+            render_stripe(w, h, &vec![None; h], &shot, 6)
+                .unwrap()
+                .as_slice(),
+        );
+        assert!((sd / (0.8f64 * 50.0).sqrt() - 1.0).abs() < 0.015, "{sd}");
+        // Speckle: the ratio to the clean stripe has mean 1 and sd = contrast in the core.
+        let clean = StripeStyle {
+            sigma_px: 3.0,
+            crosstalk_green: 0.1,
+            crosstalk_blue: 0.03,
+            ..StripeStyle::default()
+        };
+        let speckled = StripeStyle {
+            speckle_contrast: 0.25,
+            amplitude: 100.0,
+            ..clean.clone()
+        };
+        let clean = StripeStyle {
+            amplitude: 100.0,
+            ..clean
+        };
+        let centres = vec![Some(200.0); h];
+        let a = render_stripe(w, h, &centres, &clean, 7).unwrap();
+        let b = render_stripe(w, h, &centres, &speckled, 7).unwrap();
+        let mut ratios = Vec::new();
+        for v in 0..h {
+            for u in 197..=203 {
+                let (pa, pb) = (a.pixel(u, v).unwrap(), b.pixel(u, v).unwrap());
+                ratios.push((pb[0] - 10.0) / (pa[0] - 10.0));
+                // Green carries the same speckled light times its crosstalk.
+                assert!(((pb[1] - 10.0) - 0.1 * (pb[0] - 10.0)).abs() < 1e-9);
+            }
+        }
+        let (m, sd) = mean_sd(&ratios);
+        assert!((m - 1.0).abs() < 0.015, "speckle mean {m}");
+        assert!((sd / 0.25 - 1.0).abs() < 0.06, "speckle sd {sd}");
+        // Crosstalk on the clean image.
+        let p = a.pixel(200, 0).unwrap();
+        assert!(((p[2] - 10.0) / (p[0] - 10.0) - 0.03).abs() < 1e-12);
+        // Texture: bounded by its amplitude, smooth, not flat.
+        let textured = StripeStyle {
+            amplitude: 0.0,
+            background: 100.0,
+            texture: Some(BackgroundTexture {
+                amplitude: 10.0,
+                wavelength_px: 150.0,
+            }),
+            ..StripeStyle::default()
+        };
+        let t = render_stripe(w, h, &vec![None; h], &textured, 8).unwrap();
+        let red: Vec<f64> = t.as_slice().iter().step_by(3).copied().collect();
+        let (lo, hi) = red
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)));
+        assert!(lo >= 90.0 && hi <= 110.0 && hi - lo > 4.0, "{lo} {hi}");
+        let max_step = red
+            .windows(2)
+            .map(|p| (p[1] - p[0]).abs())
+            .fold(0.0, f64::max);
+        // Slope at most 10 * 2 pi / (0.7 * 150) ~ 0.6 DN/px (row ends excepted: 100 DN).
+        assert!(
+            red.chunks(w)
+                .all(|row| row.windows(2).all(|p| (p[1] - p[0]).abs() < 0.7)),
+            "{max_step}"
+        );
+    }
+
+    fn mean_sd(x: &[f64]) -> (f64, f64) {
+        let n = x.len() as f64;
+        let mean = x.iter().sum::<f64>() / n;
+        let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        (mean, var.sqrt())
+    }
+
+    #[test]
+    fn reflection_adds_a_weaker_offset_stripe_over_its_rows_only() {
+        let style = StripeStyle {
+            reflection: Some(Reflection {
+                offset_px: -30.0,
+                relative_amplitude: 0.35,
+                sigma_px: 2.5,
+                rows: 2..5,
+            }),
+            ..StripeStyle::default()
+        };
+        let mut centres = vec![Some(60.0); 8];
+        centres[3] = None;
+        let r = render_stripe(100, 8, &centres, &style, 0).unwrap();
+        for v in 0..8 {
+            let row = r.channel_row(0, v);
+            let expected = match v {
+                3 => 10.0,
+                2 | 4 => 10.0 + 200.0 * 0.35 * pixel_integrated_gaussian(0.0, 2.5),
+                _ => 10.0,
+            };
+            assert!((row[30] - expected).abs() < 1e-9, "row {v}: {}", row[30]);
+        }
+    }
+
+    #[test]
+    fn truth_keeps_rows_whose_centre_is_inside_the_image() {
+        let set = StripeSet {
+            width: 50,
+            height: 20,
+            x0_px: 49.0..49.0,
+            slope: 0.1..0.1,
+            curvature: 0.0..0.0,
+            style: StripeStyle::default(),
+            seed: 0,
+        };
+        let r = set.render(0).unwrap();
+        let rows: Vec<usize> = r.truth().map(|(row, _)| row).collect();
+        // centre = 49 + 0.1 (row - 10) <= 49.5 for row <= 15.
+        assert_eq!(rows, (0..=15).collect::<Vec<_>>());
+        let mut out = Vec::new();
+        write_truth_csv(&mut out, r.truth().map(|(row, c)| ("a,b.png", row, c))).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("file,row,centre"));
+        assert_eq!(lines.next(), Some("\"a,b.png\",0,48"));
+        assert_eq!(lines.nth(14), Some("\"a,b.png\",15,49.5"));
+    }
+
+    fn decode_exr(bytes: &[u8]) -> Vec<(String, Vec<f32>)> {
+        use exr::prelude::*;
+        let image = read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .first_valid_layer()
+            .all_attributes()
+            .from_buffered(Cursor::new(bytes))
+            .unwrap();
+        image
+            .layer_data
+            .channel_data
+            .list
+            .into_iter()
+            .map(|c| {
+                let FlatSamples::F32(samples) = c.sample_data else {
+                    panic!("channel {} is not f32", c.name);
+                };
+                (c.name.to_string(), samples)
+            })
+            .collect()
+    }
+
+    fn mean_abs_diff(a: &[u8], b: &[u8]) -> f64 {
+        let total: f64 = a
+            .iter()
+            .zip(b)
+            .map(|(&x, &y)| f64::from(x.abs_diff(y)))
+            .sum();
+        total / a.len() as f64
+    }
+
+    #[test]
+    fn every_format_round_trips() {
+        let set = StripeSet {
+            width: 48,
+            height: 20,
+            ..small_set(21)
+        };
+        let raster = set.render(0).unwrap().raster;
+        let fs = raster.full_scale();
+        let expect8: Vec<u8> = raster
+            .as_slice()
+            .iter()
+            .map(|&x| quantise(x, fs, 255))
+            .collect();
+        for format in [ImageFormat::Png8, ImageFormat::Bmp] {
+            let decoded =
+                image::load_from_memory(&encode_raster(&raster, format).unwrap()).unwrap();
+            let image::DynamicImage::ImageRgb8(img) = decoded else {
+                panic!("{format:?} did not decode as 8-bit RGB");
+            };
+            assert_eq!(img.dimensions(), (48, 20));
+            assert_eq!(img.into_raw(), expect8, "{format:?}");
+        }
+        let decoded =
+            image::load_from_memory(&encode_raster(&raster, ImageFormat::Png16).unwrap()).unwrap();
+        let image::DynamicImage::ImageRgb16(img) = decoded else {
+            panic!("16-bit PNG did not decode as 16-bit RGB");
+        };
+        let expect16: Vec<u16> = raster
+            .as_slice()
+            .iter()
+            .map(|&x| quantise(x, fs, 65_535))
+            .collect();
+        assert_eq!(img.into_raw(), expect16);
+        // 16 bits keep the signal to 1/65535 of full scale.
+        let back: Vec<f64> = expect16
+            .iter()
+            .map(|&q| f64::from(q) * fs / 65_535.0)
+            .collect();
+        assert!(
+            back.iter()
+                .zip(raster.as_slice())
+                .all(|(a, b)| (a - b).abs() <= 0.5 * fs / 65_535.0 + 1e-12)
+        );
+        // JPEG is lossy (and this raster is noisy): at quality 95 the mean error stays under
+        // 4 DN, and lower quality loses more.
+        let jpeg = encode_raster(&raster, ImageFormat::Jpeg { quality: 95 }).unwrap();
+        let img = image::load_from_memory(&jpeg).unwrap().to_rgb8();
+        assert_eq!(img.dimensions(), (48, 20));
+        let mean_err = mean_abs_diff(img.as_raw(), &expect8);
+        assert!(mean_err < 4.0, "{mean_err}");
+        let rough = encode_raster(&raster, ImageFormat::Jpeg { quality: 20 }).unwrap();
+        let img = image::load_from_memory(&rough).unwrap().to_rgb8();
+        let rough_err = mean_abs_diff(img.as_raw(), &expect8);
+        assert!(rough_err > mean_err, "{rough_err} vs {mean_err}");
+        assert!(encode_raster(&raster, ImageFormat::Jpeg { quality: 0 }).is_err());
+        // EXR keeps f32 values, unscaled.
+        let channels = decode_exr(&encode_raster(&raster, ImageFormat::Exr).unwrap());
+        let names: Vec<&str> = channels.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["B", "G", "R"]);
+        for (name, samples) in &channels {
+            let c = ["R", "G", "B"].iter().position(|n| n == name).unwrap();
+            let expect: Vec<f32> = raster
+                .as_slice()
+                .iter()
+                .skip(c)
+                .step_by(3)
+                .map(|&x| x as f32)
+                .collect();
+            assert_eq!(samples, &expect, "channel {name}");
         }
     }
 
