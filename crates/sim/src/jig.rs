@@ -13,8 +13,13 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
 use crate::SimError;
 use crate::camera::{BrownConrady, Camera, CameraPose, Intrinsics};
+use crate::stripes::{RgbRaster, StripeStyle, render_stripe};
 
 /// One camera-laser head on the jig: a posed camera in the head frame (see the module doc).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -182,6 +187,111 @@ pub fn seed_like_heads() -> Result<[JigHead; 2], SimError> {
     ])
 }
 
+/// A jig image set for one head: the block at each true distance, the caliper's recorded
+/// distance (true + Gaussian reading error), and the stripe image rendered from the head's
+/// geometry (the laser line's exact column on every row) with [`render_stripe`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct JigSet {
+    /// The head.
+    pub head: JigHead,
+    /// True block distances (inches), one per image, in image order (repeats allowed).
+    pub distances: Vec<f64>,
+    /// Standard deviation of the caliper reading (inches).
+    pub caliper_sd: f64,
+    /// Caliper readings are rounded to this resolution (inches; 0 keeps them unrounded).
+    pub caliper_resolution: f64,
+    /// How every image looks.
+    pub style: StripeStyle,
+    /// Images (indices) that carry the style's reflection; the others have none.
+    pub reflection_images: Vec<usize>,
+    /// Seed of every random stream (noise per image, caliper readings).
+    pub seed: u64,
+}
+
+/// One rendered jig image with its truth.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JigImage {
+    /// Index in the set.
+    pub index: usize,
+    /// True block distance (inches).
+    pub true_distance: f64,
+    /// The laser line's exact column on each row (`None` outside the image).
+    pub centres: Vec<Option<f64>>,
+    /// The image.
+    pub raster: RgbRaster,
+}
+
+impl JigSet {
+    /// The caliper's recorded distances (inches), one per image: the true distance plus a
+    /// seeded Gaussian reading error, rounded to the caliper's resolution.
+    pub fn recorded_distances(&self) -> Vec<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ 0xCA11_BE25);
+        self.distances
+            .iter()
+            .map(|&d| {
+                let z: f64 = rng.sample(StandardNormal);
+                let reading = d + self.caliper_sd * z;
+                if self.caliper_resolution > 0.0 {
+                    (reading / self.caliper_resolution).round() * self.caliper_resolution
+                } else {
+                    reading
+                }
+            })
+            .collect()
+    }
+
+    /// The laser line's exact column on every row of the image for a block at `distance`.
+    ///
+    /// # Errors
+    /// [`SimError::Geometry`] when the line crosses no row of the image.
+    pub fn centres(&self, distance: f64) -> Result<Vec<Option<f64>>, SimError> {
+        let k = &self.head.camera.intrinsics;
+        let width = f64::from(k.width);
+        let centres: Vec<Option<f64>> = (0..k.height)
+            .map(|v| {
+                self.head
+                    .column_at_row(distance, f64::from(v))
+                    .ok()
+                    .filter(|u| (-10.0..width + 10.0).contains(u))
+            })
+            .collect();
+        if centres.iter().all(Option::is_none) {
+            return Err(SimError::Geometry(format!(
+                "head {}: the laser line at {distance} in is outside the image",
+                self.head.name
+            )));
+        }
+        Ok(centres)
+    }
+
+    /// Renders image `index`.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidParameter`] for an index past the set; the renderer's errors.
+    pub fn render(&self, index: usize) -> Result<JigImage, SimError> {
+        let &true_distance = self.distances.get(index).ok_or_else(|| {
+            SimError::InvalidParameter(format!(
+                "image {index} of a set of {}",
+                self.distances.len()
+            ))
+        })?;
+        let centres = self.centres(true_distance)?;
+        let mut style = self.style.clone();
+        if !self.reflection_images.contains(&index) {
+            style.reflection = None;
+        }
+        let k = &self.head.camera.intrinsics;
+        let seed = self.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(index as u64);
+        let raster = render_stripe(k.width as usize, k.height as usize, &centres, &style, seed)?;
+        Ok(JigImage {
+            index,
+            true_distance,
+            centres,
+            raster,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -192,7 +302,11 @@ mod tests {
             for &d in &[4.5, 5.9, 7.25] {
                 for &v in &[10.0, 384.0, 760.0] {
                     let u = head.column_at_row(d, v).unwrap();
-                    assert!((0.0..1024.0).contains(&u), "{} d {d} v {v}: u {u}", head.name);
+                    assert!(
+                        (0.0..1024.0).contains(&u),
+                        "{} d {d} v {v}: u {u}",
+                        head.name
+                    );
                     let back = head.distance_at_pixel(u, v).unwrap();
                     assert!((back - d).abs() < 1e-9, "{}: {back} vs {d}", head.name);
                 }
@@ -208,6 +322,34 @@ mod tests {
             assert!(near < far, "{}: {near} {far}", head.name);
             assert!(far - near > 400.0, "{}: span {}", head.name, far - near);
         }
+    }
+
+    #[test]
+    fn jig_set_renders_the_geometry_and_records_noisy_distances() {
+        let [front, _] = seed_like_heads().unwrap();
+        let set = JigSet {
+            head: front.clone(),
+            distances: vec![4.5, 5.0, 5.0, 7.25],
+            caliper_sd: 3e-4,
+            caliper_resolution: 1e-4,
+            style: StripeStyle::default(),
+            reflection_images: vec![],
+            seed: 11,
+        };
+        let rec = set.recorded_distances();
+        assert_eq!(rec, set.recorded_distances(), "seeded");
+        for (r, d) in rec.iter().zip(&set.distances) {
+            assert!((r - d).abs() < 2e-3);
+            assert!(((r * 1e4).round() - r * 1e4).abs() < 1e-6);
+        }
+        assert!(rec.iter().zip(&set.distances).any(|(r, d)| r != d));
+        let img = set.render(3).unwrap();
+        let u = img.centres[384].unwrap();
+        assert_eq!(u, front.column_at_row(7.25, 384.0).unwrap());
+        let row = img.raster.channel_row(0, 384);
+        let brightest = (0..row.len()).max_by(|&a, &b| row[a].total_cmp(&row[b])).unwrap();
+        assert!((brightest as f64 - u).abs() <= 1.0);
+        assert!(set.render(4).is_err());
     }
 
     #[test]
