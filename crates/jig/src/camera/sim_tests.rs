@@ -1,0 +1,233 @@
+//! Tests of the camera module against `laserprof-sim` chessboards (ground truth by simulation).
+
+use laserprof_sim::camera::{BrownConrady, Camera, Intrinsics};
+use laserprof_sim::chessboard::{self, Board, Look, PoseRange};
+use nalgebra::Vector2;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use super::*;
+
+pub(crate) fn sim_intrinsics() -> Intrinsics {
+    Intrinsics {
+        fx: 620.0,
+        fy: 615.0,
+        cx: 325.5,
+        cy: 236.0,
+        distortion: BrownConrady {
+            k1: -0.18,
+            k2: 0.06,
+            p1: 0.0008,
+            p2: -0.0006,
+            k3: 0.0,
+        },
+        width: 640,
+        height: 480,
+    }
+}
+
+pub(crate) fn sim_board() -> Board {
+    Board {
+        cols: 9,
+        rows: 6,
+        square: 20.0,
+        margin: 12.0,
+    }
+}
+
+pub(crate) fn sim_range() -> PoseRange {
+    PoseRange {
+        depth: (330.0, 480.0),
+        max_tilt_deg: 40.0,
+        max_roll_deg: 25.0,
+        border_px: 8.0,
+    }
+}
+
+/// Renders `n` views; returns (image, true corners) per view.
+pub(crate) fn render_views(n: usize, seed: u64, look: &Look) -> Vec<(GrayImage, Vec<Vector2<f64>>)> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let poses = chessboard::random_poses(&sim_intrinsics(), &sim_board(), &sim_range(), None, n, &mut rng).unwrap();
+    poses
+        .into_iter()
+        .map(|pose| {
+            let cam = Camera {
+                intrinsics: sim_intrinsics(),
+                pose,
+            };
+            let v = chessboard::render_view(&cam, &sim_board(), None, look, &mut rng).unwrap();
+            let truth = v.corners.iter().map(|c| Vector2::new(c[0], c[1])).collect();
+            (GrayImage::from_dynamic(&v.image, Channel::Luma), truth)
+        })
+        .collect()
+}
+
+/// RMS distance from found corners to the truth, matching each to the nearest true corner.
+pub(crate) fn corner_rms(found: &[Vector2<f64>], truth: &[Vector2<f64>]) -> f64 {
+    let ss: f64 = found
+        .iter()
+        .map(|f| truth.iter().map(|t| (f - t).norm_squared()).fold(f64::MAX, f64::min))
+        .sum();
+    (ss / found.len() as f64).sqrt()
+}
+
+#[test]
+fn corners_on_noisy_8bit_boards_are_within_005_px_rms() {
+    let look = Look::default(); // noise 2 counts of 255, blur 0.8 px, vignetting 0.2
+    let views = render_views(4, 11, &look);
+    let board = BoardSize { cols: 9, rows: 6 };
+    for method in [Refinement::Gradient, Refinement::Saddle] {
+        let opts = CornerOptions {
+            refinement: method,
+            ..CornerOptions::default()
+        };
+        let mut all = Vec::new();
+        for (img, truth) in &views {
+            let found = find_corners(img, board, &opts).unwrap();
+            assert_eq!(found.len(), 54);
+            all.push(corner_rms(&found, truth));
+        }
+        let rms = (all.iter().map(|r| r * r).sum::<f64>() / all.len() as f64).sqrt();
+        eprintln!("{method:?}: corner RMS {rms:.4} px per view {all:?}");
+        assert!(rms <= 0.05, "{method:?} rms {rms}");
+    }
+}
+
+#[test]
+fn corners_are_ordered_row_major_right_handed_from_the_image_origin() {
+    let views = render_views(3, 5, &Look::default());
+    let board = BoardSize { cols: 9, rows: 6 };
+    for (img, truth) in &views {
+        let found = find_corners(img, board, &CornerOptions::default()).unwrap();
+        // Either the truth order or its 180-degree rotation (the board is symmetric under it).
+        let same = (0..54).all(|k| (found[k] - truth[k]).norm() < 0.5);
+        let rotated = (0..54).all(|k| (found[k] - truth[53 - k]).norm() < 0.5);
+        assert!(same || rotated);
+        assert!(found[0].norm() <= found[53].norm());
+    }
+}
+
+#[test]
+fn wrong_board_size_and_partial_board_are_clear_errors() {
+    let views = render_views(1, 3, &Look::default());
+    let (img, truth) = &views[0];
+    let err = find_corners(img, BoardSize { cols: 7, rows: 6 }, &CornerOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("9x6") || err.to_string().contains("6x9"), "{err}");
+    // Blank out the right third of the board: the grid is incomplete.
+    let mut cut = img.clone();
+    let umin = truth.iter().map(|p| p.x).fold(f64::MAX, f64::min);
+    let umax = truth.iter().map(|p| p.x).fold(f64::MIN, f64::max);
+    let cut_at = (umin + 0.7 * (umax - umin)) as usize;
+    for v in 0..cut.height {
+        for u in cut_at..cut.width {
+            cut.data[v * cut.width + u] = 0.35;
+        }
+    }
+    let err = find_corners(&cut, BoardSize { cols: 9, rows: 6 }, &CornerOptions::default()).unwrap_err();
+    assert!(matches!(err, crate::JigError::BoardNotFound(_)), "{err}");
+    // No board at all.
+    let blank = GrayImage {
+        width: 200,
+        height: 100,
+        data: vec![0.5; 20000],
+    };
+    assert!(find_corners(&blank, BoardSize { cols: 9, rows: 6 }, &CornerOptions::default()).is_err());
+}
+
+fn exact_views(n: usize, seed: u64) -> (Vec<View>, Vec<laserprof_sim::camera::CameraPose>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let poses = chessboard::random_poses(&sim_intrinsics(), &sim_board(), &sim_range(), None, n, &mut rng).unwrap();
+    let views = poses
+        .iter()
+        .enumerate()
+        .map(|(i, pose)| {
+            let cam = Camera {
+                intrinsics: sim_intrinsics(),
+                pose: *pose,
+            };
+            let corners = sim_board()
+                .corners()
+                .iter()
+                .map(|p| {
+                    let (u, v) = cam.project(p).unwrap();
+                    Vector2::new(u, v)
+                })
+                .collect();
+            View {
+                name: format!("view{i}"),
+                corners,
+            }
+        })
+        .collect();
+    (views, poses)
+}
+
+fn geometry() -> BoardGeometry {
+    BoardGeometry {
+        size: BoardSize { cols: 9, rows: 6 },
+        square: 20.0,
+    }
+}
+
+#[test]
+fn exact_corners_recover_the_camera_to_1e6_px() {
+    let (views, _) = exact_views(12, 21);
+    let cal = calibrate(&views, &geometry(), 640, 480, &CalibrationOptions::default()).unwrap();
+    let t = sim_intrinsics();
+    let d = t.distortion;
+    let truth = PinholeCamera::new(640, 480, LensModel::Opencv5, [t.fx, t.fy, t.cx, t.cy], &[d.k1, d.k2, d.p1, d.p2, d.k3]).unwrap();
+    let (rms, max) = intrinsics::projection_difference(&truth, &cal.camera).unwrap();
+    eprintln!("exact: rms_px {:e}, projection diff rms {rms:e} max {max:e}, params {:?}", cal.rms_px, cal.camera.params);
+    assert!(cal.rms_px < 1e-6);
+    assert!(max < 1e-6, "max projection difference {max}");
+    assert!((cal.camera.fx() - t.fx).abs() < 1e-6 && (cal.camera.cy() - t.cy).abs() < 1e-6);
+    assert_eq!(cal.rejected, 0);
+}
+
+#[test]
+fn noisy_corners_give_honest_standard_deviations_and_reject_an_outlier() {
+    let (mut views, _) = exact_views(12, 22);
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let noise = rand_distr::Normal::new(0.0, 0.1).unwrap();
+    use rand_distr::Distribution;
+    for v in &mut views {
+        for c in &mut v.corners {
+            c.x += noise.sample(&mut rng);
+            c.y += noise.sample(&mut rng);
+        }
+    }
+    views[3].corners[10].x += 3.0;
+    let cal = calibrate(&views, &geometry(), 640, 480, &CalibrationOptions::default()).unwrap();
+    assert!(!cal.inlier[3][10], "the 3 px outlier is rejected");
+    assert!(cal.rejected <= 3, "rejected {}", cal.rejected);
+    assert!((cal.sigma_px - 0.1).abs() < 0.01, "sigma {}", cal.sigma_px);
+    let t = sim_intrinsics();
+    let z = (cal.camera.fx() - t.fx) / cal.std[0];
+    assert!(z.abs() < 4.0, "fx error {} std {}", cal.camera.fx() - t.fx, cal.std[0]);
+    assert!(cal.std[0] > 0.0 && cal.std[2] > 0.0);
+}
+
+#[test]
+fn too_few_and_fronto_parallel_views_are_clear_errors() {
+    let (views, _) = exact_views(2, 23);
+    let e = calibrate(&views, &geometry(), 640, 480, &CalibrationOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("at least 3 views"), "{e}");
+    // Fronto-parallel boards at different places and distances.
+    let truth = PinholeCamera::new(640, 480, LensModel::Opencv5, [620.0, 615.0, 325.5, 236.0], &[0.0; 5]).unwrap();
+    let flat: Vec<View> = (0..5)
+        .map(|i| {
+            let pose = Pose {
+                rotation: nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), 0.1 * i as f64),
+                translation: nalgebra::Vector3::new(-80.0 + 5.0 * i as f64, -50.0, 400.0 + 20.0 * i as f64),
+            };
+            View {
+                name: format!("flat{i}"),
+                corners: geometry().object_points().iter().map(|p| truth.project(&pose.apply(p)).unwrap()).collect(),
+            }
+        })
+        .collect();
+    let e = calibrate(&flat, &geometry(), 640, 480, &CalibrationOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("fronto-parallel"), "{e}");
+    let e = calibrate(&views, &geometry(), 640, 480, &CalibrationOptions { fixed: vec!["k9".into()], ..Default::default() }).unwrap_err();
+    assert!(e.to_string().contains("k9"));
+}
