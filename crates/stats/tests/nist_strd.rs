@@ -1,0 +1,188 @@
+//! NIST StRD linear regression: the log relative error (LRE) of every certified value.
+//!
+//! Data: `../../../shared/data/nist-strd` relative to this crate (the shared folder beside the
+//! checkout). Each test prints its LRE table (`cargo test -p laserprof-stats --test nist_strd
+//! -- --nocapture`) and asserts the floor: 9 digits on Norris, Pontius, NoInt1, NoInt2
+//! and Longley, 7 on Filip and Wampler1-5.
+
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+
+use laserprof_stats::{LinearFit, fit_linear, fit_polynomial};
+use serde_json::Value;
+
+fn data_dir() -> Option<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/nist-strd");
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        eprintln!("SKIPPED: NIST StRD folder {} is absent", dir.display());
+        None
+    }
+}
+
+/// Data rows (y first, then the x columns) of a `.dat` file, from its certified line range.
+fn load(dir: &Path, name: &str, certified: &Value) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(dir.join(format!("{name}.dat"))).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let range = &certified["data_lines"];
+    let (first, last) = (
+        range[0].as_u64().unwrap() as usize,
+        range[1].as_u64().unwrap() as usize,
+    );
+    lines[first - 1..last]
+        .iter()
+        .map(|l| {
+            l.split_whitespace()
+                .map(|v| v.parse::<f64>().unwrap())
+                .collect()
+        })
+        .collect()
+}
+
+/// LRE capped at 15 digits; absolute error where the certified value is 0.
+fn lre(estimate: f64, certified: f64) -> f64 {
+    let err = if certified == 0.0 {
+        (estimate - certified).abs()
+    } else {
+        ((estimate - certified) / certified).abs()
+    };
+    if err == 0.0 {
+        15.0
+    } else {
+        (-err.log10()).min(15.0)
+    }
+}
+
+fn num(v: &Value) -> f64 {
+    v.as_str().unwrap().parse().unwrap()
+}
+
+/// Every certified value's LRE, printed as a table; returns the smallest.
+fn score(name: &str, fit: &LinearFit, certified: &Value) -> f64 {
+    let mut rows = Vec::new();
+    let se = fit.std_errors();
+    for (k, param) in certified["params"].as_array().unwrap().iter().enumerate() {
+        let pname = param["name"].as_str().unwrap();
+        rows.push((
+            format!("{pname} estimate"),
+            lre(fit.coefficients()[k], num(&param["estimate"])),
+        ));
+        rows.push((format!("{pname} sd"), lre(se[k], num(&param["sd"]))));
+    }
+    rows.push((
+        "residual sd".into(),
+        lre(fit.residual_sd(), num(&certified["residual_sd"])),
+    ));
+    rows.push((
+        "R^2".into(),
+        lre(fit.r_squared(), num(&certified["r_squared"])),
+    ));
+    let anova = &certified["anova"];
+    rows.push((
+        "SS regression".into(),
+        lre(fit.ss_regression(), num(&anova["regression"]["ss"])),
+    ));
+    rows.push((
+        "SS residual".into(),
+        lre(fit.ss_residual(), num(&anova["residual"]["ss"])),
+    ));
+    let f_cert = anova["regression"]["F"].as_str().unwrap();
+    let f = (fit.ss_regression() / fit.df_model() as f64) / fit.residual_variance();
+    if f_cert == "Infinity" {
+        assert_eq!(
+            f,
+            f64::INFINITY,
+            "{name}: F must be infinite for an exact fit"
+        );
+    } else {
+        rows.push(("F".into(), lre(f, f_cert.parse().unwrap())));
+    }
+    let min = rows.iter().map(|r| r.1).fold(f64::INFINITY, f64::min);
+    println!(
+        "{name}: min LRE {min:.1} (refinement steps {})",
+        fit.refinement_steps()
+    );
+    for (what, l) in &rows {
+        println!("  {what:<16} {l:5.1}");
+    }
+    min
+}
+
+fn run(name: &str, floor: f64) {
+    let Some(dir) = data_dir() else { return };
+    let all: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("certified_values.json")).unwrap())
+            .unwrap();
+    let certified = &all[name];
+    let rows = load(&dir, name, certified);
+    let y: Vec<f64> = rows.iter().map(|r| r[0]).collect();
+    let params = certified["params"].as_array().unwrap();
+    let model = certified["model"].as_str().unwrap();
+    let fit = if name == "Longley" {
+        let cols: Vec<Vec<f64>> = (1..=6)
+            .map(|j| rows.iter().map(|r| r[j]).collect())
+            .collect();
+        let names = ["x1", "x2", "x3", "x4", "x5", "x6"];
+        let columns: Vec<(&str, &[f64])> = names
+            .iter()
+            .zip(&cols)
+            .map(|(n, c)| (*n, c.as_slice()))
+            .collect();
+        fit_linear(&columns, &y, true).unwrap()
+    } else {
+        let x: Vec<f64> = rows.iter().map(|r| r[1]).collect();
+        let intercept = params[0]["name"].as_str() == Some("B0");
+        let degree = params.len() - usize::from(intercept);
+        assert!(model.contains("x"), "{model}");
+        fit_polynomial(&x, &y, degree, intercept).unwrap()
+    };
+    let min = score(name, &fit, certified);
+    assert!(min >= floor, "{name}: min LRE {min:.2} below {floor}");
+}
+
+#[test]
+fn norris() {
+    run("Norris", 9.0);
+}
+#[test]
+fn pontius() {
+    run("Pontius", 9.0);
+}
+#[test]
+fn noint1() {
+    run("NoInt1", 9.0);
+}
+#[test]
+fn noint2() {
+    run("NoInt2", 9.0);
+}
+#[test]
+fn longley() {
+    run("Longley", 9.0);
+}
+#[test]
+fn filip() {
+    run("Filip", 7.0);
+}
+#[test]
+fn wampler1() {
+    run("Wampler1", 7.0);
+}
+#[test]
+fn wampler2() {
+    run("Wampler2", 7.0);
+}
+#[test]
+fn wampler3() {
+    run("Wampler3", 7.0);
+}
+#[test]
+fn wampler4() {
+    run("Wampler4", 7.0);
+}
+#[test]
+fn wampler5() {
+    run("Wampler5", 7.0);
+}
