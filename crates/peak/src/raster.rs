@@ -25,7 +25,8 @@ pub enum Channel {
     /// Rec. 601 luma `0.299 R + 0.587 G + 0.114 B`; the grey value of a grey image; EXR `Y`
     /// when present.
     Luma,
-    /// The channel of this index in the file's order (EXR: alphabetical, as stored).
+    /// The channel of this index in grey(, alpha) or R, G, B(, A) order, whatever the file
+    /// stores (BMP: B, G, R); EXR: alphabetical, as stored.
     Index(usize),
 }
 
@@ -167,6 +168,7 @@ impl Layout {
             Channel::Blue if colour => vec![(rgb(2), 1.0)],
             Channel::Luma if colour => vec![(rgb(0), 0.299), (rgb(1), 0.587), (rgb(2), 0.114)],
             Channel::Red | Channel::Green | Channel::Blue | Channel::Luma => vec![(0, 1.0)],
+            Channel::Index(k) if k < 3 && colour => vec![(rgb(k), 1.0)],
             Channel::Index(k) if k < self.channels => vec![(k, 1.0)],
             Channel::Index(_) => {
                 return Err(PeakError::ChannelMissing {
