@@ -231,3 +231,52 @@ fn too_few_and_fronto_parallel_views_are_clear_errors() {
     let e = calibrate(&views, &geometry(), 640, 480, &CalibrationOptions { fixed: vec!["k9".into()], ..Default::default() }).unwrap_err();
     assert!(e.to_string().contains("k9"));
 }
+
+/// The library camera equal to a sim camera's intrinsics.
+pub(crate) fn library_camera(k: &Intrinsics) -> PinholeCamera {
+    let d = k.distortion;
+    PinholeCamera::new(k.width, k.height, LensModel::Opencv5, [k.fx, k.fy, k.cx, k.cy], &[d.k1, d.k2, d.p1, d.p2, d.k3]).unwrap()
+}
+
+#[test]
+fn exact_plane_and_jig_samples_give_the_radius_on_every_row() {
+    let heads = laserprof_sim::jig::seed_like_heads().unwrap();
+    for head in &heads {
+        let camera = library_camera(&head.camera.intrinsics);
+        // Points of the laser plane (head z = 0) spread over it, in the camera frame.
+        let pts: Vec<nalgebra::Vector3<f64>> = (0..40)
+            .map(|i| {
+                let (x, y) = (4.0 + 0.1 * i as f64, -1.0 + 0.05 * (i * 7 % 40) as f64);
+                head.camera.pose.to_camera(&nalgebra::Vector3::new(x, y, 0.0))
+            })
+            .collect();
+        let plane = plane::fit_plane(&pts).unwrap();
+        let truth = head.laser_plane_camera();
+        assert!((plane.normal - truth.normal).norm() < 1e-12 || (plane.normal + truth.normal).norm() < 1e-12);
+        // Jig samples on 5 rows of 8 distances.
+        let mut samples = Vec::new();
+        for k in 0..8 {
+            let d = 4.5 + 0.35 * k as f64;
+            for v in [50.0, 200.0, 383.5, 600.0, 720.0] {
+                let u = head.column_at_row(d, v).unwrap();
+                samples.push((Vector2::new(u, v), d));
+            }
+        }
+        let frame = head::fit_head_frame(&camera, &plane, &samples).unwrap();
+        assert!(frame.rms < 1e-9, "rms {}", frame.rms);
+        let model = head::PinholeHead {
+            camera: camera.clone(),
+            camera_std: vec![0.0; 9],
+            plane,
+            frame: Some(frame),
+            pixel_sigma: 0.05,
+        };
+        // Any pixel on the line at a distance not in the samples, on rows not sampled.
+        for v in [10.0, 333.3, 757.0] {
+            let u = head.column_at_row(6.123, v).unwrap();
+            let r = model.radius_at(&Vector2::new(u, v)).unwrap();
+            assert!((r.radius - 6.123).abs() < 1e-9, "radius {} at row {v}", r.radius);
+            assert!(r.u > 0.0 && r.u < 0.01);
+        }
+    }
+}
