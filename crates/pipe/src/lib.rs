@@ -30,13 +30,20 @@
 //! ```
 
 pub mod centroid;
+pub mod correct;
+pub mod encoder;
 mod error;
 pub mod frames;
+pub mod liner;
+pub mod misalignment;
 pub mod ovality;
 pub mod pose;
+pub mod records;
+pub mod repair;
 pub mod ring;
 
 pub use centroid::{Centroid, CentroidMethod, polygon_centroid, ring_centroid};
+pub use correct::{CorrectedRing, CorrectedStop, CorrectionOptions, correct_stop};
 pub use error::Error;
 pub use frames::{ChainKind, FrameChain};
 pub use ovality::{Diameters, Ovality, SectionGeometry};

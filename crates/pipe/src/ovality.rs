@@ -2,9 +2,13 @@
 //!
 //! Diameters are taken, as in the seed's 7.1.4, as the separations of opposing radial
 //! coordinates about the ring's centroid: for `n` directions evenly spread over half a turn,
-//! the chord through the centroid is found on the closed polygon of the ring's points. Evenly
-//! spread directions make the mean diameter independent of how the points happen to be spaced
-//! (a tilted or off-centre head crowds them on one side).
+//! the radius about the centroid is interpolated in each direction and its opposite, by a cubic
+//! through the two points on either side. Evenly spread directions make the mean diameter
+//! independent of how the points happen to be spaced (a tilted or off-centre head crowds them
+//! on one side), and the cubic keeps the interpolation error at the fourth power of the spacing:
+//! straight chords between the points (the polygon) would read every sparse stretch of wall
+//! short by `r (1 - cos(step/2))`, 0.01 % of the diameter at 2.5 deg spacing, which is as
+//! much as the ovality tolerance of a corrected ring.
 //!
 //! ASTM F1216 (X1.1) defines the ovality of the host pipe two ways, both given here:
 //! - max-based: `q = 100 (D_max - D_mean) / D_mean`, the form the seed uses (Eq. 3.13, 7.1);
@@ -12,7 +16,7 @@
 //!
 //! `D_mean` is the mean of the measured diameters.
 
-use std::f64::consts::PI;
+use std::f64::consts::{PI, TAU};
 
 use serde::{Deserialize, Serialize};
 
@@ -69,28 +73,96 @@ impl Ovality {
     }
 }
 
-/// The distance from `centre` along direction `angle` to the closed polygon `points`: the
-/// nearest crossing ahead. `None` when the ray leaves without crossing (centre outside).
-fn ray_to_polygon(points: &[SectionPoint], centre: SectionPoint, angle: f64) -> Option<f64> {
-    let (dy, dz) = angle.sin_cos();
-    let n = points.len();
-    let mut nearest: Option<f64> = None;
-    for i in 0..n {
-        let (a, b) = (points[i], points[(i + 1) % n]);
-        let (ez, ey) = (b.z - a.z, b.y - a.y);
-        let (wz, wy) = (a.z - centre.z, a.y - centre.y);
-        let denom = dz * ey - dy * ez;
-        if denom == 0.0 {
-            continue; // parallel edge
+/// A ring as radius against angle about a centre, for interpolation at any direction.
+struct PolarProfile {
+    /// Angles about the centre, increasing, in [a0, a0 + 2 pi).
+    angles: Vec<f64>,
+    /// Radii about the centre at those angles.
+    radii: Vec<f64>,
+}
+
+impl PolarProfile {
+    /// `None` when the centre is not inside the ring (the angles about it do not make one turn).
+    fn new(points: &[SectionPoint], centre: SectionPoint) -> Option<Self> {
+        let n = points.len();
+        // Walk the ring and unwrap the angle about the centre: one turn, either way, when the
+        // centre is inside and the ring is star-shaped about it.
+        let mut unwrapped = Vec::with_capacity(n);
+        let mut prev = f64::NAN;
+        let mut turn = 0.0;
+        for p in points {
+            let a = (p.y - centre.y).atan2(p.z - centre.z);
+            if prev.is_finite() {
+                let mut d = a - prev;
+                if d > PI {
+                    d -= TAU;
+                } else if d < -PI {
+                    d += TAU;
+                }
+                turn += d;
+            }
+            unwrapped.push(turn);
+            prev = a;
         }
-        let t = (wz * ey - wy * ez) / denom;
-        let s = (wz * dy - wy * dz) / denom;
-        // A crossing exactly through a vertex belongs to both edges; the tolerance keeps it.
-        if (-1e-12..=1.0 + 1e-12).contains(&s) && t > 0.0 {
-            nearest = Some(nearest.map_or(t, |m: f64| m.min(t)));
+        let first = (points[0].y - centre.y).atan2(points[0].z - centre.z);
+        let mut closing = first - prev;
+        if closing > PI {
+            closing -= TAU;
+        } else if closing < -PI {
+            closing += TAU;
         }
+        if ((turn + closing).abs() - TAU).abs() > 1e-6 {
+            return None;
+        }
+        let mut pairs: Vec<(f64, f64)> = points
+            .iter()
+            .map(|p| {
+                let a = (p.y - centre.y).atan2(p.z - centre.z).rem_euclid(TAU);
+                (a, (p.z - centre.z).hypot(p.y - centre.y))
+            })
+            .collect();
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        pairs.dedup_by(|a, b| (a.0 - b.0).abs() < 1e-12);
+        if pairs.len() < 4 {
+            return None;
+        }
+        Some(Self {
+            angles: pairs.iter().map(|p| p.0).collect(),
+            radii: pairs.iter().map(|p| p.1).collect(),
+        })
     }
-    nearest
+
+    /// The node `i` (any integer) with its angle shifted by whole turns.
+    fn node(&self, i: isize) -> (f64, f64) {
+        let n = self.angles.len() as isize;
+        let turns = i.div_euclid(n);
+        let j = i.rem_euclid(n) as usize;
+        (self.angles[j] + TAU * turns as f64, self.radii[j])
+    }
+
+    /// The radius at `angle` by cubic interpolation through the two nodes on either side.
+    fn radius_at(&self, angle: f64) -> f64 {
+        let a = angle.rem_euclid(TAU);
+        // The last node at or before `a` (index -1 wraps to the last node, a turn earlier).
+        let j = self.angles.partition_point(|&x| x <= a) as isize - 1;
+        let nodes = [
+            self.node(j - 1),
+            self.node(j),
+            self.node(j + 1),
+            self.node(j + 2),
+        ];
+        let mut r = 0.0;
+        for (i, &(ai, ri)) in nodes.iter().enumerate() {
+            let mut w = 1.0;
+            for (k, &(ak, _)) in nodes.iter().enumerate() {
+                if k != i {
+                    w *= (a - ak) / (ai - ak);
+                }
+            }
+            r += w * ri;
+        }
+        r
+    }
 }
 
 /// Diameters of the closed polygon `points` through `centre`, over `directions` directions
@@ -98,8 +170,8 @@ fn ray_to_polygon(points: &[SectionPoint], centre: SectionPoint, angle: f64) -> 
 ///
 /// # Errors
 /// [`Error::TooFewPoints`] for fewer than 3 points or `directions` of 0;
-/// [`Error::Degenerate`] when a chord through the centre does not meet the ring (the centre is
-/// outside it).
+/// [`Error::Degenerate`] when the ring does not go once round the centre (the centre is outside
+/// it) or has fewer than 4 distinct directions about it.
 pub fn diameters(
     what: &str,
     points: &[SectionPoint],
@@ -120,6 +192,16 @@ pub fn diameters(
             needed: 1,
         });
     }
+    let profile = PolarProfile::new(points, centre).ok_or_else(|| {
+        Error::degenerate(
+            what,
+            format!(
+                "the ring does not go once round the centre ({:.4}, {:.4}) (centre outside, or \
+                 fewer than 4 distinct directions)",
+                centre.z, centre.y
+            ),
+        )
+    })?;
     let mut d = Diameters {
         max: f64::NEG_INFINITY,
         min: f64::INFINITY,
@@ -131,22 +213,7 @@ pub fn diameters(
     let mut sum = 0.0;
     for k in 0..directions {
         let a = PI * k as f64 / directions as f64;
-        let (Some(ahead), Some(behind)) = (
-            ray_to_polygon(points, centre, a),
-            ray_to_polygon(points, centre, a + PI),
-        ) else {
-            return Err(Error::degenerate(
-                what,
-                format!(
-                    "no wall found along {:.1} deg from the centre ({:.4}, {:.4}): the centre is \
-                     outside the ring",
-                    a.to_degrees(),
-                    centre.z,
-                    centre.y
-                ),
-            ));
-        };
-        let diameter = ahead + behind;
+        let diameter = profile.radius_at(a) + profile.radius_at(a + PI);
         sum += diameter;
         if diameter > d.max {
             d.max = diameter;
@@ -244,10 +311,26 @@ mod tests {
     fn circle_has_zero_ovality_and_its_diameter() {
         let pts = ellipse(6.0, 6.0, 0.0, 1.0, -2.0, 720);
         let g = SectionGeometry::of_polygon("circle", &pts, 180).unwrap();
-        // Inscribed polygon: chords short by at most r (1 - cos(pi/720)) at each end.
-        assert!((g.diameters.max - 12.0).abs() < 1e-4 && (g.diameters.min - 12.0).abs() < 1.2e-4);
-        assert!(g.ovality.max_based_pct.abs() < 1e-3 && g.ovality.min_based_pct.abs() < 1e-3);
+        assert!((g.diameters.max - 12.0).abs() < 1e-9 && (g.diameters.min - 12.0).abs() < 1e-9);
         assert!((g.centroid.z - 1.0).abs() < 1e-12 && (g.centroid.y + 2.0).abs() < 1e-12);
+        assert!(g.ovality.max_based_pct.abs() < 1e-8 && g.ovality.min_based_pct.abs() < 1e-8);
+        // Sparse and uneven: 40 points crowded on one side, still within 1e-5 in.
+        let uneven: Vec<_> = (0..40)
+            .map(|i| {
+                let u = f64::from(i) / 40.0;
+                let t = TAU * (u - 0.1 * (TAU * u).sin());
+                SectionPoint {
+                    z: 6.0 * t.cos(),
+                    y: 6.0 * t.sin(),
+                }
+            })
+            .collect();
+        let g = SectionGeometry::of_polygon("uneven", &uneven, 180).unwrap();
+        assert!(
+            (g.diameters.max - 12.0).abs() < 1e-4 && (g.diameters.min - 12.0).abs() < 1e-4,
+            "{:?}",
+            g.diameters
+        );
     }
 
     #[test]
