@@ -8,6 +8,7 @@
 //! square size given.
 
 pub mod corners;
+pub mod export;
 pub mod head;
 pub mod intrinsics;
 pub mod model;
