@@ -95,7 +95,7 @@ pub fn polygon_centroid(what: &str, points: &[SectionPoint]) -> Result<Centroid,
         extent = extent.max(za.abs()).max(ya.abs());
     }
     let signed_area = -0.5 * twice_minus_area;
-    if !(signed_area.abs() > 1e-12 * extent * extent) {
+    if signed_area.abs() <= 1e-12 * extent * extent || !signed_area.is_finite() {
         return Err(Error::degenerate(
             what,
             format!("the {n} points enclose no area (collinear or coincident)"),
@@ -150,7 +150,7 @@ pub fn ring_centroid(
                 qz += w * r2 * s.radius * s.angle_rad.cos() / 3.0;
                 qy += w * r2 * s.radius * s.angle_rad.sin() / 3.0;
             }
-            if !(area > 0.0) {
+            if area <= 0.0 || !area.is_finite() {
                 return Err(Error::degenerate(what, "the ring encloses no area"));
             }
             Ok(Centroid {

@@ -48,4 +48,4 @@ pub use error::Error;
 pub use frames::{ChainKind, FrameChain};
 pub use ovality::{Diameters, Ovality, SectionGeometry};
 pub use pose::{Attitude, CentroidOffset, PoseEstimate};
-pub use ring::{Head, RadialSample, SectionPoint, ValidRing};
+pub use ring::{Head, RadialSample, SectionPoint, ValidRing, parse_ring_csv, ring_csv};

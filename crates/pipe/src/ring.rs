@@ -130,9 +130,101 @@ impl ValidRing {
     }
 }
 
+/// Reads a ring file: CSV with the header `angle_deg,radius` and one sample per line. An empty
+/// radius or a radius of 0 is "no measurement" (the seed's loggers write 0); anything else that
+/// is not a finite number is an error. `source` names the file in errors.
+///
+/// # Errors
+/// [`Error::InvalidValue`] naming `source`, the line and the column for a wrong header, a
+/// malformed line, a non-numeric or non-finite value, or an empty file.
+pub fn parse_ring_csv(text: &str, source: &str) -> Result<Vec<RadialSample>, Error> {
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let header = reader
+        .headers()
+        .map_err(|e| Error::invalid(format!("{source} line 1"), e.to_string()))?
+        .clone();
+    let names: Vec<&str> = header.iter().collect();
+    if names != ["angle_deg", "radius"] {
+        return Err(Error::invalid(
+            format!("{source} line 1"),
+            format!("header {names:?}: expected `angle_deg,radius`"),
+        ));
+    }
+    let mut samples = Vec::new();
+    for (i, record) in reader.records().enumerate() {
+        let line = i + 2;
+        let record =
+            record.map_err(|e| Error::invalid(format!("{source} line {line}"), e.to_string()))?;
+        let field = |col: usize, name: &str, empty_ok: bool| -> Result<f64, Error> {
+            let text = record.get(col).unwrap_or("");
+            if text.is_empty() && empty_ok {
+                return Ok(0.0);
+            }
+            match text.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                _ => Err(Error::invalid(
+                    format!("{source} line {line} column {} ({name})", col + 1),
+                    format!("'{text}': expected a finite number"),
+                )),
+            }
+        };
+        let angle_deg = field(0, "angle_deg", false)?;
+        let radius = field(1, "radius", true)?;
+        samples.push(RadialSample::from_degrees(angle_deg, radius));
+    }
+    if samples.is_empty() {
+        return Err(Error::invalid(
+            source,
+            "no samples: expected one `angle_deg,radius` line per sample",
+        ));
+    }
+    Ok(samples)
+}
+
+/// Writes samples as a ring file (`angle_deg,radius`; a missing measurement as an empty radius).
+pub fn ring_csv(samples: &[RadialSample]) -> String {
+    let mut out = String::from("angle_deg,radius\n");
+    for s in samples {
+        let radius = if s.is_valid() {
+            format!("{}", s.radius)
+        } else {
+            String::new()
+        };
+        out.push_str(&format!("{},{radius}\n", s.angle_rad.to_degrees()));
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ring_files_round_trip_and_bad_lines_are_named() {
+        let s = vec![
+            RadialSample::from_degrees(0.0, 6.25),
+            RadialSample::from_degrees(120.0, 0.0),
+            RadialSample::from_degrees(240.0, 5.5),
+        ];
+        let text = ring_csv(&s);
+        let back = parse_ring_csv(&text, "r.csv").unwrap();
+        assert_eq!(back.len(), 3);
+        assert!((back[0].radius - 6.25).abs() < 1e-15 && !back[1].is_valid());
+        assert!((back[2].angle_rad - s[2].angle_rad).abs() < 1e-12);
+        let err = parse_ring_csv("angle_deg,radius\n0,6\n90,NaN\n", "r.csv").unwrap_err();
+        assert!(err.to_string().contains("r.csv line 3 column 2"), "{err}");
+        let err = parse_ring_csv("angle,r\n0,6\n", "r.csv").unwrap_err();
+        assert!(
+            err.to_string().contains("expected `angle_deg,radius`"),
+            "{err}"
+        );
+        assert!(parse_ring_csv("angle_deg,radius\n", "r.csv").is_err());
+        assert!(parse_ring_csv("", "r.csv").is_err());
+        let err = parse_ring_csv("angle_deg,radius\n0,6,7\n", "r.csv").unwrap_err();
+        assert!(err.to_string().contains("line 2"), "{err}");
+    }
 
     #[test]
     fn invalid_samples_are_skipped_and_counted() {

@@ -1,5 +1,6 @@
 //! Ground truth by simulation: the seed's chapter-4 example and whole scans through the
 //! laserprof-sim chapter-4 simulator, back through the pose estimate and the frame chain.
+#![allow(clippy::unwrap_used)] // tests: a failed unwrap is a failed test
 
 use std::f64::consts::TAU;
 
