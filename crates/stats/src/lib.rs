@@ -26,6 +26,12 @@
 //! - Distributions ([`dist`]): t, F, chi-square and normal CDFs and accurate quantiles.
 //! - Summaries ([`summary`]): [`Summary::of`] with [`Summary::mean_ci_z`] and
 //!   [`Summary::mean_ci_t`].
+//! - Uncertainty propagation ([`propagate`], GUM): [`Model::parse`]`(&["q = 100*(dmax -
+//!   dmean)/dmean"])`, inputs [`InputSet::new`]`(vec![`[`Input::new`]`(name, value, u)])` with
+//!   [`InputSet::correlate`], or [`InputSet::from_samples`]; then
+//!   [`propagate()`]`(&model, &inputs, &`[`PropagationOptions`]`)` -> [`Propagation`]
+//!   (values, `u`, second order, `k`, expanded `U`, `nu_eff`, contributions, Monte Carlo,
+//!   output covariance / correlation). [`kline_mcclintock`] is the seed's uncorrelated case.
 //!
 //! # Example
 //! ```
@@ -47,19 +53,36 @@
 //! let s = Summary::of(&[1.0, 1.2, 0.9, 1.1]).unwrap();
 //! let ci = s.mean_ci_t(0.95).unwrap();
 //! assert!(ci.low < 1.05 && 1.05 < ci.high);
+//!
+//! // Ovality and its uncertainty (seed Eq. 7.9-7.11).
+//! use laserprof_stats::{Input, InputSet, Model, PropagationOptions, propagate};
+//! let model = Model::parse(&["q = 100*(dmax - dmean)/dmean"]).unwrap();
+//! let inputs = InputSet::new(vec![
+//!     Input::new("dmax", 12.040, 0.001446),
+//!     Input::new("dmean", 12.000, 0.001446),
+//! ]).unwrap();
+//! let result = propagate(&model, &inputs, &PropagationOptions::default()).unwrap();
+//! assert!((result.outputs[0].u - 0.017070).abs() < 1e-6);
 //! ```
 
 mod dd;
 pub mod dist;
 mod error;
+pub mod expr;
 pub mod json;
 pub mod lsq;
+pub mod propagate;
 pub mod select;
 pub mod summary;
 pub mod table;
 
 pub use error::StatsError;
+pub use expr::{Expression, parse_equation};
 pub use lsq::{Basis, LinearFit, fit_linear, fit_polynomial};
+pub use propagate::{
+    Contribution, Input, InputSet, Model, MonteCarlo, OutputEstimate, Propagation,
+    PropagationOptions, kline_mcclintock, propagate, propagate_sequential,
+};
 pub use select::{DegreeRow, DegreeSelection, select_degree, select_degree_par};
 pub use summary::{Interval, Summary};
 pub use table::{CoefficientRow, Observation, Prediction, RegressionTable};
