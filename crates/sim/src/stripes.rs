@@ -813,11 +813,12 @@ pub fn encode_raster(raster: &RgbRaster, format: ImageFormat) -> Result<Vec<u8>,
         ImageFormat::Exr => {
             use exr::prelude::{Encoding, Image, SpecificChannels, Vec2, WritableImage};
             let data = &raster.data;
+            // Run-length tiles: ZIP took ~10x longer on noisy floats for little size gain.
             let channels = SpecificChannels::rgb(|Vec2(u, v): Vec2<usize>| {
                 let i = (v * w + u) * 3;
                 (data[i] as f32, data[i + 1] as f32, data[i + 2] as f32)
             });
-            Image::from_encoded_channels((w, h), Encoding::SMALL_LOSSLESS, channels)
+            Image::from_encoded_channels((w, h), Encoding::FAST_LOSSLESS, channels)
                 .write()
                 .to_buffered(&mut out)
                 .map_err(|e| encode_error(format, e))?;
