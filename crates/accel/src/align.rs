@@ -112,7 +112,8 @@ impl SeedMatrix {
         }
         let scale: f64 = m.column_iter().map(|c| c.norm()).product();
         let det = m.determinant();
-        if !(scale > 0.0) || det.abs() < 1e-6 * scale {
+        if scale.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || det.abs() < 1e-6 * scale
+        {
             return Err(AccelError::Matrix(format!(
                 "the matrix is singular (determinant {det:.3e}): it cannot map readings to a direction"
             )));
@@ -373,16 +374,9 @@ pub fn align_references(references: &[Reference]) -> Result<Alignment> {
         pairs.push((r.measured / nm, r.robot / nr, r.weight));
     }
     let min_sin = 0.5f64.to_radians().sin();
-    let spread = |f: &dyn Fn(&(Vector3<f64>, Vector3<f64>, f64)) -> Vector3<f64>| {
-        let mut best: f64 = 0.0;
-        for i in 0..pairs.len() {
-            for j in (i + 1)..pairs.len() {
-                best = best.max(f(&pairs[i]).cross(&f(&pairs[j])).norm());
-            }
-        }
-        best
-    };
-    if spread(&|p| p.0) < min_sin || spread(&|p| p.1) < min_sin {
+    let measured: Vec<Vector3<f64>> = pairs.iter().map(|p| p.0).collect();
+    let known: Vec<Vector3<f64>> = pairs.iter().map(|p| p.1).collect();
+    if largest_cross(&measured) < min_sin || largest_cross(&known) < min_sin {
         return Err(AccelError::Degenerate(
             "the reference attitudes are parallel (within 0.5 deg): they cannot fix the rotation about gravity; tilt the robot for the second reference".into(),
         ));
@@ -398,6 +392,17 @@ pub fn align_references(references: &[Reference]) -> Result<Alignment> {
         &r,
         residuals,
     ))
+}
+
+/// The largest |u_i x u_j| over pairs of unit vectors: the sine of the widest angle.
+fn largest_cross(units: &[Vector3<f64>]) -> f64 {
+    let mut best: f64 = 0.0;
+    for i in 0..units.len() {
+        for j in (i + 1)..units.len() {
+            best = best.max(units[i].cross(&units[j]).norm());
+        }
+    }
+    best
 }
 
 #[cfg(test)]

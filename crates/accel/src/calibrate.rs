@@ -346,12 +346,12 @@ fn build(
     let k = model.parameter_count();
     let dof = n.saturating_sub(rank);
     let m = matrix_of(model, p);
-    let mut noise = [0.0; 3];
-    for axis in 0..3 {
+    // Pooled variance over the poses (each pose's SD about its own mean).
+    let noise = [0, 1, 2].map(|axis| {
         let pooled: f64 =
             poses.iter().map(|q| q.sd[axis].powi(2)).sum::<f64>() / poses.len().max(1) as f64;
-        noise[axis] = pooled.sqrt();
-    }
+        pooled.sqrt()
+    });
     Calibration {
         model,
         parameters,
@@ -543,7 +543,7 @@ pub fn direction_spread(vectors: &[Vector3<f64>]) -> f64 {
 
 fn check_spread(vectors: &[Vector3<f64>], when: &str) -> Result<()> {
     let spread = direction_spread(vectors);
-    if !(spread >= MIN_DIRECTION_SPREAD) {
+    if spread.is_nan() || spread < MIN_DIRECTION_SPREAD {
         return Err(AccelError::Degenerate(format!(
             "the poses do not span enough directions {when}: smallest eigenvalue of the direction scatter is {spread:.4}, need >= {MIN_DIRECTION_SPREAD} (1/3 when spread evenly); add poses with each axis up and down"
         )));

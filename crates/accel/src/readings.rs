@@ -70,10 +70,9 @@ pub fn parse_readings_csv(text: &str, source_name: &str, unit: ReadingUnit) -> R
         column: column.to_string(),
         message,
     };
-    let mut records = reader.records();
     let mut layout: Option<Layout> = None;
     let mut samples = Vec::new();
-    while let Some(record) = records.next() {
+    for record in reader.records() {
         let record = record.map_err(|e| {
             let line = e.position().map_or(0, csv::Position::line);
             parse_err(line, "-", format!("unreadable CSV record: {e}"))
@@ -385,9 +384,14 @@ pub fn average_window(samples: &[Sample], label: &str, norm: &Normalisation) -> 
     let mut sd = [0.0; 3];
     for axis in 0..3 {
         let column: Vec<f64> = normalised.iter().map(|v| v[axis]).collect();
-        let (m, s) = mean_sd(&column);
-        mean[axis] = m;
-        sd[axis] = s;
+        let summary = laserprof_stats::Summary::of(&column).map_err(|e| {
+            AccelError::InvalidParameter(format!(
+                "static window '{label}', axis {}: {e}",
+                AXIS_NAMES[axis]
+            ))
+        })?;
+        mean[axis] = summary.mean;
+        sd[axis] = summary.sd;
     }
     let (t_start, t_end) = (samples[0].t, samples[samples.len() - 1].t);
     Ok(StaticPose {
@@ -425,14 +429,6 @@ pub fn average_labelled_poses(samples: &[Sample], norm: &Normalisation) -> Resul
             average_window(&group, label, norm)
         })
         .collect()
-}
-
-/// Mean and sample standard deviation (two-pass, so no cancellation).
-fn mean_sd(xs: &[f64]) -> (f64, f64) {
-    let n = xs.len() as f64;
-    let mean = xs.iter().sum::<f64>() / n;
-    let ss: f64 = xs.iter().map(|x| (x - mean).powi(2)).sum();
-    (mean, (ss / (n - 1.0)).sqrt())
 }
 
 #[cfg(test)]

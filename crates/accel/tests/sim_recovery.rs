@@ -1,6 +1,8 @@
 //! Ground truth by simulation: calibration coverage, tilt accuracy, alignment, and the seed's
 //! own numbers.
 
+#![allow(clippy::unwrap_used)] // test helpers: a failure is the test's verdict
+
 use laserprof_accel::{
     AccelError, CalibrationModel, DetectionParams, Normalisation, Reference, Sample, SeedMatrix,
     StaticPose, TiltAxis, TiltForm, TiltPipeline, align_level, align_references, average_window,
@@ -40,8 +42,8 @@ fn poses_of(sim: &[AccelSample], norm: &Normalisation) -> Vec<StaticPose> {
 /// Per-parameter and joint coverage of |estimate - truth| <= 3 SE over `trials` seeded trials
 /// (30 poses, 1 mg noise, 14-bit ADC, 200 samples per pose).
 fn coverage(trials: u64) -> (Vec<f64>, f64) {
-    let mut per = vec![0usize; 9];
-    let mut z2 = vec![0.0; 9];
+    let mut per = [0usize; 9];
+    let mut z2 = [0.0; 9];
     let mut joint = 0usize;
     for trial in 0..trials {
         let mut rng = ChaCha8Rng::seed_from_u64(1000 + trial);

@@ -10,8 +10,6 @@
 //!
 //! Everything is seeded with ChaCha8, so a seed gives the same readings everywhere.
 
-use std::path::Path;
-
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -134,7 +132,7 @@ impl AccelSensor {
         {
             return bad("accelerometer parameters must be finite");
         }
-        if self.sensitivity_v_per_g.iter().any(|s| *s == 0.0) {
+        if self.sensitivity_v_per_g.contains(&0.0) {
             return bad("a sensitivity is zero");
         }
         if self.noise_g < 0.0 {
@@ -330,46 +328,6 @@ fn check_counts(poses: usize, per_pose: usize, rate_hz: f64) -> Result<(), SimEr
         ));
     }
     Ok(())
-}
-
-/// Writes samples as CSV: `pose,t,vx,vy,vz` (or `t,vx,vy,vz` without labels), volts to
-/// 0.1 uV, or whole ADC codes when `counts` is given.
-///
-/// # Errors
-/// [`SimError::Io`] when the file cannot be written.
-pub fn write_csv(
-    samples: &[AccelSample],
-    path: &Path,
-    with_pose: bool,
-    counts: Option<Adc>,
-) -> Result<(), SimError> {
-    let mut text = String::from(if with_pose {
-        "pose,t,vx,vy,vz\n"
-    } else {
-        "t,vx,vy,vz\n"
-    });
-    for s in samples {
-        if with_pose {
-            text.push_str(&format!("p{},", s.pose));
-        }
-        match counts {
-            Some(adc) => text.push_str(&format!(
-                "{:.6},{},{},{}\n",
-                s.t,
-                adc.code(s.v[0]),
-                adc.code(s.v[1]),
-                adc.code(s.v[2])
-            )),
-            None => text.push_str(&format!(
-                "{:.6},{:.7},{:.7},{:.7}\n",
-                s.t, s.v[0], s.v[1], s.v[2]
-            )),
-        }
-    }
-    std::fs::write(path, text).map_err(|source| SimError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
 }
 
 #[cfg(test)]
