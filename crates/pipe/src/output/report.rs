@@ -1,0 +1,154 @@
+//! A self-contained HTML report: a summary, the figures (SVG inline, PNG as data URIs), the
+//! ring table, and links to the data files written beside it.
+
+use std::fmt::Write;
+
+use base64::Engine;
+
+use super::table::RingRow;
+
+/// One figure of the report.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Figure {
+    /// An SVG document, embedded inline.
+    Svg {
+        /// Caption under the figure.
+        caption: String,
+        /// The SVG text.
+        svg: String,
+    },
+    /// A PNG image, embedded as a data URI.
+    Png {
+        /// Caption under the figure.
+        caption: String,
+        /// The PNG bytes.
+        png: Vec<u8>,
+    },
+}
+
+/// The content of a report.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Report {
+    /// Title (also the page title).
+    pub title: String,
+    /// Summary as (item, value) rows.
+    pub summary: Vec<(String, String)>,
+    /// Figures in order.
+    pub figures: Vec<Figure>,
+    /// Ring table rows.
+    pub rings: Vec<RingRow>,
+    /// Data files beside the report, as (relative path, description).
+    pub files: Vec<(String, String)>,
+}
+
+/// Escapes text for HTML.
+pub fn escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+fn cell(v: Option<f64>, digits: usize) -> String {
+    v.map_or_else(String::new, |v| format!("{v:.digits$}"))
+}
+
+/// Renders the report as one HTML document with no external references (the file links
+/// excepted).
+pub fn render_html(report: &Report) -> String {
+    let mut h = String::new();
+    let title = escape(&report.title);
+    // Writing to a String cannot fail.
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{title}</title>\n\
+         <style>body{{font-family:sans-serif;margin:2em;max-width:1100px}}\
+         table{{border-collapse:collapse;font-size:0.85em}}td,th{{border:1px solid #bbb;padding:2px 6px;text-align:right}}\
+         th{{background:#eee}}td.l{{text-align:left}}figure{{margin:1.5em 0}}figcaption{{font-style:italic}}\
+         .bad{{background:#fdd}}</style></head><body>\n<h1>{title}</h1>\n"
+    );
+    h.push_str("<h2>Summary</h2>\n<table>\n");
+    for (k, v) in &report.summary {
+        let _ = writeln!(
+            h,
+            "<tr><th class=\"l\">{}</th><td class=\"l\">{}</td></tr>",
+            escape(k),
+            escape(v)
+        );
+    }
+    h.push_str("</table>\n");
+    for fig in &report.figures {
+        match fig {
+            Figure::Svg { caption, svg } => {
+                let _ = writeln!(
+                    h,
+                    "<figure>{svg}<figcaption>{}</figcaption></figure>",
+                    escape(caption)
+                );
+            }
+            Figure::Png { caption, png } => {
+                let data = base64::engine::general_purpose::STANDARD.encode(png);
+                let _ = writeln!(
+                    h,
+                    "<figure><img alt=\"{c}\" style=\"max-width:100%;image-rendering:pixelated\" \
+                     src=\"data:image/png;base64,{data}\"><figcaption>{c}</figcaption></figure>",
+                    c = escape(caption)
+                );
+            }
+        }
+    }
+    if !report.files.is_empty() {
+        h.push_str("<h2>Data files</h2>\n<ul>\n");
+        for (path, what) in &report.files {
+            let _ = writeln!(
+                h,
+                "<li><a href=\"{p}\">{p}</a>: {}</li>",
+                escape(what),
+                p = escape(path)
+            );
+        }
+        h.push_str("</ul>\n");
+    }
+    h.push_str(
+        "<h2>Rings</h2>\n<table>\n<tr><th>source</th><th>stop</th><th>head</th><th>distance (in)</th>\
+         <th>&theta;<sub>h</sub> (deg)</th><th>&theta;<sub>v</sub> (deg)</th><th>roll (deg)</th>\
+         <th>ovality as measured (%)</th><th>ovality corrected (%)</th><th>U (%)</th>\
+         <th>flow area (in&sup2;)</th><th>repaired</th><th>unrepaired</th><th>status</th></tr>\n",
+    );
+    for r in &report.rings {
+        let class = if r.status == "ok" {
+            ""
+        } else {
+            " class=\"bad\""
+        };
+        let _ = writeln!(
+            h,
+            "<tr{class}><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{:.3}</td><td>{}</td><td>{}</td>\
+             <td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"l\">{}</td></tr>",
+            r.source.word(),
+            r.stop,
+            r.head,
+            r.distance_in,
+            cell(r.theta_h_deg, 3),
+            cell(r.theta_v_deg, 3),
+            cell(r.roll_deg, 2),
+            cell(r.ovality_uncorrected_pct, 4),
+            cell(r.ovality_pct, 4),
+            cell(r.ovality_uncertainty_pct, 4),
+            cell(r.flow_area_in2, 3),
+            r.repaired,
+            r.unrepaired,
+            escape(&r.status)
+        );
+    }
+    h.push_str("</table>\n</body></html>\n");
+    h
+}

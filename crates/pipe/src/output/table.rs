@@ -1,0 +1,139 @@
+//! The ring table CSV: one row per ring (source, stop, head).
+//!
+//! Columns: `source, stop, head, distance_in, theta_h_deg, theta_v_deg, roll_deg,
+//! pipe_pitch_deg, ovality_uncorrected_pct, ovality_pct, ovality_min_based_pct,
+//! ovality_uncertainty_pct, d_max_in, d_min_in, d_mean_in, flow_area_in2, repaired,
+//! unrepaired, status`. `ovality_pct` is the corrected max-based ASTM F1216 ovality and
+//! `ovality_uncertainty_pct` its Kline-McClintock uncertainty; `flow_area_in2` the area of the
+//! corrected section. Cells are empty where a value could not be computed, and `status` then
+//! says why (`ok` otherwise).
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::Error;
+use crate::records::Source;
+use crate::ring::Head;
+use crate::scan::SeriesResult;
+
+/// One row of the ring table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RingRow {
+    /// Laser or tactile.
+    pub source: Source,
+    /// Stop number.
+    pub stop: u32,
+    /// `F` or `R`.
+    pub head: char,
+    /// Cumulative distance, inches.
+    pub distance_in: f64,
+    /// Robot yaw relative to the pipe, degrees.
+    pub theta_h_deg: Option<f64>,
+    /// Robot pitch relative to the pipe, degrees.
+    pub theta_v_deg: Option<f64>,
+    /// Roll the transform chain undid, degrees.
+    pub roll_deg: Option<f64>,
+    /// Pipe pitch relative to gravity, degrees.
+    pub pipe_pitch_deg: Option<f64>,
+    /// Max-based ovality as measured (no pose correction), percent.
+    pub ovality_uncorrected_pct: Option<f64>,
+    /// Max-based ovality after correction, percent.
+    pub ovality_pct: Option<f64>,
+    /// Min-based ovality after correction, percent.
+    pub ovality_min_based_pct: Option<f64>,
+    /// Kline-McClintock uncertainty of `ovality_pct`, percent.
+    pub ovality_uncertainty_pct: Option<f64>,
+    /// Largest corrected diameter, inches.
+    pub d_max_in: Option<f64>,
+    /// Smallest corrected diameter, inches.
+    pub d_min_in: Option<f64>,
+    /// Mean corrected diameter, inches.
+    pub d_mean_in: Option<f64>,
+    /// Corrected flow area, square inches.
+    pub flow_area_in2: Option<f64>,
+    /// Points repaired on the ring.
+    pub repaired: usize,
+    /// Points left without a value.
+    pub unrepaired: usize,
+    /// `ok`, or why a value is missing.
+    pub status: String,
+}
+
+/// The rows of a series, in stop order, front before rear.
+pub fn ring_rows(series: &SeriesResult) -> Vec<RingRow> {
+    let mut rows = Vec::new();
+    for stop in &series.stops {
+        let pose = stop.pose.as_ref().ok();
+        for ring in &stop.rings {
+            let corrected = ring.corrected.as_ref().ok();
+            let status = match (&ring.uncorrected, &ring.corrected) {
+                (Ok(_), Ok(_)) => "ok".to_string(),
+                (Err(e), _) | (Ok(_), Err(e)) => e.clone(),
+            };
+            rows.push(RingRow {
+                source: series.source,
+                stop: stop.info.stop,
+                head: match ring.head {
+                    Head::Front => 'F',
+                    Head::Rear => 'R',
+                },
+                distance_in: stop.info.distance_in,
+                theta_h_deg: pose.map(|p| p.theta_h.to_degrees()),
+                theta_v_deg: pose.map(|p| p.theta_v.to_degrees()),
+                roll_deg: stop.chain.map(|c| c.roll.to_degrees()),
+                pipe_pitch_deg: stop.chain.map(|c| c.pipe_pitch.to_degrees()),
+                ovality_uncorrected_pct: ring
+                    .uncorrected
+                    .as_ref()
+                    .ok()
+                    .map(|g| g.ovality.max_based_pct),
+                ovality_pct: corrected.map(|g| g.ovality.max_based_pct),
+                ovality_min_based_pct: corrected.map(|g| g.ovality.min_based_pct),
+                ovality_uncertainty_pct: ring.ovality_uncertainty_pct,
+                d_max_in: corrected.map(|g| g.diameters.max),
+                d_min_in: corrected.map(|g| g.diameters.min),
+                d_mean_in: corrected.map(|g| g.diameters.mean),
+                flow_area_in2: corrected.map(|g| g.centroid.area),
+                repaired: ring.repaired,
+                unrepaired: ring.unrepaired,
+                status,
+            });
+        }
+    }
+    rows
+}
+
+/// The ring table CSV of one or more series.
+///
+/// # Errors
+/// [`Error::Output`] if serialisation fails.
+pub fn ring_table_csv(series: &[&SeriesResult]) -> Result<String, Error> {
+    let fail = |e: &dyn std::fmt::Display| Error::Output {
+        what: "ring table".into(),
+        message: e.to_string(),
+    };
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for s in series {
+        for row in ring_rows(s) {
+            w.serialize(row).map_err(|e| fail(&e))?;
+        }
+    }
+    let bytes = w.into_inner().map_err(|e| fail(&e))?;
+    String::from_utf8(bytes).map_err(|e| fail(&e))
+}
+
+/// Reads a ring table CSV back.
+///
+/// # Errors
+/// [`Error::ScanFile`] naming the line of a row that does not parse.
+pub fn read_ring_table(text: &str, file: &str) -> Result<Vec<RingRow>, Error> {
+    csv::Reader::from_reader(text.as_bytes())
+        .deserialize()
+        .map(|r| {
+            r.map_err(|e: csv::Error| Error::ScanFile {
+                file: file.to_string(),
+                line: e.position().map_or(0, |p| p.line() as usize),
+                message: e.to_string(),
+            })
+        })
+        .collect()
+}
