@@ -26,7 +26,7 @@ use std::str::FromStr;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 mod peak_args;
-pub use peak_args::{ChannelArg, MethodArg, PeakArgs, SelectionArg};
+pub use peak_args::{ChannelArg, DetectorArgs, MethodArg, PeakArgs, SelectionArg};
 
 /// Exit code for a run in which every item succeeded.
 pub const EXIT_OK: u8 = 0;

@@ -28,6 +28,19 @@ pub struct PeakArgs {
     #[arg(long, default_value = "red", value_parser = clap::value_parser!(ChannelArg))]
     pub channel: ChannelArg,
 
+    /// Which peak(s) to keep: max-amplitude, first, last, all
+    #[arg(long = "select", default_value = "max-amplitude", value_parser = clap::value_parser!(SelectionArg))]
+    pub selection: SelectionArg,
+
+    /// The 1-D detector's flags.
+    #[command(flatten)]
+    pub detector: DetectorArgs,
+}
+
+/// How to find peaks in a 1-D profile (flattened into [`PeakArgs`]; `laserprof-peak series`
+/// flattens it alone).
+#[derive(Debug, Clone, clap::Args)]
+pub struct DetectorArgs {
     /// Detector: ni, parabolic3, gauss3, com, blais-rioux, gauss-fit
     #[arg(long, default_value = "ni", value_parser = clap::value_parser!(MethodArg))]
     pub method: MethodArg,
@@ -40,10 +53,6 @@ pub struct PeakArgs {
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub threshold: f64,
 
-    /// Which peak(s) to keep: max-amplitude, first, last, all
-    #[arg(long = "select", default_value = "max-amplitude", value_parser = clap::value_parser!(SelectionArg))]
-    pub selection: SelectionArg,
-
     /// Look for valleys (dark lines) instead of peaks
     #[arg(long)]
     pub valleys: bool,
@@ -53,7 +62,7 @@ pub struct PeakArgs {
     pub no_fallback: bool,
 
     /// Samples at or above this level are clipped (gauss-fit leaves them out) [default: the
-    /// image's full scale, 255 or 65535]
+    /// full scale of an integer image, 255 or 65535; none for EXR and series]
     #[arg(long, value_name = "LEVEL")]
     pub saturation: Option<f64>,
 }
@@ -87,6 +96,25 @@ impl std::str::FromStr for SelectionArg {
     }
 }
 
+impl DetectorArgs {
+    /// The 1-D detector options these flags ask for, keeping peaks as `selection` says.
+    pub fn to_options(&self, selection: Selection) -> DetectorOptions {
+        DetectorOptions {
+            method: self.method.0,
+            width: self.width,
+            threshold: self.threshold,
+            polarity: if self.valleys {
+                Polarity::Valleys
+            } else {
+                Polarity::Peaks
+            },
+            selection,
+            fallback: !self.no_fallback,
+            saturation: self.saturation,
+        }
+    }
+}
+
 fn parse_row_range(s: &str) -> Result<(usize, usize), String> {
     let bad = || format!("'{s}' is not a row range: expected A-B with A <= B, like 100-200");
     let (a, b) = s.split_once('-').ok_or_else(bad)?;
@@ -114,19 +142,7 @@ impl PeakArgs {
 
     /// The 1-D detector options these flags ask for.
     pub fn detector_options(&self) -> DetectorOptions {
-        DetectorOptions {
-            method: self.method.0,
-            width: self.width,
-            threshold: self.threshold,
-            polarity: if self.valleys {
-                Polarity::Valleys
-            } else {
-                Polarity::Peaks
-            },
-            selection: self.selection.0,
-            fallback: !self.no_fallback,
-            saturation: self.saturation,
-        }
+        self.detector.to_options(self.selection.0)
     }
 
     /// The options of [`laserprof_peak::detect_file`] / [`laserprof_peak::detect_batch`].

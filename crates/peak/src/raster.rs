@@ -419,16 +419,25 @@ pub fn read_decoded(
     Ok(acc.finish(path, layout.full_scale()))
 }
 
+/// An I/O error while reading `path`: running out of data is a truncated (undecodable) file,
+/// anything else an I/O error.
+fn read_error(path: &Path, source: std::io::Error) -> PeakError {
+    if source.kind() == std::io::ErrorKind::UnexpectedEof {
+        PeakError::Decode {
+            path: path.to_path_buf(),
+            detail: format!("file is truncated ({source})"),
+        }
+    } else {
+        PeakError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}
+
 fn png_error(path: &Path, e: png::DecodingError) -> PeakError {
     match e {
-        png::DecodingError::IoError(source)
-            if source.kind() != std::io::ErrorKind::UnexpectedEof =>
-        {
-            PeakError::Io {
-                path: path.to_path_buf(),
-                source,
-            }
-        }
+        png::DecodingError::IoError(source) => read_error(path, source),
         other => PeakError::Decode {
             path: path.to_path_buf(),
             detail: other.to_string(),
@@ -587,12 +596,7 @@ fn read_exr(
                 path: path.to_path_buf(),
                 detail: format!("OpenEXR feature not supported: {what}"),
             },
-            exr::error::Error::Io(source) if source.kind() != std::io::ErrorKind::UnexpectedEof => {
-                PeakError::Io {
-                    path: path.to_path_buf(),
-                    source,
-                }
-            }
+            exr::error::Error::Io(source) => read_error(path, source),
             other => PeakError::Decode {
                 path: path.to_path_buf(),
                 detail: other.to_string(),

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
-use laserprof_cli::{EXIT_OK, EXIT_SOME_FAILED, MethodArg, Output, SelectionArg};
-use laserprof_peak::{DetectorOptions, Method, Polarity, detect};
+use laserprof_cli::{DetectorArgs, EXIT_OK, EXIT_SOME_FAILED, Output, SelectionArg};
+use laserprof_peak::{Method, detect};
 
 /// Every peak of a 1-D series: one number per line, or a column of a CSV (--column).
 ///
@@ -28,33 +28,13 @@ pub struct Args {
     #[arg(long, value_name = "NAME|N")]
     pub column: Option<String>,
 
-    /// Detector: ni, parabolic3, gauss3, com, blais-rioux, gauss-fit
-    #[arg(long, default_value = "ni", value_parser = clap::value_parser!(MethodArg))]
-    pub method: MethodArg,
-
-    /// Window width of the ni detector (coerced to >= 3)
-    #[arg(long, default_value_t = 5)]
-    pub width: usize,
-
-    /// Ignore peaks whose amplitude is below this (valleys: above it)
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub threshold: f64,
+    /// The detector's flags.
+    #[command(flatten)]
+    pub detector: DetectorArgs,
 
     /// Which peak(s) to keep: all, max-amplitude, first, last
     #[arg(long = "select", default_value = "all", value_parser = clap::value_parser!(SelectionArg))]
     pub selection: SelectionArg,
-
-    /// Look for valleys instead of peaks
-    #[arg(long)]
-    pub valleys: bool,
-
-    /// Do not retry with smaller widths when the ni detector finds nothing
-    #[arg(long)]
-    pub no_fallback: bool,
-
-    /// Samples at or above this level are clipped (gauss-fit leaves them out)
-    #[arg(long, value_name = "LEVEL")]
-    pub saturation: Option<f64>,
 
     /// Write the table here (atomically) instead of stdout
     #[arg(long, short = 'o', value_name = "FILE")]
@@ -125,19 +105,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         Some(column) => parse_csv_column(&text, column, &name)?,
         None => parse_lines(&text, &name)?,
     };
-    let options = DetectorOptions {
-        method: args.method.0,
-        width: args.width,
-        threshold: args.threshold,
-        polarity: if args.valleys {
-            Polarity::Valleys
-        } else {
-            Polarity::Peaks
-        },
-        selection: args.selection.0,
-        fallback: !args.no_fallback,
-        saturation: args.saturation,
-    };
+    let options = args.detector.to_options(args.selection.0);
     let found = detect(&samples, &options).with_context(|| name.clone())?;
     let mut w = csv::Writer::from_writer(Output::open(args.output.as_deref())?);
     w.write_record(["index", "location", "amplitude", "second_derivative"])?;
@@ -150,13 +118,13 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         ])?;
     }
     w.into_inner().map_err(|e| e.into_error())?.finish()?;
-    if let (Method::Ni, Some(used)) = (args.method.0, found.width_used)
-        && used != args.width.max(3)
+    if let (Method::Ni, Some(used)) = (args.detector.method.0, found.width_used)
+        && used != args.detector.width.max(3)
         && !found.peaks.is_empty()
     {
         eprintln!(
             "note: no peak at width {}; the fallback found them at width {used}",
-            args.width.max(3)
+            args.detector.width.max(3)
         );
     }
     Ok(ExitCode::from(if found.peaks.is_empty() {
