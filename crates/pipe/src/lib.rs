@@ -33,6 +33,7 @@ pub mod centroid;
 pub mod correct;
 pub mod encoder;
 mod error;
+pub mod fit;
 pub mod frames;
 pub mod liner;
 pub mod misalignment;

@@ -63,6 +63,9 @@ struct Report {
     d_max_direction_deg: f64,
     ovality_max_based_pct: f64,
     ovality_min_based_pct: f64,
+    ellipse_fit: Option<laserprof_pipe::fit::EllipseFit>,
+    circle_fit: Option<laserprof_pipe::fit::CircleFit>,
+    fit_errors: Vec<String>,
 }
 
 /// Runs the subcommand.
@@ -71,6 +74,14 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let what = args.ring.display().to_string();
     let ring = ValidRing::new(&what, &samples)?;
     let g = SectionGeometry::of_ring(&what, &ring, args.centroid, args.directions)?;
+    let points = ring.points();
+    let mut fit_errors = Vec::new();
+    let ellipse_fit = laserprof_pipe::fit::fit_ellipse_halir_flusser(&what, &points)
+        .map_err(|e| fit_errors.push(format!("ellipse: {e}")))
+        .ok();
+    let circle_fit = laserprof_pipe::fit::fit_circle_taubin(&what, &points)
+        .map_err(|e| fit_errors.push(format!("circle: {e}")))
+        .ok();
     let r = Report {
         samples: samples.len(),
         skipped: ring.skipped.len(),
@@ -84,6 +95,9 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         d_max_direction_deg: g.diameters.max_direction_rad.to_degrees(),
         ovality_max_based_pct: g.ovality.max_based_pct,
         ovality_min_based_pct: g.ovality.min_based_pct,
+        ellipse_fit,
+        circle_fit,
+        fit_errors,
     };
     let text = if args.format == "json" {
         serde_json::to_string_pretty(&r)? + "\n"
@@ -93,7 +107,9 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
              centroid (z, y)    {:.6}, {:.6}  (relative to the head)\n\
              flow area          {:.6}\n\
              diameters          max {:.6} at {:.1} deg, min {:.6}, mean {:.6}\n\
-             ASTM F1216 ovality {:.4} % (max-based), {:.4} % (min-based)\n",
+             ASTM F1216 ovality {:.4} % (max-based), {:.4} % (min-based)\n\
+             ellipse fit        {}\n\
+             circle fit         {}\n",
             r.samples,
             r.skipped,
             r.centroid_z,
@@ -104,7 +120,20 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             r.d_min,
             r.d_mean,
             r.ovality_max_based_pct,
-            r.ovality_min_based_pct
+            r.ovality_min_based_pct,
+            r.ellipse_fit.map_or("failed".to_string(), |e| format!(
+                "centre ({:.6}, {:.6}), semi-axes {:.6} x {:.6} at {:.1} deg, area {:.6}",
+                e.centre.z,
+                e.centre.y,
+                e.major_semi_axis,
+                e.minor_semi_axis,
+                e.major_axis_rad.to_degrees(),
+                e.area
+            )),
+            r.circle_fit.map_or("failed".to_string(), |c| format!(
+                "centre ({:.6}, {:.6}), radius {:.6}, rms residual {:.2e}",
+                c.centre.z, c.centre.y, c.radius, c.rms_residual
+            )),
         )
     };
     write_output(args.output.as_deref(), &text)?;
