@@ -298,6 +298,11 @@ fn simulated_scan_corrected_ovality_within_0_01_pct_on_every_ring() {
 fn print_pose_correction_table() {
     let spec = scan_spec(88, 200);
     let rings = run_scan(&spec);
+    let truth = true_section(&spec.pipe);
+    println!(
+        "true section: max-based ovality {:.5} %, min-based {:.5} %",
+        truth.ovality.max_based_pct, truth.ovality.min_based_pct
+    );
     println!(
         "| ring | theta_h deg | theta_v deg | predicted q_e % | uncorrected err % | corrected err % (exact chain) | corrected err % (seed chain) | distance err uncorr. in | distance err corr. in | wireframe err in |"
     );
