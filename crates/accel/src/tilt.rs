@@ -14,7 +14,7 @@
 //! for a pure pitch `theta_y = 90 deg - pitch`, for a pure roll `theta_x = 90 deg + roll`. It
 //! cannot tell upright from inverted.
 
-use nalgebra::{Matrix3, RowVector3, Vector3};
+use nalgebra::{DMatrix, Matrix3, RowVector3, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -129,18 +129,32 @@ impl TiltPipeline {
     /// The robot-frame specific force of a raw reading and its covariance (reading noise plus
     /// calibration covariance, first order).
     pub fn specific_force(&self, raw: &Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
+        self.specific_force_with(raw, self.parameter_covariance().as_ref())
+    }
+
+    /// The calibration's parameter covariance, built once per call or batch.
+    fn parameter_covariance(&self) -> Option<DMatrix<f64>> {
+        self.calibration
+            .as_ref()
+            .map(Calibration::covariance_matrix)
+    }
+
+    fn specific_force_with(
+        &self,
+        raw: &Vector3<f64>,
+        cov_p: Option<&DMatrix<f64>>,
+    ) -> (Vector3<f64>, Matrix3<f64>) {
         let v = self.normalisation.apply(raw);
         let noise = Matrix3::from_diagonal(&self.noise_sd.component_mul(&self.noise_sd));
-        let (s, cov_s) = match &self.calibration {
-            Some(cal) => {
+        let (s, cov_s) = match (&self.calibration, cov_p) {
+            (Some(cal), Some(cov_p)) => {
                 let (s, jp) = cal.apply_with_jacobian(&v);
                 let m = cal.matrix3();
-                let cov_p = cal.covariance_matrix();
                 let from_params = &jp * cov_p * jp.transpose();
                 let from_params = Matrix3::from_fn(|r, c| from_params[(r, c)]);
                 (s, m * noise * m.transpose() + from_params)
             }
-            None => (v, noise),
+            _ => (v, noise),
         };
         match &self.alignment {
             Some(a) => {
@@ -151,19 +165,26 @@ impl TiltPipeline {
         }
     }
 
-    /// Pitch and roll of one raw reading.
-    pub fn tilt(&self, raw: &Vector3<f64>, form: TiltForm) -> Tilt {
-        let (g, cov) = self.specific_force(raw);
+    fn tilt_with(&self, raw: &Vector3<f64>, form: TiltForm, cov_p: Option<&DMatrix<f64>>) -> Tilt {
+        let (g, cov) = self.specific_force_with(raw, cov_p);
         match form {
             TiltForm::Atan2 => tilt_atan2(&g, &cov),
             TiltForm::Seed => tilt_seed(&g, &cov),
         }
     }
 
+    /// Pitch and roll of one raw reading.
+    pub fn tilt(&self, raw: &Vector3<f64>, form: TiltForm) -> Tilt {
+        self.tilt_with(raw, form, self.parameter_covariance().as_ref())
+    }
+
     /// [`TiltPipeline::tilt`] over many readings in parallel; the output is in input order
     /// and identical to the sequential map.
     pub fn tilt_batch(&self, raws: &[Vector3<f64>], form: TiltForm) -> Vec<Tilt> {
-        raws.par_iter().map(|r| self.tilt(r, form)).collect()
+        let cov_p = self.parameter_covariance();
+        raws.par_iter()
+            .map(|r| self.tilt_with(r, form, cov_p.as_ref()))
+            .collect()
     }
 }
 
