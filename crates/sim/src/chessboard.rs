@@ -81,8 +81,7 @@ impl Board {
             return None;
         }
         let (a, b) = ((x / s).floor(), (y / s).floor());
-        let on_squares =
-            a >= -1.0 && b >= -1.0 && a < self.cols as f64 && b < self.rows as f64;
+        let on_squares = a >= -1.0 && b >= -1.0 && a < self.cols as f64 && b < self.rows as f64;
         if on_squares && (a + b).rem_euclid(2.0) == 0.0 {
             Some(look.dark)
         } else {
@@ -152,7 +151,11 @@ pub struct ChessboardView {
     pub pose: CameraPose,
 }
 
-fn ray_board_hit(camera: &Camera, u: f64, v: f64) -> Result<Option<(f64, f64, Vector3<f64>)>, SimError> {
+fn ray_board_hit(
+    camera: &Camera,
+    u: f64,
+    v: f64,
+) -> Result<Option<(f64, f64, Vector3<f64>)>, SimError> {
     let ray = camera.ray_camera(u, v)?;
     let pose = &camera.pose;
     let n = pose.rotation * Vector3::z();
@@ -188,7 +191,9 @@ pub fn render_view(
         )));
     }
     if look.supersample == 0 {
-        return Err(SimError::InvalidParameter("supersample must be at least 1".into()));
+        return Err(SimError::InvalidParameter(
+            "supersample must be at least 1".into(),
+        ));
     }
     let k: &Intrinsics = &camera.intrinsics;
     let (w, h) = (k.width as usize, k.height as usize);
@@ -218,9 +223,15 @@ pub fn render_view(
                         .collect();
                     let cells: Vec<(i64, i64)> = [a, b, cc, d]
                         .iter()
-                        .map(|p| ((p.0 / board.square).floor() as i64, (p.1 / board.square).floor() as i64))
+                        .map(|p| {
+                            (
+                                (p.0 / board.square).floor() as i64,
+                                (p.1 / board.square).floor() as i64,
+                            )
+                        })
                         .collect();
-                    let uniform = r.iter().all(|v| *v == r[0]) && cells.iter().all(|v| *v == cells[0]);
+                    let uniform =
+                        r.iter().all(|v| *v == r[0]) && cells.iter().all(|v| *v == cells[0]);
                     if uniform {
                         r[0].unwrap_or(look.background)
                     } else {
@@ -255,8 +266,9 @@ pub fn render_view(
         }
     }
     let finish = |plane: Vec<f32>, rng: &mut ChaCha8Rng| -> Result<Vec<f64>, SimError> {
-        let buf: ImageBuffer<Luma<f32>, Vec<f32>> = ImageBuffer::from_raw(w as u32, h as u32, plane)
-            .ok_or_else(|| SimError::Geometry("image buffer size".into()))?;
+        let buf: ImageBuffer<Luma<f32>, Vec<f32>> =
+            ImageBuffer::from_raw(w as u32, h as u32, plane)
+                .ok_or_else(|| SimError::Geometry("image buffer size".into()))?;
         let blurred = if look.blur_px > 0.0 {
             image::imageops::blur(&buf, look.blur_px as f32)
         } else {
@@ -381,11 +393,16 @@ pub fn random_poses(
                 }
                 None => ray * (rng.random_range(range.depth.0..range.depth.1) / ray.z),
             };
-            let tilt = rng.random_range(range.max_tilt_deg / 3.0..range.max_tilt_deg).to_radians();
+            let tilt = rng
+                .random_range(range.max_tilt_deg / 3.0..range.max_tilt_deg)
+                .to_radians();
             let axis_angle = rng.random_range(0.0..std::f64::consts::TAU);
             let axis = Unit::new_normalize(Vector3::new(axis_angle.cos(), axis_angle.sin(), 0.0));
-            let roll = rng.random_range(-range.max_roll_deg..=range.max_roll_deg).to_radians();
-            let rotation = Rotation3::from_axis_angle(&axis, tilt) * Rotation3::from_axis_angle(&Vector3::z_axis(), roll);
+            let roll = rng
+                .random_range(-range.max_roll_deg..=range.max_roll_deg)
+                .to_radians();
+            let rotation = Rotation3::from_axis_angle(&axis, tilt)
+                * Rotation3::from_axis_angle(&Vector3::z_axis(), roll);
             let pose = CameraPose {
                 rotation: *rotation.matrix(),
                 translation: centre - rotation * board.centre(),
@@ -396,7 +413,10 @@ pub fn random_poses(
             };
             let inside = board.outline().iter().all(|p| {
                 cam.project(p).is_some_and(|(u, v)| {
-                    u > range.border_px && v > range.border_px && u < w - 1.0 - range.border_px && v < h - 1.0 - range.border_px
+                    u > range.border_px
+                        && v > range.border_px
+                        && u < w - 1.0 - range.border_px
+                        && v < h - 1.0 - range.border_px
                 })
             });
             if inside {
@@ -405,7 +425,9 @@ pub fn random_poses(
             }
         }
         poses.push(found.ok_or_else(|| {
-            SimError::Geometry(format!("no pose for view {view} keeps the board inside the image"))
+            SimError::Geometry(format!(
+                "no pose for view {view} keeps the board inside the image"
+            ))
         })?);
     }
     Ok(poses)
@@ -471,4 +493,147 @@ mod tests {
             assert!(at(light) > 150, "light {}", at(light));
         }
     }
+}
+
+/// The truth of one rendered view.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ViewTruth {
+    /// Image file name.
+    pub image: String,
+    /// Board -> camera.
+    pub pose: CameraPose,
+    /// True inner-corner pixels, row-major in the board frame.
+    pub corners: Vec<[f64; 2]>,
+}
+
+/// Everything a chessboard set was made from, written beside it as `truth.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SetTruth {
+    /// `"laserprof/sim-chessboard"`.
+    pub format: String,
+    /// 1.
+    pub version: u32,
+    /// Length unit of the board, poses and plane.
+    pub unit: String,
+    /// The camera.
+    pub intrinsics: Intrinsics,
+    /// The board.
+    pub board: Board,
+    /// The laser sheet of the laser views, camera frame.
+    pub laser: Option<LaserSheet>,
+    /// The look.
+    pub look: Look,
+    /// The seed.
+    pub seed: u64,
+    /// Plain chessboard views.
+    pub views: Vec<ViewTruth>,
+    /// Views with the laser line on the board.
+    pub laser_views: Vec<ViewTruth>,
+}
+
+/// How the images are encoded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ViewEncoding {
+    /// Lossless PNG (8- or 16-bit as rendered).
+    Png,
+    /// JPEG with a quality 1..=100 (8-bit only).
+    Jpeg(u8),
+}
+
+impl ViewEncoding {
+    /// The file extension.
+    pub fn extension(self) -> &'static str {
+        match self {
+            Self::Png => "png",
+            Self::Jpeg(_) => "jpg",
+        }
+    }
+}
+
+/// Encodes a rendered view.
+///
+/// # Errors
+/// [`SimError::InvalidParameter`] for JPEG of a 16-bit image or a quality outside 1..=100;
+/// [`SimError::Encode`] when the encoder fails.
+pub fn encode_view(image: &DynamicImage, encoding: ViewEncoding) -> Result<Vec<u8>, SimError> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    match encoding {
+        ViewEncoding::Png => image
+            .write_to(&mut out, image::ImageFormat::Png)
+            .map_err(|e| SimError::Encode(format!("PNG: {e}")))?,
+        ViewEncoding::Jpeg(q) => {
+            if !(1..=100).contains(&q) {
+                return Err(SimError::InvalidParameter(format!("JPEG quality {q}: expected 1..=100")));
+            }
+            if matches!(image, DynamicImage::ImageLuma16(_) | DynamicImage::ImageRgb16(_)) {
+                return Err(SimError::InvalidParameter("JPEG cannot hold a 16-bit image".into()));
+            }
+            image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, q)
+                .encode_image(image)
+                .map_err(|e| SimError::Encode(format!("JPEG: {e}")))?;
+        }
+    }
+    Ok(out.into_inner())
+}
+
+/// Renders a set: `views` plain boards (`board_NN`) and `laser_views` boards crossed by the
+/// laser line (`laser_NN`), each encoded, with the truth. `done` is called after each image.
+///
+/// # Errors
+/// Pose sampling, rendering or encoding errors; laser views without a laser sheet.
+#[allow(clippy::too_many_arguments)]
+pub fn render_set(
+    intrinsics: &Intrinsics,
+    board: &Board,
+    laser: Option<&LaserSheet>,
+    look: &Look,
+    range: &PoseRange,
+    counts: (usize, usize),
+    encoding: ViewEncoding,
+    seed: u64,
+    done: &dyn Fn(),
+) -> Result<(Vec<(String, Vec<u8>)>, SetTruth), SimError> {
+    use rand::SeedableRng;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    if counts.1 > 0 && laser.is_none() {
+        return Err(SimError::InvalidParameter("laser views need a laser sheet".into()));
+    }
+    let plain = random_poses(intrinsics, board, range, None, counts.0, &mut rng)?;
+    let lased = random_poses(intrinsics, board, range, laser, counts.1, &mut rng)?;
+    let mut files = Vec::new();
+    let mut truth = SetTruth {
+        format: "laserprof/sim-chessboard".into(),
+        version: 1,
+        unit: String::new(),
+        intrinsics: *intrinsics,
+        board: *board,
+        laser: laser.copied(),
+        look: *look,
+        seed,
+        views: Vec::new(),
+        laser_views: Vec::new(),
+    };
+    for (kind, poses, sheet) in [("board", plain, None), ("laser", lased, laser)] {
+        for (i, pose) in poses.into_iter().enumerate() {
+            let cam = Camera {
+                intrinsics: *intrinsics,
+                pose,
+            };
+            let view = render_view(&cam, board, sheet, look, &mut rng)?;
+            let name = format!("{kind}_{i:02}.{}", encoding.extension());
+            files.push((name.clone(), encode_view(&view.image, encoding)?));
+            let record = ViewTruth {
+                image: name,
+                pose,
+                corners: view.corners,
+            };
+            if sheet.is_some() {
+                truth.laser_views.push(record);
+            } else {
+                truth.views.push(record);
+            }
+            done();
+        }
+    }
+    Ok((files, truth))
 }

@@ -1,12 +1,127 @@
 //! `laserprof-jig corners`: find chessboard corners to sub-pixel accuracy.
 
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+use anyhow::Context;
+use laserprof_jig::camera::corners::{
+    BoardSize, Channel, CornerOptions, CornersFile, ImageCorners, Refinement, find_corners_batch,
+};
 
 /// Find chessboard corners to sub-pixel accuracy.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+#[command(after_help = "Example:\n  laserprof-jig corners views/*.png --board 9x6 -o corners.json\n\n\
+One record per image, in input order; an image without the whole board gets its reason.\n\
+Exit 0 when every board was found, 1 when some were not, 2 on a usage error.")]
+pub struct Args {
+    /// Chessboard images (8- or 16-bit, grey or colour).
+    #[arg(required = true)]
+    pub images: Vec<PathBuf>,
+    /// Inner corners COLSxROWS, e.g. 9x6.
+    #[arg(long)]
+    pub board: BoardSize,
+    /// Channel to search (green for boards crossed by a red laser line).
+    #[arg(long, value_enum, default_value = "luma")]
+    pub channel: ChannelArg,
+    /// Sub-pixel refinement.
+    #[arg(long, value_enum, default_value = "saddle")]
+    pub refine: RefineArg,
+    /// Output file (JSON); stdout when absent.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+}
+
+/// `--channel`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum ChannelArg {
+    /// Luma.
+    Luma,
+    /// Red.
+    Red,
+    /// Green.
+    Green,
+    /// Blue.
+    Blue,
+}
+
+impl From<ChannelArg> for Channel {
+    fn from(c: ChannelArg) -> Self {
+        match c {
+            ChannelArg::Luma => Channel::Luma,
+            ChannelArg::Red => Channel::Red,
+            ChannelArg::Green => Channel::Green,
+            ChannelArg::Blue => Channel::Blue,
+        }
+    }
+}
+
+/// `--refine`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum RefineArg {
+    /// Saddle point of a fitted quadratic surface.
+    Saddle,
+    /// Gradient orthogonality (OpenCV's cornerSubPix).
+    Gradient,
+}
+
+impl From<RefineArg> for Refinement {
+    fn from(r: RefineArg) -> Self {
+        match r {
+            RefineArg::Saddle => Refinement::Saddle,
+            RefineArg::Gradient => Refinement::Gradient,
+        }
+    }
+}
 
 /// Runs the subcommand.
-pub fn run(_args: &Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("`corners` is not built yet")
+pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    let opts = CornerOptions {
+        refinement: args.refine.into(),
+        ..CornerOptions::default()
+    };
+    let bar = laserprof_cli::progress_bar(args.images.len() as u64, "corners", false);
+    let results = find_corners_batch(&args.images, args.board, args.channel.into(), &opts, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let mut size = None;
+    let mut failed = 0;
+    let images: Vec<ImageCorners> = results
+        .into_iter()
+        .map(|(path, r)| match r {
+            Ok((c, wh)) => {
+                size.get_or_insert(wh);
+                ImageCorners {
+                    image: path.display().to_string(),
+                    corners: Some(c.iter().map(|p| [p.x, p.y]).collect()),
+                    error: None,
+                }
+            }
+            Err(e) => {
+                failed += 1;
+                eprintln!("{}: {e}", path.display());
+                ImageCorners {
+                    image: path.display().to_string(),
+                    corners: None,
+                    error: Some(e.to_string()),
+                }
+            }
+        })
+        .collect();
+    let file = CornersFile {
+        format: "laserprof/corners".into(),
+        version: 1,
+        board: args.board.to_string(),
+        image_size: size,
+        images,
+    };
+    let mut out = laserprof_cli::Output::open(args.output.as_deref())?;
+    serde_json::to_writer_pretty(&mut out, &file).context("writing corners")?;
+    std::io::Write::write_all(&mut out, b"\n")?;
+    out.finish().context("writing corners")?;
+    eprintln!(
+        "{} of {} images: {} board found",
+        args.images.len() - failed,
+        args.images.len(),
+        args.board
+    );
+    Ok(ExitCode::from(if failed > 0 { laserprof_cli::EXIT_SOME_FAILED } else { laserprof_cli::EXIT_OK }))
 }

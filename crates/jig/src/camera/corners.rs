@@ -163,8 +163,9 @@ pub enum Refinement {
     /// every image gradient in a Gaussian-weighted window is orthogonal, iterated.
     Gradient,
     /// Saddle point of a quadratic surface fitted (QR least squares) to the lightly smoothed
-    /// image in a Gaussian-weighted window, iterated. The default: on sim boards (noise 2/255,
-    /// blur 0.8 px) it measured 0.032 px RMS against 0.038 px for [`Refinement::Gradient`].
+    /// image in a Gaussian-weighted window, iterated. The default: on 8 sim boards (noise
+    /// 2/255, blur 0.8 px) it measured 0.016 px RMS against 0.027 px for
+    /// [`Refinement::Gradient`] (each at its best window; `corner_refinement_study`).
     #[default]
     Saddle,
 }
@@ -176,9 +177,14 @@ pub struct CornerOptions {
     pub refinement: Refinement,
     /// Gaussian sigma (px) of the smoothing used for detection.
     pub detect_sigma: f64,
-    /// Half-width (px) of the refinement window; it is also capped at 0.3 of the local square
-    /// size so the window never reaches a neighbouring corner.
-    pub window: f64,
+    /// Half-width (px) of the refinement window, `None` for the method's default (measured on
+    /// sim boards: 3 px for the saddle fit, 9 px for gradient orthogonality); it is capped at 0.3
+    /// of the local square size so the window never reaches a neighbouring corner.
+    pub window: Option<f64>,
+    /// Gaussian sigma (px) of the smoothing before a [`Refinement::Saddle`] fit (2 px measured
+    /// best with a 3 px window: the smoothing keeps the X-junction point-symmetric, so the
+    /// saddle stays on it, while averaging the noise).
+    pub saddle_sigma: f64,
 }
 
 impl Default for CornerOptions {
@@ -186,7 +192,8 @@ impl Default for CornerOptions {
         Self {
             refinement: Refinement::Saddle,
             detect_sigma: 1.5,
-            window: 5.0,
+            window: None,
+            saddle_sigma: 2.0,
         }
     }
 }
@@ -465,7 +472,7 @@ pub fn find_corners(
         }
     }
     let (_, coarse) = best_order.ok_or_else(|| JigError::BoardNotFound("grid cannot be ordered".into()))?;
-    let refine_src = img.blurred(0.7)?;
+    let refine_src = if opts.saddle_sigma > 0.0 { img.blurred(opts.saddle_sigma)? } else { img.clone() };
     coarse
         .iter()
         .enumerate()
@@ -475,7 +482,11 @@ pub fn find_corners(
             let nb = if c + 1 < board.cols { coarse[k + 1] } else { coarse[k - 1] };
             let nb2 = if r + 1 < board.rows { coarse[k + board.cols] } else { coarse[k - board.cols] };
             let square = (nb - p).norm().min((nb2 - p).norm());
-            let half = opts.window.min(0.3 * square).max(2.0);
+            let default = match opts.refinement {
+                Refinement::Saddle => 3.0,
+                Refinement::Gradient => 9.0,
+            };
+            let half = opts.window.unwrap_or(default).min(0.3 * square).max(2.0);
             let src = match opts.refinement {
                 Refinement::Gradient => img,
                 Refinement::Saddle => &refine_src,
@@ -704,22 +715,36 @@ fn parse_mrgingham(path: &Path, text: &str) -> Result<Vec<ImageCorners>, JigErro
     Ok(out)
 }
 
-/// Finds corners in every image, in input order, one record each (`rayon` across images; the
-/// result is identical to the sequential [`find_corners`] per image).
+/// Reads one image and finds its corners; also returns the image size.
+///
+/// # Errors
+/// As [`GrayImage::open`] and [`find_corners`].
+pub fn find_corners_in_file(
+    path: &Path,
+    board: BoardSize,
+    channel: Channel,
+    opts: &CornerOptions,
+) -> Result<(Vec<Vector2<f64>>, [u32; 2]), JigError> {
+    let img = GrayImage::open(path, channel)?;
+    let c = find_corners(&img, board, opts)?;
+    Ok((c, [img.width as u32, img.height as u32]))
+}
+
+/// [`find_corners_in_file`] for every image, in input order, one record each (`rayon` across
+/// images; identical to the sequential calls). `done` is called once per finished image.
 pub fn find_corners_batch(
     paths: &[PathBuf],
     board: BoardSize,
     channel: Channel,
     opts: &CornerOptions,
+    done: &(dyn Fn() + Sync),
 ) -> Vec<(PathBuf, Result<(Vec<Vector2<f64>>, [u32; 2]), JigError>)> {
     use rayon::prelude::*;
     paths
         .par_iter()
         .map(|p| {
-            let r = GrayImage::open(p, channel).and_then(|img| {
-                let c = find_corners(&img, board, opts)?;
-                Ok((c, [img.width as u32, img.height as u32]))
-            });
+            let r = find_corners_in_file(p, board, channel, opts);
+            done();
             (p.clone(), r)
         })
         .collect()

@@ -172,3 +172,95 @@ pub fn fit_head_frame(
         n_samples: n,
     })
 }
+
+/// The `"format"` of a pinhole head file.
+pub const HEAD_FORMAT: &str = "laserprof/pinhole-head";
+
+/// What one input image gave.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ImageRecord {
+    /// The image.
+    pub image: String,
+    /// Points it contributed.
+    #[serde(default)]
+    pub points: usize,
+    /// Why it contributed none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// A pinhole head file (`laser-plane --out head.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HeadFile {
+    /// [`HEAD_FORMAT`].
+    pub format: String,
+    /// 1.
+    pub version: u32,
+    /// Length unit of the plane, the frame and radii (`in` or `mm`).
+    pub unit: String,
+    /// The head.
+    pub head: PinholeHead,
+    /// The laser-on-board images.
+    pub plane_images: Vec<ImageRecord>,
+    /// The jig images that tied the head frame.
+    #[serde(default)]
+    pub jig_images: Vec<ImageRecord>,
+}
+
+impl HeadFile {
+    /// Reads a head file.
+    ///
+    /// # Errors
+    /// [`JigError::Io`] or [`JigError::CameraFile`].
+    pub fn open(path: &std::path::Path) -> Result<Self, JigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| JigError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let f: Self = serde_json::from_str(&text).map_err(|e| JigError::CameraFile {
+            path: path.to_path_buf(),
+            line: e.line(),
+            message: format!("not a laserprof pinhole head file: {e}"),
+        })?;
+        if f.format != HEAD_FORMAT {
+            return Err(JigError::CameraFile {
+                path: path.to_path_buf(),
+                line: 0,
+                message: format!("format '{}', expected {HEAD_FORMAT}", f.format),
+            });
+        }
+        Ok(f)
+    }
+}
+
+/// Laser pixels (red minus green, every row) of one jig image with its known distance.
+///
+/// # Errors
+/// The image cannot be read or decoded, or has no laser pixel.
+pub fn jig_samples_from_image(
+    path: &std::path::Path,
+    distance: f64,
+    threshold: f64,
+) -> Result<Vec<(Vector2<f64>, f64)>, JigError> {
+    use super::corners::{Channel, GrayImage};
+    let bytes = std::fs::read(path).map_err(|source| JigError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let img = image::load_from_memory(&bytes).map_err(|e| JigError::CameraFile {
+        path: path.to_path_buf(),
+        line: 0,
+        message: format!("cannot decode image: {e}"),
+    })?;
+    let red = GrayImage::from_dynamic(&img, Channel::Red);
+    let green = GrayImage::from_dynamic(&img, Channel::Green);
+    let px = super::plane::laser_pixels(&red, &green, threshold);
+    if px.is_empty() {
+        return Err(JigError::CameraFile {
+            path: path.to_path_buf(),
+            line: 0,
+            message: format!("no laser pixel at or above {threshold} of full scale"),
+        });
+    }
+    Ok(px.into_iter().map(|p| (p, distance)).collect())
+}

@@ -13,6 +13,7 @@ pub mod head;
 pub mod intrinsics;
 pub mod model;
 pub mod plane;
+pub mod report;
 
 pub use corners::{BoardSize, Channel, CornerOptions, GrayImage, Refinement, find_corners};
 pub use intrinsics::{BoardGeometry, Calibration, CalibrationOptions, View, calibrate, estimate_pose};

@@ -254,3 +254,49 @@ pub fn board_points(
     }
     Ok(out)
 }
+
+/// The laser points (camera frame) of one image of the laser line on the chessboard: corners in
+/// the green channel, the board pose from them, laser pixels from red minus green, back-projected
+/// onto the board plane.
+///
+/// # Errors
+/// The image cannot be read, the board is not found, or the pose cannot be estimated.
+pub fn laser_points_from_image(
+    camera: &PinholeCamera,
+    board: &BoardGeometry,
+    path: &std::path::Path,
+    threshold: f64,
+    opts: &super::corners::CornerOptions,
+) -> Result<Vec<Vector3<f64>>, JigError> {
+    use super::corners::{Channel, find_corners};
+    let bytes = std::fs::read(path).map_err(|source| JigError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let img = image::load_from_memory(&bytes).map_err(|e| JigError::CameraFile {
+        path: path.to_path_buf(),
+        line: 0,
+        message: format!("cannot decode image: {e}"),
+    })?;
+    let green = GrayImage::from_dynamic(&img, Channel::Green);
+    let red = GrayImage::from_dynamic(&img, Channel::Red);
+    let corners = find_corners(&green, board.size, opts)?;
+    let pose = super::intrinsics::estimate_pose(camera, board, &corners)?;
+    let pixels = laser_pixels(&red, &green, threshold);
+    board_points(camera, &pose, board, &pixels)
+}
+
+/// [`laser_points_from_image`] over many images (`rayon`), one result per image in input order.
+pub fn laser_points_batch(
+    camera: &PinholeCamera,
+    board: &BoardGeometry,
+    paths: &[std::path::PathBuf],
+    threshold: f64,
+    opts: &super::corners::CornerOptions,
+) -> Vec<Result<Vec<Vector3<f64>>, JigError>> {
+    use rayon::prelude::*;
+    paths
+        .par_iter()
+        .map(|p| laser_points_from_image(camera, board, p, threshold, opts))
+        .collect()
+}

@@ -280,3 +280,25 @@ fn exact_plane_and_jig_samples_give_the_radius_on_every_row() {
         }
     }
 }
+
+#[test]
+#[ignore = "tuning study: cargo test -p laserprof-jig --lib corner_refinement_study -- --ignored --nocapture"]
+fn corner_refinement_study() {
+    let views = render_views(8, 11, &Look::default());
+    let board = BoardSize { cols: 9, rows: 6 };
+    for method in [Refinement::Gradient, Refinement::Saddle] {
+        for window in [3.0, 5.0, 9.0] {
+            for saddle_sigma in [0.0, 1.2, 2.0, 2.5] {
+                if method == Refinement::Gradient && saddle_sigma > 0.0 {
+                    continue;
+                }
+                let opts = CornerOptions { refinement: method, window: Some(window), saddle_sigma, ..CornerOptions::default() };
+                let ss: f64 = views
+                    .iter()
+                    .map(|(img, truth)| corner_rms(&find_corners(img, board, &opts).unwrap(), truth).powi(2))
+                    .sum();
+                eprintln!("{method:?} window {window} sigma {saddle_sigma}: RMS {:.4} px", (ss / views.len() as f64).sqrt());
+            }
+        }
+    }
+}

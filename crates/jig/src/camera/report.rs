@@ -1,0 +1,78 @@
+//! A self-contained HTML report of an intrinsic calibration (inline SVG).
+
+use std::fmt::Write;
+
+use super::intrinsics::{Calibration, CrossValidation};
+
+/// The report: parameters with standard deviations, per-view RMS, a residual scatter (rejected
+/// corners in red) and the cross-validation when given.
+pub fn intrinsics_report(cal: &Calibration, cv: Option<&CrossValidation>) -> String {
+    let mut h = String::new();
+    let names = cal.camera.lens.param_names();
+    let _ = write!(
+        h,
+        "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>Camera calibration</title>\
+         <style>body{{font-family:sans-serif;margin:2em}}td,th{{padding:2px 8px;text-align:right}}</style></head><body>\
+         <h1>Camera calibration ({:?}, {}x{})</h1><p>{} views, {} residuals, {} free parameters, {} corners rejected. \
+         RMS {:.4} px, sigma {:.4} px, worst corner {:.4} px (view {}, corner {}).</p>\
+         <h2>Parameters</h2><table><tr><th>name</th><th>value</th><th>std</th></tr>",
+        cal.camera.lens,
+        cal.camera.width,
+        cal.camera.height,
+        cal.poses.len(),
+        cal.n_residuals,
+        cal.n_free,
+        cal.rejected,
+        cal.rms_px,
+        cal.sigma_px,
+        cal.worst.residual_px,
+        cal.worst.view,
+        cal.worst.corner
+    );
+    for (i, n) in names.iter().enumerate() {
+        let _ = write!(h, "<tr><td>{n}</td><td>{:.6}</td><td>{:.2e}</td></tr>", cal.camera.params[i], cal.std[i]);
+    }
+    h.push_str("</table><h2>Per-view RMS (px)</h2><table><tr><th>view</th><th>RMS</th></tr>");
+    for (name, r) in cal.view_names.iter().zip(&cal.per_view_rms) {
+        let _ = write!(h, "<tr><td>{}</td><td>{r:.4}</td></tr>", html_escape(name));
+    }
+    h.push_str("</table><h2>Residuals (px)</h2>");
+    let lim = cal
+        .residuals
+        .iter()
+        .flatten()
+        .map(|e| e[0].abs().max(e[1].abs()))
+        .fold(1e-9, f64::max);
+    let _ = write!(h, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"420\" height=\"420\" viewBox=\"-210 -210 420 420\">\
+        <rect x=\"-200\" y=\"-200\" width=\"400\" height=\"400\" fill=\"none\" stroke=\"#888\"/>\
+        <line x1=\"-200\" y1=\"0\" x2=\"200\" y2=\"0\" stroke=\"#ccc\"/><line x1=\"0\" y1=\"-200\" x2=\"0\" y2=\"200\" stroke=\"#ccc\"/>\
+        <text x=\"-200\" y=\"-203\" font-size=\"10\">±{lim:.3} px</text>");
+    for (v, rs) in cal.residuals.iter().enumerate() {
+        for (c, e) in rs.iter().enumerate() {
+            let colour = if cal.inlier[v][c] { "#1f77b4" } else { "#d62728" };
+            let _ = write!(h, "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"1.5\" fill=\"{colour}\"/>", e[0] / lim * 200.0, e[1] / lim * 200.0);
+        }
+    }
+    h.push_str("</svg>");
+    if let Some(cv) = cv {
+        let _ = write!(
+            h,
+            "<h2>Cross-validation</h2><p>Even views vs odd views: projection difference over the image RMS {:.4} px, max {:.4} px. \
+             fx {:.3} vs {:.3}, cx {:.3} vs {:.3}, cy {:.3} vs {:.3}.</p>",
+            cv.rms_difference_px,
+            cv.max_difference_px,
+            cv.first.camera.fx(),
+            cv.second.camera.fx(),
+            cv.first.camera.cx(),
+            cv.second.camera.cx(),
+            cv.first.camera.cy(),
+            cv.second.camera.cy()
+        );
+    }
+    h.push_str("</body></html>\n");
+    h
+}
+
+fn html_escape(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
