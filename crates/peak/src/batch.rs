@@ -1,8 +1,8 @@
 //! Laser-line extraction from image files, one file at a time or in parallel batches.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-use rayon::prelude::*;
+use std::sync::{Condvar, Mutex, PoisonError, mpsc};
 
 use crate::raster::{Channel, RowSpec, read_rows};
 use crate::{DetectorOptions, Peak, PeakError, detect};
@@ -121,14 +121,23 @@ pub fn detect_file(path: &Path, options: &PeakOptions) -> Vec<RowRecord> {
         .collect()
 }
 
-/// Images decoded at once per worker thread: enough to keep every thread busy past uneven
-/// files, few enough that memory stays bounded by the chunk, not the batch.
+/// Images in flight (claimed by a worker, or done and waiting for their turn in the output) per
+/// worker thread: enough to keep every thread busy past a slow file, few enough that memory
+/// stays bounded by the window, not by the batch.
 const IMAGES_PER_THREAD_IN_FLIGHT: usize = 8;
 
+/// Claims of the bounded pipeline: workers take input indices in order, but never more than
+/// `window` ahead of the last image handed to the sink.
+struct Claims {
+    next: usize,
+    delivered: usize,
+    stop: bool,
+}
+
 /// Runs [`detect_file`] over `paths` on `jobs` threads (0: one per core) and hands each
-/// image's records to `sink` in input order, as soon as its chunk is done. Memory is bounded
-/// by one chunk of `jobs x 8` images, however many paths there are. The records are identical
-/// for every thread count.
+/// image's records to `sink(index, records)` in input order, as soon as every earlier image
+/// is done. At most `jobs x 8` images are in flight at once, however many paths there are, so
+/// memory does not grow with the batch. The records are identical for every thread count.
 ///
 /// ```
 /// use laserprof_peak::{detect_batch, PeakOptions, RowStatus};
@@ -144,7 +153,8 @@ const IMAGES_PER_THREAD_IN_FLIGHT: usize = 8;
 ///
 /// # Errors
 /// [`PeakError::ThreadPool`] (converted into `E`) when the threads cannot start, or the first
-/// error `sink` returns, which stops the batch.
+/// error `sink` returns, which stops the batch (images already being read are finished and
+/// dropped).
 pub fn detect_batch<P, E, F>(
     paths: &[P],
     options: &PeakOptions,
@@ -163,19 +173,62 @@ where
             jobs,
             detail: e.to_string(),
         })?;
-    let chunk = pool.current_num_threads().max(1) * IMAGES_PER_THREAD_IN_FLIGHT;
-    let mut index = 0;
-    for group in paths.chunks(chunk) {
-        let results: Vec<Vec<RowRecord>> = pool.install(|| {
-            group
-                .par_iter()
-                .map(|p| detect_file(p.as_ref(), options))
-                .collect()
-        });
-        for records in results {
-            sink(index, records)?;
-            index += 1;
+    let threads = pool.current_num_threads().max(1);
+    let window = threads * IMAGES_PER_THREAD_IN_FLIGHT;
+    let claims = Mutex::new(Claims {
+        next: 0,
+        delivered: 0,
+        stop: false,
+    });
+    let turn = Condvar::new();
+    // A poisoned lock can only come from a panic in another worker, which rayon re-raises
+    // anyway; the counters themselves are always consistent.
+    let lock = || claims.lock().unwrap_or_else(PoisonError::into_inner);
+    let (done_tx, done_rx) = mpsc::channel::<(usize, Vec<RowRecord>)>();
+    pool.in_place_scope(|scope| {
+        for _ in 0..threads {
+            let done_tx = done_tx.clone();
+            let (lock, turn) = (&lock, &turn);
+            scope.spawn(move |_| {
+                loop {
+                    let index = {
+                        let mut c = lock();
+                        while !c.stop && c.next < paths.len() && c.next >= c.delivered + window {
+                            c = turn.wait(c).unwrap_or_else(PoisonError::into_inner);
+                        }
+                        if c.stop || c.next >= paths.len() {
+                            break;
+                        }
+                        c.next += 1;
+                        c.next - 1
+                    };
+                    let records = detect_file(paths[index].as_ref(), options);
+                    if done_tx.send((index, records)).is_err() {
+                        break;
+                    }
+                }
+            });
         }
-    }
-    Ok(())
+        drop(done_tx);
+        // The caller's thread puts the records back in input order.
+        let mut waiting: BTreeMap<usize, Vec<RowRecord>> = BTreeMap::new();
+        let mut expected = 0;
+        let mut outcome = Ok(());
+        for (index, records) in done_rx {
+            waiting.insert(index, records);
+            // The sink runs without the lock, so workers keep claiming while it writes.
+            while let Some(records) = waiting.remove(&expected) {
+                if outcome.is_ok() {
+                    outcome = sink(expected, records);
+                }
+                expected += 1;
+            }
+            let mut c = lock();
+            c.delivered = expected;
+            c.stop |= outcome.is_err();
+            drop(c);
+            turn.notify_all();
+        }
+        outcome
+    })
 }
