@@ -51,11 +51,7 @@ impl std::str::FromStr for Interval {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let number = |t: &str| {
-            t.trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| format!("'{s}': expected a number or LO:HI, like -0.05:0.05"))
+            finite(t).map_err(|_| format!("'{s}': expected a number or LO:HI, like -0.05:0.05"))
         };
         let (lo, hi) = match s.split_once(':') {
             Some((a, b)) => (number(a)?, number(b)?),
@@ -93,6 +89,28 @@ impl std::str::FromStr for Size {
     }
 }
 
+fn finite(s: &str) -> Result<f64, String> {
+    s.trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|x| x.is_finite())
+        .ok_or_else(|| format!("'{s}': expected a finite number"))
+}
+
+fn non_negative(s: &str) -> Result<f64, String> {
+    finite(s)
+        .ok()
+        .filter(|&x| x >= 0.0)
+        .ok_or_else(|| format!("'{s}': expected a number >= 0"))
+}
+
+fn positive(s: &str) -> Result<f64, String> {
+    finite(s)
+        .ok()
+        .filter(|&x| x > 0.0)
+        .ok_or_else(|| format!("'{s}': expected a number > 0"))
+}
+
 /// Row band `A:B` (rows A to B-1).
 fn parse_rows(s: &str) -> Result<(usize, usize), String> {
     let parsed = s
@@ -115,16 +133,16 @@ pub struct Args {
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Beam standard deviation across the line (px).
-    #[arg(long, value_name = "S", default_value_t = 2.0)]
+    #[arg(long, value_name = "S", default_value_t = 2.0, value_parser = positive)]
     pub width_px: f64,
     /// Peak of the beam profile (DN of --full-scale); above full scale the stripe saturates.
-    #[arg(long, value_name = "A", default_value_t = 200.0)]
+    #[arg(long, value_name = "A", default_value_t = 200.0, value_parser = non_negative)]
     pub amplitude: f64,
     /// Read noise, Gaussian standard deviation (DN).
-    #[arg(long, value_name = "S", default_value_t = 2.0)]
+    #[arg(long, value_name = "S", default_value_t = 2.0, value_parser = non_negative)]
     pub noise: f64,
     /// Shot noise gain, DN per photo-electron (variance = gain * signal); 0 = none.
-    #[arg(long, value_name = "G", default_value_t = 0.0)]
+    #[arg(long, value_name = "G", default_value_t = 0.0, value_parser = non_negative)]
     pub shot_gain: f64,
     /// Image file format.
     #[arg(long, value_enum, default_value_t = FormatArg::Png)]
@@ -158,34 +176,34 @@ pub struct Args {
     )]
     pub curvature: Interval,
     /// Ambient background level (DN).
-    #[arg(long, value_name = "B", default_value_t = 10.0)]
+    #[arg(long, value_name = "B", default_value_t = 10.0, value_parser = finite)]
     pub background: f64,
     /// Amplitude of a smooth background texture (DN); 0 = none.
-    #[arg(long, value_name = "T", default_value_t = 0.0)]
+    #[arg(long, value_name = "T", default_value_t = 0.0, value_parser = non_negative)]
     pub texture: f64,
     /// Typical wavelength of the background texture (px).
-    #[arg(long, value_name = "PX", default_value_t = 300.0)]
+    #[arg(long, value_name = "PX", default_value_t = 300.0, value_parser = positive)]
     pub texture_wavelength_px: f64,
     /// Saturation level (DN): values clip here; PNG/BMP/JPEG map it to their maximum.
-    #[arg(long, value_name = "DN", default_value_t = 255.0)]
+    #[arg(long, value_name = "DN", default_value_t = 255.0, value_parser = positive)]
     pub full_scale: f64,
     /// Speckle contrast (standard deviation of the multiplicative speckle, mean 1); 0 = none.
-    #[arg(long, value_name = "C", default_value_t = 0.0)]
+    #[arg(long, value_name = "C", default_value_t = 0.0, value_parser = non_negative)]
     pub speckle: f64,
     /// Amplitude of a reflection (secondary stripe) relative to the stripe; 0 = none.
-    #[arg(long, value_name = "REL", default_value_t = 0.0)]
+    #[arg(long, value_name = "REL", default_value_t = 0.0, value_parser = non_negative)]
     pub reflection: f64,
     /// Offset of the reflection from the stripe (px, + to the right).
-    #[arg(long, value_name = "PX", default_value_t = 40.0)]
+    #[arg(long, value_name = "PX", default_value_t = 40.0, value_parser = finite)]
     pub reflection_offset_px: f64,
     /// Rows FIRST:END (END excluded) holding the reflection [default: the middle third].
     #[arg(long, value_name = "FIRST:END", value_parser = parse_rows)]
     pub reflection_rows: Option<(usize, usize)>,
     /// Fraction of the red laser light seen by the green channel.
-    #[arg(long, value_name = "F", default_value_t = 0.03)]
+    #[arg(long, value_name = "F", default_value_t = 0.03, value_parser = non_negative)]
     pub crosstalk_green: f64,
     /// Fraction of the red laser light seen by the blue channel.
-    #[arg(long, value_name = "F", default_value_t = 0.01)]
+    #[arg(long, value_name = "F", default_value_t = 0.01, value_parser = non_negative)]
     pub crosstalk_blue: f64,
     /// Worker threads; 0 = one per core.
     #[arg(long, value_name = "N", default_value_t = 0)]

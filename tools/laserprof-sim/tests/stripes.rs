@@ -210,7 +210,8 @@ fn bad_arguments_exit_2_with_a_message() {
     let out = dir.path().join("x");
     let out = out.to_str().unwrap();
     for (args, needle) in [
-        (vec!["--width-px", "-1"], "sigma_px"),
+        (vec!["--width-px", "-1"], "--width-px"),
+        (vec!["--noise", "nan"], "--noise"),
         (vec!["--slope", "0.1:0"], "LO must not exceed HI"),
         (vec!["--size", "12"], "WIDTHxHEIGHT"),
         (vec!["--format", "jpg", "--quality", "0"], "quality"),
