@@ -11,8 +11,9 @@
 //! - Optional second-order terms (GUM 5.1.2 note, for uncorrelated normal inputs):
 //!   `sum_ij [ (d2f/dx_i dx_j)^2 / 2 + df/dx_i d3f/dx_i dx_j^2 ] u_i^2 u_j^2`.
 //! - Coverage: effective degrees of freedom by Welch-Satterthwaite (GUM G.4.1) over the
-//!   first-order contributions, `k = t_{(1+p)/2}(nu_eff)`, expanded `U = k u` (with the
-//!   second-order `u` when it was asked for).
+//!   first-order contributions (`n - 1` for inputs from joint samples; see
+//!   `effective_dof`), `k = t_{(1+p)/2}(nu_eff)`, expanded `U = k u` (with the second-order
+//!   `u` when it was asked for).
 //! - Monte Carlo (GUM Supplement 1): inputs drawn from the multivariate normal with the same
 //!   means and covariance, a seeded `ChaCha8Rng` per block of draws (so parallel and
 //!   sequential runs give identical numbers), the probabilistically symmetric coverage
@@ -63,6 +64,8 @@ pub struct InputSet {
     inputs: Vec<Input>,
     /// Row-major `n x n`, unit diagonal.
     correlation: Vec<f64>,
+    /// `n - 1` when every input is the mean of the same `n` joint observations.
+    joint_dof: Option<f64>,
 }
 
 impl InputSet {
@@ -100,6 +103,7 @@ impl InputSet {
         Ok(InputSet {
             inputs,
             correlation,
+            joint_dof: None,
         })
     }
 
@@ -196,6 +200,7 @@ impl InputSet {
             })
             .collect();
         let mut set = InputSet::new(inputs)?;
+        set.joint_dof = Some(nf - 1.0);
         for a in 0..m {
             for b in a + 1..m {
                 let r = if sd[a] > 0.0 && sd[b] > 0.0 {
@@ -303,6 +308,19 @@ impl Model {
     pub fn names(&self) -> Vec<String> {
         self.outputs.iter().map(|(n, _)| n.clone()).collect()
     }
+
+    /// The names the equations use, in order of first appearance.
+    pub fn input_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = Vec::new();
+        for (_, e) in &self.outputs {
+            for n in e.names() {
+                if !names.contains(n) {
+                    names.push(n.clone());
+                }
+            }
+        }
+        names
+    }
 }
 
 /// What to compute besides the first-order result.
@@ -390,7 +408,7 @@ pub struct OutputEstimate {
     /// Expanded uncertainty `k u`.
     #[serde(serialize_with = "json::num")]
     pub expanded: f64,
-    /// Welch-Satterthwaite effective degrees of freedom.
+    /// Effective degrees of freedom (Welch-Satterthwaite, or `n - 1` for joint samples).
     #[serde(serialize_with = "json::num")]
     pub dof_eff: f64,
     /// Per input used by this output, in input order.
@@ -600,6 +618,41 @@ fn monte_carlo(
         .collect())
 }
 
+/// Effective degrees of freedom of an output with first-order uncertainty `u`.
+///
+/// - Inputs that are means of the same `n` joint observations (GUM H.2): `n - 1`, as when
+///   the output is computed per observation and averaged (GUM H.2.4, approach 1).
+/// - Uncorrelated inputs: Welch-Satterthwaite (GUM G.4.1), inputs with infinite dof adding
+///   nothing.
+/// - Correlated inputs otherwise: Welch-Satterthwaite is defined only without correlation and
+///   can fall below every input's dof when correlations cancel; the result is then bounded
+///   below by the smallest dof of the inputs used.
+fn effective_dof(inputs: &InputSet, used: &[usize], gradient: &[f64], u: f64) -> f64 {
+    if let Some(dof) = inputs.joint_dof {
+        return dof;
+    }
+    let list = &inputs.inputs;
+    let denominator: f64 = used
+        .iter()
+        .map(|&i| (gradient[i] * list[i].u).powi(4) / list[i].dof)
+        .sum();
+    let ws = if denominator > 0.0 {
+        u.powi(4) / denominator
+    } else {
+        f64::INFINITY
+    };
+    if inputs.is_correlated() {
+        let smallest = used
+            .iter()
+            .filter(|&&i| gradient[i] * list[i].u != 0.0)
+            .map(|&i| list[i].dof)
+            .fold(f64::INFINITY, f64::min);
+        ws.max(smallest)
+    } else {
+        ws
+    }
+}
+
 /// Propagates the uncertainty of `inputs` through every equation of `model`.
 ///
 /// # Errors
@@ -704,16 +757,7 @@ fn propagate_impl(
                 contribution: d.gradient[i] * inputs.inputs[i].u,
             })
             .collect();
-        // Welch-Satterthwaite (GUM G.2b): inputs with infinite dof add nothing.
-        let denominator: f64 = used
-            .iter()
-            .map(|&i| (d.gradient[i] * inputs.inputs[i].u).powi(4) / inputs.inputs[i].dof)
-            .sum();
-        let dof_eff = if denominator > 0.0 {
-            u.powi(4) / denominator
-        } else {
-            f64::INFINITY
-        };
+        let dof_eff = effective_dof(inputs, &used, &d.gradient, u);
         let k = dist::t_quantile(0.5 + 0.5 * options.coverage, dof_eff)?;
         outputs.push(OutputEstimate {
             name: model.outputs[o].0.clone(),

@@ -75,8 +75,13 @@ fn h2_resistance_reactance_impedance_from_raw_samples() {
         r.correlation[1][2]
     );
     assert_eq!(r.correlation[1][0], r.correlation[0][1]);
-    // Each input has n - 1 = 4 dof.
+    // Each input has n - 1 = 4 dof, and so has each output (GUM H.2.4), not the
+    // Welch-Satterthwaite value, which the correlations would drive below 1 for R.
     assert_eq!(inputs.inputs()[0].dof, 4.0);
+    for out in &r.outputs {
+        assert_eq!(out.dof_eff, 4.0);
+        assert!(close(out.k, 2.7764451052, 1e-9));
+    }
 }
 
 /// H.3 thermometer calibration: b = y1 + y2 (t - 20 C), predicted at 30 C.

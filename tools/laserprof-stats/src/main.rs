@@ -1,3 +1,48 @@
-//! `laserprof-stats`: command-line tool over laserprof-stats.
+//! `laserprof-stats`: regression tables to NIST accuracy, model selection, summaries and GUM
+//! uncertainty propagation from the command line.
+//!
+//! A thin tool: arguments and files are handled here, every computation is in the
+//! `laserprof-stats` library.
 
-fn main() {}
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod common;
+mod degree;
+mod fit;
+mod propagate;
+mod summary;
+
+/// Regression tables, model selection, summaries and uncertainty propagation.
+#[derive(Debug, Parser)]
+#[command(name = "laserprof-stats", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Least-squares fit (polynomial in one column, or linear in several) with the full table.
+    Fit(fit::Args),
+    /// Propagate uncertainties through expressions (GUM first/second order, Monte Carlo).
+    Propagate(propagate::Args),
+    /// n, mean, SD and the confidence interval of the mean (z and t) of one column.
+    Summary(summary::Args),
+    /// Model-selection table across polynomial degrees: LOO (PRESS) RMSE, AIC, BIC.
+    Degree(degree::Args),
+}
+
+fn main() -> ExitCode {
+    laserprof_cli::run_main(run)
+}
+
+fn run() -> anyhow::Result<ExitCode> {
+    match Cli::parse().command {
+        Command::Fit(args) => fit::run(&args),
+        Command::Propagate(args) => propagate::run(&args),
+        Command::Summary(args) => summary::run(&args),
+        Command::Degree(args) => degree::run(&args),
+    }
+}
