@@ -224,6 +224,12 @@ fn bad_arguments_exit_2_with_a_message() {
         let stderr = String::from_utf8_lossy(&output.stderr);
         assert!(stderr.contains(needle), "{args:?}: {stderr}");
     }
+    // An output "directory" that is a file: a fatal error naming it.
+    let file = dir.path().join("plain-file");
+    fs::write(&file, b"x").unwrap();
+    let output = sim(&["stripes", "--count", "1", "--out", file.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("plain-file"));
     let help = sim(&["stripes", "--help"]);
     assert!(String::from_utf8_lossy(&help.stdout).contains("laserprof-sim stripes --count 2000"));
 }
