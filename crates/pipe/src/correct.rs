@@ -146,6 +146,44 @@ fn correct_ring(
     })
 }
 
+/// The rings and attitude of one stop, for the batch functions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StopRings {
+    /// The rear head's ring.
+    pub rear: Vec<RadialSample>,
+    /// The front head's ring.
+    pub front: Vec<RadialSample>,
+    /// The accelerometer's attitude at the stop.
+    pub attitude: Attitude,
+}
+
+/// Corrects every stop in order: one result per stop, an error where a stop cannot be
+/// corrected (the others are unaffected).
+pub fn correct_stops(
+    stops: &[StopRings],
+    pq: f64,
+    options: &CorrectionOptions,
+) -> Vec<Result<CorrectedStop, Error>> {
+    stops
+        .iter()
+        .map(|s| correct_stop(&s.rear, &s.front, pq, &s.attitude, options))
+        .collect()
+}
+
+/// [`correct_stops`] on the rayon thread pool: the same results in the same order for any
+/// number of threads.
+pub fn correct_stops_par(
+    stops: &[StopRings],
+    pq: f64,
+    options: &CorrectionOptions,
+) -> Vec<Result<CorrectedStop, Error>> {
+    use rayon::prelude::*;
+    stops
+        .par_iter()
+        .map(|s| correct_stop(&s.rear, &s.front, pq, &s.attitude, options))
+        .collect()
+}
+
 /// The input indices of the valid samples, in the ring's (angle-sorted) order.
 fn valid_indices(samples: &[RadialSample], ring: &ValidRing) -> Vec<usize> {
     let mut idx: Vec<usize> = (0..samples.len())

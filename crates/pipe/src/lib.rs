@@ -42,9 +42,13 @@ pub mod pose;
 pub mod records;
 pub mod repair;
 pub mod ring;
+pub mod scan;
 
 pub use centroid::{Centroid, CentroidMethod, polygon_centroid, ring_centroid};
-pub use correct::{CorrectedRing, CorrectedStop, CorrectionOptions, correct_stop};
+pub use correct::{
+    CorrectedRing, CorrectedStop, CorrectionOptions, StopRings, correct_stop, correct_stops,
+    correct_stops_par,
+};
 pub use error::Error;
 pub use frames::{ChainKind, FrameChain};
 pub use ovality::{Diameters, Ovality, SectionGeometry};
