@@ -30,6 +30,8 @@ pub struct CalibrationInput {
     pub points: Vec<JigPoint>,
     /// The image row the peaks were taken on, when known.
     pub row: Option<f64>,
+    /// The image width in pixels, when known (fixes the pinhole1d distortion centre).
+    pub image_width: Option<u32>,
     /// The peak settings, recorded verbatim in the model file.
     pub peak_settings: serde_json::Value,
     /// Creation time (RFC 3339) for the model file.
@@ -57,7 +59,11 @@ pub struct Calibration {
 /// # Errors
 /// [`JigError::Data`] naming the offending points.
 pub fn check_points(points: &[JigPoint]) -> Result<Vec<String>, JigError> {
-    let name = |p: &JigPoint| p.image.clone().unwrap_or_else(|| format!("pixel {}", p.pixel));
+    let name = |p: &JigPoint| {
+        p.image
+            .clone()
+            .unwrap_or_else(|| format!("pixel {}", p.pixel))
+    };
     for p in points {
         if !p.pixel.is_finite() || !p.distance.is_finite() {
             return Err(JigError::Data(format!(
@@ -85,7 +91,11 @@ pub fn check_points(points: &[JigPoint]) -> Result<Vec<String>, JigError> {
             warnings.push(format!(
                 "{} images at distance {d} ({}): used as repeats",
                 members.len(),
-                members.iter().map(|p| name(p)).collect::<Vec<_>>().join(", ")
+                members
+                    .iter()
+                    .map(|p| name(p))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ));
         }
     }
@@ -96,7 +106,11 @@ pub fn check_points(points: &[JigPoint]) -> Result<Vec<String>, JigError> {
     }
     let rising = groups[1].1 > groups[0].1;
     for w in groups.windows(2) {
-        let ok = if rising { w[1].1 > w[0].1 } else { w[1].1 < w[0].1 };
+        let ok = if rising {
+            w[1].1 > w[0].1
+        } else {
+            w[1].1 < w[0].1
+        };
         if !ok {
             return Err(JigError::Data(format!(
                 "the pixel is not monotonic in distance: distance {} gives pixel {:.3} ({}) but \
@@ -104,10 +118,18 @@ pub fn check_points(points: &[JigPoint]) -> Result<Vec<String>, JigError> {
                  false peak",
                 w[0].0,
                 w[0].1,
-                w[0].2.iter().map(|p| name(p)).collect::<Vec<_>>().join(", "),
+                w[0].2
+                    .iter()
+                    .map(|p| name(p))
+                    .collect::<Vec<_>>()
+                    .join(", "),
                 w[1].0,
                 w[1].1,
-                w[1].2.iter().map(|p| name(p)).collect::<Vec<_>>().join(", "),
+                w[1].2
+                    .iter()
+                    .map(|p| name(p))
+                    .collect::<Vec<_>>()
+                    .join(", "),
             )));
         }
     }
@@ -129,7 +151,7 @@ pub fn calibrate(input: &CalibrationInput, spec: ModelSpec) -> Result<Calibratio
     let distances: Vec<f64> = input.points.iter().map(|p| p.distance).collect();
     let mut fits: Vec<(ModelSpec, Result<FittedModel, JigError>)> = ModelSpec::auto_candidates()
         .into_iter()
-        .map(|s| (s, fit_model(s, &pixels, &distances)))
+        .map(|s| (s, fit_model(s, &pixels, &distances, input.image_width)))
         .collect();
     let comparison: Vec<CandidateSummary> = fits.iter().map(|(s, f)| summary(*s, f)).collect();
     let (fitted, selection) = match spec {
@@ -154,7 +176,7 @@ pub fn calibrate(input: &CalibrationInput, spec: ModelSpec) -> Result<Calibratio
         }
         s => match fits.iter().position(|(c, _)| *c == s) {
             Some(idx) => (fits.swap_remove(idx).1?, None),
-            None => (fit_model(s, &pixels, &distances)?, None),
+            None => (fit_model(s, &pixels, &distances, input.image_width)?, None),
         },
     };
     let range = valid_range(&pixels, &distances);
@@ -198,7 +220,9 @@ pub fn calibrate(input: &CalibrationInput, spec: ModelSpec) -> Result<Calibratio
 fn valid_range(pixels: &[f64], distances: &[f64]) -> ValidRange {
     let minmax = |v: &[f64]| {
         v.iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| (l.min(x), h.max(x)))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+                (l.min(x), h.max(x))
+            })
     };
     let (pixel_min, pixel_max) = minmax(pixels);
     let (distance_min, distance_max) = minmax(distances);

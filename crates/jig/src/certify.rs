@@ -31,7 +31,10 @@ impl Worst {
                 "image {img} (pixel {:.3}, distance {:.5} {unit})",
                 self.pixel, self.distance
             ),
-            None => format!("pixel {:.3} (distance {:.5} {unit})", self.pixel, self.distance),
+            None => format!(
+                "pixel {:.3} (distance {:.5} {unit})",
+                self.pixel, self.distance
+            ),
         }
     }
 }

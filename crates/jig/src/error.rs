@@ -47,7 +47,9 @@ pub enum JigError {
         got: usize,
     },
     /// A model specification that cannot be parsed (`poly:3`, `pinhole1d`, `auto`, ...).
-    #[error("unknown model '{0}': expected poly:N (N 1..=9), pinhole1d, pinhole1d:N (N 0..=3) or auto")]
+    #[error(
+        "unknown model '{0}': expected poly:N (N 1..=9), pinhole1d, pinhole1d:N (N 0..=3) or auto"
+    )]
     ModelSpec(String),
     /// A fit did not converge or its result is unusable.
     #[error("fit of {model} failed: {message}")]

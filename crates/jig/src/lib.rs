@@ -37,7 +37,7 @@
 //!     })
 //!     .collect();
 //! let input = CalibrationInput {
-//!     head: "front".into(), unit: Unit::In, points, row: Some(384.0),
+//!     head: "front".into(), unit: Unit::In, points, row: Some(384.0), image_width: Some(1024),
 //!     peak_settings: serde_json::Value::Null, created: "2026-01-01T00:00:00Z".into(),
 //!     tool_version: "doc".into(),
 //! };
@@ -52,15 +52,17 @@ mod calibration;
 pub mod camera;
 mod certify;
 mod error;
+pub mod jigset;
 mod lm;
 mod model;
 pub mod pinhole1d;
+pub mod report;
 
 pub use calibration::{Calibration, CalibrationInput, JigPoint, calibrate, check_points};
 pub use certify::{Certification, Comparison, Worst, certify, compare};
 pub use error::JigError;
 pub use model::{
     CalibrationPoint, CandidateSummary, CoefficientRow, DistanceEstimate, FittedModel, JigModel,
-    MODEL_FORMAT, MODEL_VERSION, ModelParams, ModelSelection, ModelSpec, Polynomial,
-    ResidualStats, Unit, ValidRange, fit_model,
+    MODEL_FORMAT, MODEL_VERSION, ModelParams, ModelSelection, ModelSpec, Polynomial, ResidualStats,
+    Unit, ValidRange, fit_model,
 };

@@ -24,7 +24,7 @@ pub(crate) type Evaluation = (DVector<f64>, DMatrix<f64>);
 ///
 /// Each step solves the damped, column-scaled system `[J D^-1; sqrt(lambda) I] z = [-r; 0]` by
 /// SVD (Marquardt's scaling: `D` holds the column norms of `J`). It stops when the cost falls by
-/// less than 1e-15 relatively, or the step is below 1e-13 of the parameters' size: noise-free
+/// less than 1e-13 relatively, or the step is below 1e-12 of the parameters' size: noise-free
 /// data must be recovered to about machine precision (1e-9 in on a 7 in range needs ~1e-10
 /// relative). At most 500 iterations.
 pub(crate) fn levenberg_marquardt(
@@ -81,7 +81,7 @@ pub(crate) fn levenberg_marquardt(
                     .map(|(s, v)| s.abs() / v.abs().max(1e-3))
                     .fold(0.0, f64::max);
                 let gain = cost - trial_cost;
-                converged = gain <= 1e-15 * cost.max(1e-300) || step_size < 1e-13;
+                converged = gain <= 1e-13 * cost.max(1e-300) || step_size < 1e-12;
                 p = trial;
                 r = rt;
                 j = jt;

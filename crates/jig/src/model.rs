@@ -133,7 +133,11 @@ impl Polynomial {
             grad.push(power);
             power *= t;
         }
-        let d = grad.iter().zip(&self.coefficients).map(|(g, c)| g * c).sum();
+        let d = grad
+            .iter()
+            .zip(&self.coefficients)
+            .map(|(g, c)| g * c)
+            .sum();
         (d, grad)
     }
 }
@@ -408,7 +412,10 @@ impl JigModel {
         let model: Self = serde_json::from_value(value).map_err(|e| bad(e.to_string()))?;
         let k = model.model.n_params();
         if model.covariance.len() != k || model.covariance.iter().any(|r| r.len() != k) {
-            return Err(bad(format!("the covariance must be {k}x{k} for {}", model.model.label())));
+            return Err(bad(format!(
+                "the covariance must be {k}x{k} for {}",
+                model.model.label()
+            )));
         }
         Ok(model)
     }
@@ -474,7 +481,8 @@ pub struct FittedModel {
     pub regression_table: Vec<CoefficientRow>,
 }
 
-/// Fits one model (not `auto`) to `(pixel, distance)` points.
+/// Fits one model (not `auto`) to `(pixel, distance)` points. `image_width`, when known, fixes
+/// the `pinhole1d` distortion centre at the image centre and its scale at the width.
 ///
 /// # Errors
 /// [`JigError::TooFewPoints`] when there are not more points than parameters;
@@ -484,7 +492,9 @@ pub fn fit_model(
     spec: ModelSpec,
     pixels: &[f64],
     distances: &[f64],
+    image_width: Option<u32>,
 ) -> Result<FittedModel, JigError> {
+    let centre_scale = image_width.map(|w| (0.5 * (f64::from(w) - 1.0), f64::from(w)));
     if pixels.len() != distances.len() {
         return Err(JigError::InvalidArgument(format!(
             "{} pixels but {} distances",
@@ -492,16 +502,27 @@ pub fn fit_model(
             distances.len()
         )));
     }
-    let (params, covariance_unscaled, residuals) = fit_params(spec, pixels, distances)?;
+    let (params, covariance_unscaled, residuals) =
+        fit_params(spec, pixels, distances, centre_scale)?;
     let n = pixels.len();
     let k = params.n_params();
     // Leave-one-out by refitting without each point: exact for every kind (the polynomial's
     // PRESS identity gives the same numbers; one code path keeps the kinds comparable).
     let mut loo_errors = Vec::with_capacity(n);
     for i in 0..n {
-        let px: Vec<f64> = pixels.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, v)| *v).collect();
-        let ds: Vec<f64> = distances.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, v)| *v).collect();
-        let err = match fit_params(spec, &px, &ds) {
+        let px: Vec<f64> = pixels
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != i)
+            .map(|(_, v)| *v)
+            .collect();
+        let ds: Vec<f64> = distances
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != i)
+            .map(|(_, v)| *v)
+            .collect();
+        let err = match fit_params(spec, &px, &ds, centre_scale) {
             Ok((p, _, _)) => p
                 .distance_and_gradient(pixels[i])
                 .map(|(d, _)| distances[i] - d)
@@ -527,7 +548,11 @@ pub fn fit_model(
         seed_average_error: ss_residual.sqrt() / nf,
         rms: (ss_residual / nf).sqrt(),
         max_abs_residual: residuals.iter().fold(0.0, |m, r| m.max(r.abs())),
-        r_squared: if ss_total > 0.0 { 1.0 - ss_residual / ss_total } else { f64::NAN },
+        r_squared: if ss_total > 0.0 {
+            1.0 - ss_residual / ss_total
+        } else {
+            f64::NAN
+        },
         aic: -2.0 * log_lik + 2.0 * k as f64,
         bic: -2.0 * log_lik + k as f64 * nf.ln(),
         loo_rmse: (loo_errors.iter().map(|e| e * e).sum::<f64>() / nf).sqrt(),
@@ -551,13 +576,18 @@ pub fn fit_model(
 /// Parameters, unscaled covariance `(J^T J)^-1` and residuals of one fit.
 type ParamsFit = (ModelParams, Vec<Vec<f64>>, Vec<f64>);
 
-fn fit_params(spec: ModelSpec, pixels: &[f64], distances: &[f64]) -> Result<ParamsFit, JigError> {
+fn fit_params(
+    spec: ModelSpec,
+    pixels: &[f64],
+    distances: &[f64],
+    centre_scale: Option<(f64, f64)>,
+) -> Result<ParamsFit, JigError> {
     match spec {
         ModelSpec::Auto => Err(JigError::InvalidArgument(
             "auto is a choice among models, not a model to fit".into(),
         )),
         ModelSpec::Pinhole1d(terms) => {
-            let (model, sol) = Pinhole1d::fit(pixels, distances, terms)?;
+            let (model, sol) = Pinhole1d::fit(pixels, distances, terms, centre_scale)?;
             if pixels.len() <= model.n_params() {
                 return Err(JigError::TooFewPoints {
                     model: spec.to_string(),
@@ -567,7 +597,9 @@ fn fit_params(spec: ModelSpec, pixels: &[f64], distances: &[f64]) -> Result<Para
             }
             let cov = inverse_gram(&spec.to_string(), &sol.jacobian)?;
             let k = cov.ncols();
-            let cov = (0..k).map(|a| (0..k).map(|b| cov[(a, b)]).collect()).collect();
+            let cov = (0..k)
+                .map(|a| (0..k).map(|b| cov[(a, b)]).collect())
+                .collect();
             Ok((ModelParams::Pinhole1d(model), cov, sol.residuals))
         }
         ModelSpec::Poly(degree) => {
@@ -580,7 +612,9 @@ fn fit_params(spec: ModelSpec, pixels: &[f64], distances: &[f64]) -> Result<Para
             }
             let (lo, hi) = pixels
                 .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &u| (l.min(u), h.max(u)));
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &u| {
+                    (l.min(u), h.max(u))
+                });
             let offset = 0.5 * (lo + hi);
             let scale = (0.5 * (hi - lo)).max(1.0);
             let t: Vec<f64> = pixels.iter().map(|u| (u - offset) / scale).collect();
@@ -588,7 +622,9 @@ fn fit_params(spec: ModelSpec, pixels: &[f64], distances: &[f64]) -> Result<Para
             let raw = laserprof_stats::fit_polynomial(pixels, distances, degree, true)?;
             let k = degree + 1;
             let unscaled = fit.unscaled_covariance();
-            let cov = (0..k).map(|a| (0..k).map(|b| unscaled[a * k + b]).collect()).collect();
+            let cov = (0..k)
+                .map(|a| (0..k).map(|b| unscaled[a * k + b]).collect())
+                .collect();
             Ok((
                 ModelParams::Poly(Polynomial {
                     degree,

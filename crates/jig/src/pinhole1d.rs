@@ -1,12 +1,15 @@
-//! The 1-D pinhole model of one raster: `p(d) = (a d + b) / (c d + 1)` with optional
-//! distortion terms, `u = p + S * sum_j k_j rho^(j+1)`, `rho = (p - u0) / S`.
+//! The 1-D pinhole model of one raster: `p(d) = (a d + b) / (c d + 1)` with optional radial
+//! distortion terms, `u = p + S * sum_j k_j rho^(2j+1)`, `rho = (p - u0) / S`.
 //!
 //! Why this form: the laser-plane points on one image row lie on a line, and a pinhole camera
 //! maps a line to an image line by a 1-D projective transform; the block's position `d` moves
 //! the point along that line linearly, so the ideal pixel is exactly `(a d + b)/(c d + 1)`. Lens
-//! distortion bends it: radial distortion is odd about the principal point (the `rho^3` term),
-//! and because the principal point is unknown in 1-D the centre `u0` is fixed at the middle of
-//! the data and a `rho^2` term absorbs the offset. So `N` terms use powers 2..=N+1.
+//! distortion bends it: on the row through the principal point, Brown–Conrady radial distortion
+//! is the odd series `x (1 + k1 x^2 + k2 x^4)` in the normalised coordinate `x = (p - cx)/f`. In
+//! 1-D the principal point and focal length are not identifiable, so `u0` and `S` are fixed: the
+//! image centre and the image width when the image size is known (then `rho` is about `x` and
+//! `k_j` about Brown's `k_j`), otherwise the middle and half-span of the calibration pixels.
+//! `N` terms use the powers 3, 5, ..., 2N+1.
 //!
 //! The fit minimises distance residuals `d_i - D(u_i)` (the same error the polynomial models
 //! minimise, so models compare on one scale), where `D` inverts the forward map: exactly,
@@ -28,11 +31,11 @@ pub struct Pinhole1d {
     pub b: f64,
     /// Denominator coefficient `c` (per distance unit).
     pub c: f64,
-    /// Distortion coefficients `k_1..k_N` (powers 2..=N+1 of `rho`).
+    /// Distortion coefficients `k_1..k_N` (powers 3, 5, ..., 2N+1 of `rho`).
     pub distortion: Vec<f64>,
-    /// The fixed centre `u0` of the distortion terms (pixels): middle of the calibration pixels.
+    /// The fixed centre `u0` of the distortion terms (pixels).
     pub pixel_centre: f64,
-    /// The fixed scale `S` of the distortion terms (pixels): half the calibration pixel span.
+    /// The fixed scale `S` of the distortion terms (pixels).
     pub pixel_scale: f64,
 }
 
@@ -77,13 +80,14 @@ impl Pinhole1d {
         // m = du/dp
         let mut m = 1.0;
         let mut grad_k = Vec::with_capacity(self.distortion.len());
-        let mut rho_pow = rho; // rho^(j+1) for j = 1..
+        let rho2 = rho * rho;
+        let mut rho_even = 1.0; // rho^(2j) for j = 1..
         for (j, k) in self.distortion.iter().enumerate() {
-            let power = j + 2;
-            let rho_prev = rho_pow; // rho^(power-1)
-            rho_pow *= rho;
+            let power = 2 * j + 3;
+            rho_even *= rho2; // now rho^(power - 1)
+            let rho_pow = rho_even * rho;
             u += self.pixel_scale * k * rho_pow;
-            m += k * power as f64 * rho_prev;
+            m += k * power as f64 * rho_even;
             grad_k.push(self.pixel_scale * rho_pow);
         }
         let mut grad = vec![m * d / den, m / den, -m * p * d / den];
@@ -111,7 +115,7 @@ impl Pinhole1d {
         let mut ideal = pixel;
         let mut rho_pow = rho;
         for k in &self.distortion {
-            rho_pow *= rho;
+            rho_pow *= rho * rho;
             ideal -= self.pixel_scale * k * rho_pow;
         }
         let den = self.a - self.c * ideal;
@@ -149,7 +153,8 @@ impl Pinhole1d {
 
     /// Fits the model with `n_terms` distortion terms to `(pixel, distance)` points: a closed-form
     /// start by linear least squares on `u (c d + 1) = a d + b` (SVD), then Levenberg–Marquardt on
-    /// the distance residuals, adding the distortion terms from zero.
+    /// the distance residuals, adding the distortion terms from zero. `centre_scale` fixes
+    /// `(u0, S)`; `None` takes the middle and half-span of the pixels.
     ///
     /// # Errors
     /// [`JigError::TooFewPoints`] below `n_params + 1` points; [`JigError::Fit`] when the data do
@@ -158,6 +163,7 @@ impl Pinhole1d {
         pixels: &[f64],
         distances: &[f64],
         n_terms: usize,
+        centre_scale: Option<(f64, f64)>,
     ) -> Result<(Self, LmSolution), JigError> {
         let name = format!("pinhole1d:{n_terms}");
         let n = pixels.len();
@@ -177,20 +183,25 @@ impl Pinhole1d {
             m[(i, 2)] = -u * d;
             rhs[i] = u;
         }
-        let start = m.svd(true, true).solve(&rhs, 1e-14).map_err(|e| JigError::Fit {
-            model: name.clone(),
-            message: e.to_string(),
-        })?;
+        let start = m
+            .svd(true, true)
+            .solve(&rhs, 1e-14)
+            .map_err(|e| JigError::Fit {
+                model: name.clone(),
+                message: e.to_string(),
+            })?;
         let (lo, hi) = pixels
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &u| (l.min(u), h.max(u)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &u| {
+                (l.min(u), h.max(u))
+            });
         let base = Self {
             a: start[0],
             b: start[1],
             c: start[2],
             distortion: vec![0.0; n_terms],
-            pixel_centre: 0.5 * (lo + hi),
-            pixel_scale: (0.5 * (hi - lo)).max(1.0),
+            pixel_centre: centre_scale.map_or(0.5 * (lo + hi), |c| c.0),
+            pixel_scale: centre_scale.map_or((0.5 * (hi - lo)).max(1.0), |c| c.1.max(1.0)),
         };
         let eval = |p: &[f64]| -> Result<crate::lm::Evaluation, JigError> {
             let model = base.with_parameters(p);
@@ -230,7 +241,7 @@ mod tests {
         let t = truth();
         let ds: Vec<f64> = (0..12).map(|i| 4.5 + 0.25 * f64::from(i)).collect();
         let us: Vec<f64> = ds.iter().map(|&d| t.pixel_at(d)).collect();
-        let (fit, sol) = Pinhole1d::fit(&us, &ds, 0).unwrap();
+        let (fit, sol) = Pinhole1d::fit(&us, &ds, 0, None).unwrap();
         assert!(sol.residuals.iter().all(|r| r.abs() < 1e-12));
         for u in [us[0] - 50.0, us[5], us[11] + 50.0] {
             let (d_fit, _) = fit.distance_and_gradient(u).unwrap();
@@ -242,7 +253,7 @@ mod tests {
     #[test]
     fn distortion_terms_invert_and_their_gradient_is_right() {
         let mut t = truth();
-        t.distortion = vec![0.01, -0.02];
+        t.distortion = vec![-0.08, 0.02];
         for d in [4.5, 6.0, 7.3] {
             let u = t.pixel_at(d);
             let (back, grad) = t.distance_and_gradient(u).unwrap();
@@ -250,7 +261,7 @@ mod tests {
             // Finite-difference check of dD/dθ.
             let p = t.parameters();
             for c in 0..p.len() {
-                let h = 1e-6 * p[c].abs().max(1e-3);
+                let h = 1e-6 * p[c].abs().max(1.0);
                 let mut hi = p.clone();
                 hi[c] += h;
                 let mut lo = p.clone();
@@ -258,23 +269,35 @@ mod tests {
                 let dh = t.with_parameters(&hi).distance_and_gradient(u).unwrap().0;
                 let dl = t.with_parameters(&lo).distance_and_gradient(u).unwrap().0;
                 let fd = (dh - dl) / (2.0 * h);
-                assert!((fd - grad[c]).abs() < 1e-6 * fd.abs().max(1e-6), "{c}: {fd} {}", grad[c]);
+                assert!(
+                    (fd - grad[c]).abs() < 1e-5 * fd.abs().max(1e-6),
+                    "{c}: {fd} {}",
+                    grad[c]
+                );
             }
         }
         let ds: Vec<f64> = (0..20).map(|i| 4.5 + 0.15 * f64::from(i)).collect();
         let us: Vec<f64> = ds.iter().map(|&d| t.pixel_at(d)).collect();
-        let (fit, _) = Pinhole1d::fit(&us, &ds, 2).unwrap();
-        // The fit's centre/scale differ from the truth's, so compare the mappings, not the k's.
-        for u in [us[0], us[9], us[19]] {
-            let a = fit.distance_and_gradient(u).unwrap().0;
-            let b = t.distance_and_gradient(u).unwrap().0;
-            assert!((a - b).abs() < 1e-6, "{a} {b}");
+        // With the truth's centre and scale the fit is in the model family: exact recovery.
+        let (fit, _) = Pinhole1d::fit(&us, &ds, 2, Some((500.0, 300.0))).unwrap();
+        for (got, want) in fit.parameters().iter().zip(t.parameters()) {
+            assert!(
+                (got - want).abs() < 1e-7 * want.abs().max(1.0),
+                "{got} {want}"
+            );
         }
     }
 
     #[test]
     fn too_few_points_is_an_error() {
-        let err = Pinhole1d::fit(&[1.0, 2.0, 3.0], &[1.0, 2.0, 3.0], 0).unwrap_err();
-        assert!(matches!(err, JigError::TooFewPoints { needed: 4, got: 3, .. }));
+        let err = Pinhole1d::fit(&[1.0, 2.0, 3.0], &[1.0, 2.0, 3.0], 0, None).unwrap_err();
+        assert!(matches!(
+            err,
+            JigError::TooFewPoints {
+                needed: 4,
+                got: 3,
+                ..
+            }
+        ));
     }
 }

@@ -23,6 +23,7 @@ fn input(points: Vec<JigPoint>) -> CalibrationInput {
         unit: Unit::In,
         points,
         row: Some(ROW),
+        image_width: Some(1024),
         peak_settings: serde_json::Value::Null,
         created: "2026-01-01T00:00:00Z".into(),
         tool_version: "test".into(),
@@ -40,7 +41,11 @@ fn points(head: &JigHead, sd: f64, seed: u64) -> Vec<JigPoint> {
         .map(|(i, d)| JigPoint {
             image: Some(format!("jig_{i:02}.png")),
             pixel: head.column_at_row(d, ROW).unwrap(),
-            distance: d + if sd > 0.0 { noise.sample(&mut rng) } else { 0.0 },
+            distance: d + if sd > 0.0 {
+                noise.sample(&mut rng)
+            } else {
+                0.0
+            },
         })
         .collect()
 }
@@ -64,7 +69,10 @@ fn pinhole1d_recovers_a_distortion_free_head_to_1e_9_inch() {
         let truth = head.distance_at_pixel(u, ROW).unwrap();
         let got = cal.model.distance_at(u).unwrap();
         worst = worst.max((got.distance - truth).abs());
-        assert_eq!(got.extrapolated, !(range.pixel_min..=range.pixel_max).contains(&u));
+        assert_eq!(
+            got.extrapolated,
+            !(range.pixel_min..=range.pixel_max).contains(&u)
+        );
     }
     assert!(worst < 1e-9, "worst error {worst:e} in");
     // The cubic cannot do this: the physics is projective, not polynomial.
@@ -85,7 +93,10 @@ fn model_file_round_trips_and_is_checked() {
     assert_eq!(at, cal.model.distance_at(600.0).unwrap());
     let wrong = text.replace("laserprof/jig-model", "something/else");
     let err = JigModel::from_json_str(&wrong, "m.json".as_ref()).unwrap_err();
-    assert!(err.to_string().contains("m.json") && err.to_string().contains("format"), "{err}");
+    assert!(
+        err.to_string().contains("m.json") && err.to_string().contains("format"),
+        "{err}"
+    );
     let err = JigModel::from_json_str("{", "bad.json".as_ref()).unwrap_err();
     assert!(err.to_string().contains("bad.json"), "{err}");
 }
@@ -101,8 +112,14 @@ fn small_noise_passes_and_large_noise_fails() {
     let verdict = certify(&noisy.model, 0.002, 0.95).unwrap();
     assert!(!verdict.pass);
     let text = verdict.summary();
-    assert!(text.contains("FAIL") && text.contains("prediction interval"), "{text}");
-    assert!(text.contains("image jig_"), "the worst point is named: {text}");
+    assert!(
+        text.contains("FAIL") && text.contains("prediction interval"),
+        "{text}"
+    );
+    assert!(
+        text.contains("image jig_"),
+        "the worst point is named: {text}"
+    );
 }
 
 #[test]
@@ -117,7 +134,11 @@ fn one_wrong_distance_fails_and_is_named() {
         let cal = calibrate(&input(pts.clone()), spec).unwrap();
         let verdict = certify(&cal.model, 0.002, 0.95).unwrap();
         assert!(!verdict.pass, "{spec}");
-        assert_eq!(verdict.max_abs_loo.image.as_deref(), Some("jig_07.png"), "{spec}");
+        assert_eq!(
+            verdict.max_abs_loo.image.as_deref(),
+            Some("jig_07.png"),
+            "{spec}"
+        );
         assert!(
             verdict.reasons.iter().any(|r| r.contains("jig_07.png")),
             "{spec}: {:?}",
@@ -159,7 +180,17 @@ fn bad_calibration_data_gives_clear_errors() {
     let pts = points(&head, 0.0, 7);
     // Too few points for the model.
     let err = calibrate(&input(pts[..4].to_vec()), ModelSpec::Poly(3)).unwrap_err();
-    assert!(matches!(err, JigError::TooFewPoints { needed: 5, got: 4, .. }), "{err}");
+    assert!(
+        matches!(
+            err,
+            JigError::TooFewPoints {
+                needed: 5,
+                got: 4,
+                ..
+            }
+        ),
+        "{err}"
+    );
     // Two images swapped: not monotonic.
     let mut swapped = pts.clone();
     let d = swapped[3].distance;
@@ -167,7 +198,10 @@ fn bad_calibration_data_gives_clear_errors() {
     swapped[4].distance = d;
     let err = calibrate(&input(swapped), ModelSpec::Poly(3)).unwrap_err();
     let msg = err.to_string();
-    assert!(msg.contains("not monotonic") && msg.contains("jig_03.png"), "{msg}");
+    assert!(
+        msg.contains("not monotonic") && msg.contains("jig_03.png"),
+        "{msg}"
+    );
     // Repeats at one distance are allowed and reported.
     let mut repeats = pts.clone();
     repeats.push(JigPoint {
@@ -176,7 +210,11 @@ fn bad_calibration_data_gives_clear_errors() {
         distance: repeats[2].distance,
     });
     let cal = calibrate(&input(repeats), ModelSpec::Poly(3)).unwrap();
-    assert!(cal.warnings.iter().any(|w| w.contains("again.png") && w.contains("repeats")));
+    assert!(
+        cal.warnings
+            .iter()
+            .any(|w| w.contains("again.png") && w.contains("repeats"))
+    );
     // NaN.
     let mut nan = pts.clone();
     nan[0].pixel = f64::NAN;
@@ -186,5 +224,8 @@ fn bad_calibration_data_gives_clear_errors() {
     assert!(certify(&cal.model, -1.0, 0.95).is_err());
     assert!(certify(&cal.model, 0.002, 1.5).is_err());
     assert!("poly:0".parse::<ModelSpec>().is_err() && "cubic:3".parse::<ModelSpec>().is_err());
-    assert_eq!("pinhole1d:2".parse::<ModelSpec>().unwrap(), ModelSpec::Pinhole1d(2));
+    assert_eq!(
+        "pinhole1d:2".parse::<ModelSpec>().unwrap(),
+        ModelSpec::Pinhole1d(2)
+    );
 }

@@ -223,19 +223,26 @@ pub struct JigImage {
 
 impl JigSet {
     /// The caliper's recorded distances (inches), one per image: the true distance plus a
-    /// seeded Gaussian reading error, rounded to the caliper's resolution.
+    /// seeded Gaussian reading error, rounded to the caliper's resolution. Repeats (images at
+    /// the same true distance) share one reading: the block was not moved between them.
     pub fn recorded_distances(&self) -> Vec<f64> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ 0xCA11_BE25);
+        let mut readings: Vec<(f64, f64)> = Vec::new();
         self.distances
             .iter()
             .map(|&d| {
+                if let Some(&(_, r)) = readings.iter().find(|(t, _)| *t == d) {
+                    return r;
+                }
                 let z: f64 = rng.sample(StandardNormal);
                 let reading = d + self.caliper_sd * z;
-                if self.caliper_resolution > 0.0 {
+                let reading = if self.caliper_resolution > 0.0 {
                     (reading / self.caliper_resolution).round() * self.caliper_resolution
                 } else {
                     reading
-                }
+                };
+                readings.push((d, reading));
+                reading
             })
             .collect()
     }
@@ -343,6 +350,7 @@ mod tests {
             assert!(((r * 1e4).round() - r * 1e4).abs() < 1e-6);
         }
         assert!(rec.iter().zip(&set.distances).any(|(r, d)| r != d));
+        assert_eq!(rec[1], rec[2], "a repeat shares its reading");
         let img = set.render(3).unwrap();
         let u = img.centres[384].unwrap();
         assert_eq!(u, front.column_at_row(7.25, 384.0).unwrap());

@@ -1,12 +1,374 @@
 //! `laserprof-jig calibrate`: fit a head model to jig images at known distances, certify it, write the model file.
 
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use anyhow::{Context, bail};
+use laserprof_cli::{Length, PeakArgs, progress_bar, write_atomic};
+use laserprof_jig::jigset::{DistanceTable, list_images, match_images};
+use laserprof_jig::report::{HeadReport, html_report};
+use laserprof_jig::{Calibration, CalibrationInput, JigPoint, ModelSpec, Unit, calibrate, certify};
+use laserprof_peak::{RowSpec, RowStatus, detect_batch};
+
+use crate::common::{jig_unit, parse_unit, utc_now_rfc3339};
+
 /// Fit a head model to jig images at known distances, certify it, write the model file.
+///
+/// Give one image set per head: `--images` (a folder or a file-name glob) with `--distances`
+/// (CSV `image,distance_in` / `image,distance_mm` / `image,distance` + `--unit`) and `--head`;
+/// repeat the three for a second head. Peaks come from laserprof-peak with all its options
+/// (centre row by default). Images that cannot be read or show no peak are reported and skipped.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+#[command(after_help = "Examples:\n  \
+laserprof-jig calibrate --images calib-data/jig/front --distances calib-data/jig/front/distances.csv --head front \\\n    \
+--images calib-data/jig/rear --distances calib-data/jig/rear/distances.csv --head rear \\\n    \
+--model pinhole1d:2 --method gauss-fit --band 2 --threshold 60 --tolerance 0.002in --confidence 0.95 \\\n    \
+--out out/ --report out/jig-report.html\n  \
+laserprof-jig calibrate --images 'jig/img*.jpg' --base-name img --first 1 --last 27 --start 4.5in --step 0.1in --out front.json\n\n\
+Exit status: 0 all images used (and PASS when --tolerance is given), 1 some images skipped or a FAIL, 2 fatal.")]
+pub struct Args {
+    /// Images of one head: a folder (its image files) or a glob like 'dir/front_*.jpg' (repeat per head)
+    #[arg(long, required = true)]
+    pub images: Vec<PathBuf>,
+    /// Distances table of one head (repeat per head, in the order of --images)
+    #[arg(long)]
+    pub distances: Vec<PathBuf>,
+    /// Head name (repeat per head) [default: the images folder's name]
+    #[arg(long)]
+    pub head: Vec<String>,
+    /// Unit of distances given without one: in or mm
+    #[arg(long, value_parser = parse_unit)]
+    pub unit: Option<Unit>,
+    /// Seed-style image set instead of --distances: the images' base name (name = base + index)
+    #[arg(long, requires_all = ["first", "last", "start", "step"], conflicts_with = "distances")]
+    pub base_name: Option<String>,
+    /// First image index of a --base-name set
+    #[arg(long)]
+    pub first: Option<usize>,
+    /// Last image index of a --base-name set
+    #[arg(long)]
+    pub last: Option<usize>,
+    /// Distance of the first image of a --base-name set
+    #[arg(long)]
+    pub start: Option<Length>,
+    /// Distance increment per image of a --base-name set
+    #[arg(long)]
+    pub step: Option<Length>,
+    /// Model: poly:N (N 1..9), pinhole1d, pinhole1d:N (N distortion terms, 0..3) or auto
+    #[arg(long, default_value = "poly:3")]
+    pub model: ModelSpec,
+    /// Peak detection
+    #[command(flatten)]
+    pub peak: PeakArgs,
+    /// Certify against this tolerance (e.g. 0.002in or 0.05mm)
+    #[arg(long)]
+    pub tolerance: Option<Length>,
+    /// Confidence of the prediction interval for certification
+    #[arg(long, default_value_t = 0.95)]
+    pub confidence: f64,
+    /// Model file (one per head), or one directory for all heads (`DIR/<head>.json`)
+    #[arg(long, required = true)]
+    pub out: Vec<PathBuf>,
+    /// Self-contained HTML report of all heads
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Worker threads for peak detection (0: one per core)
+    #[arg(long, default_value_t = 0)]
+    pub jobs: usize,
+    /// No progress bar
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// One head's image set as given on the command line.
+struct HeadSpec {
+    name: String,
+    images: PathBuf,
+    table: DistanceTable,
+    table_path: Option<PathBuf>,
+}
+
+fn head_specs(args: &Args) -> anyhow::Result<Vec<HeadSpec>> {
+    let n = args.images.len();
+    if let Some(base) = &args.base_name {
+        if n != 1 {
+            bail!("--base-name describes one head's images; give one --images with it");
+        }
+        let (Some(first), Some(last), Some(start), Some(step)) =
+            (args.first, args.last, args.start, args.step)
+        else {
+            bail!("--base-name needs --first, --last, --start and --step");
+        };
+        if start.unit != step.unit {
+            bail!(
+                "--start is in {} but --step in {}: mixed units",
+                start.unit,
+                step.unit
+            );
+        }
+        let unit = jig_unit(start.unit);
+        let table = DistanceTable::from_sequence(base, first, last, start.value, step.value, unit)?;
+        return Ok(vec![HeadSpec {
+            name: head_name(args, 0),
+            images: args.images[0].clone(),
+            table,
+            table_path: None,
+        }]);
+    }
+    if args.distances.len() != n {
+        bail!(
+            "{} --images but {} --distances: give one distances table per image set (or --base-name ...)",
+            n,
+            args.distances.len()
+        );
+    }
+    if !args.head.is_empty() && args.head.len() != n {
+        bail!(
+            "{} --images but {} --head: name every head or none",
+            n,
+            args.head.len()
+        );
+    }
+    let mut specs = Vec::new();
+    for i in 0..n {
+        let table = DistanceTable::from_csv(&args.distances[i], args.unit)?;
+        specs.push(HeadSpec {
+            name: head_name(args, i),
+            images: args.images[i].clone(),
+            table,
+            table_path: Some(args.distances[i].clone()),
+        });
+    }
+    let mut names: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
+    names.sort_unstable();
+    if names.windows(2).any(|w| w[0] == w[1]) {
+        bail!("two heads have the same name; give --head for each");
+    }
+    Ok(specs)
+}
+
+fn head_name(args: &Args, i: usize) -> String {
+    if let Some(h) = args.head.get(i) {
+        return h.clone();
+    }
+    let p = &args.images[i];
+    let dir = if p.is_dir() {
+        Some(p.as_path())
+    } else {
+        p.parent()
+    };
+    dir.and_then(|d| d.file_name())
+        .and_then(|n| n.to_str())
+        .map_or_else(|| format!("head{}", i + 1), str::to_string)
+}
+
+fn out_paths(args: &Args, heads: &[HeadSpec]) -> anyhow::Result<Vec<PathBuf>> {
+    if args.out.len() == heads.len() && !(heads.len() == 1 && args.out[0].is_dir()) {
+        return Ok(args.out.clone());
+    }
+    if args.out.len() == 1 {
+        let dir = &args.out[0];
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        return Ok(heads
+            .iter()
+            .map(|h| dir.join(format!("{}.json", h.name)))
+            .collect());
+    }
+    bail!(
+        "{} --out for {} heads: give one model file per head, or one directory",
+        args.out.len(),
+        heads.len()
+    )
+}
+
+fn peak_settings(args: &Args, row: Option<usize>) -> serde_json::Value {
+    let p = &args.peak;
+    let d = &p.detector;
+    serde_json::json!({
+        "row": row,
+        "band": p.band,
+        "channel": p.channel.0.to_string(),
+        "method": d.method.0.name(),
+        "width": d.width,
+        "threshold": d.threshold,
+        "selection": p.selection.0.name(),
+        "valleys": d.valleys,
+        "fallback": !d.no_fallback,
+        "saturation": d.saturation,
+    })
+}
 
 /// Runs the subcommand.
-pub fn run(_args: &Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("`calibrate` is not built yet")
+pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    if !(args.confidence > 0.0 && args.confidence < 1.0) {
+        bail!("--confidence must lie in (0, 1), got {}", args.confidence);
+    }
+    let options = args.peak.to_options();
+    let fixed_row = match &options.rows {
+        RowSpec::Centre => None,
+        RowSpec::List(rows) if rows.len() == 1 => Some(rows[0]),
+        _ => bail!("calibrate reads one row per image (the centre row, or --row N)"),
+    };
+    let heads = head_specs(args)?;
+    let outs = out_paths(args, &heads)?;
+    let created = utc_now_rfc3339();
+    let mut some_failed = false;
+    let mut reports = Vec::new();
+    for (spec, out) in heads.iter().zip(&outs) {
+        let (cal, skipped, row, warnings) =
+            calibrate_head(args, spec, &options, fixed_row, &created)?;
+        some_failed |= skipped > 0;
+        let verdict = match args.tolerance {
+            Some(t) => Some(certify(
+                &cal.model,
+                t.to_unit(crate::common::cli_unit(cal.model.unit)),
+                args.confidence,
+            )?),
+            None => None,
+        };
+        if verdict.as_ref().is_some_and(|v| !v.pass) {
+            some_failed = true;
+        }
+        write_atomic(out, cal.model.to_json_string()?.as_bytes())
+            .with_context(|| format!("writing {}", out.display()))?;
+        print!(
+            "{}",
+            crate::common::text_summary(&cal.model, Some(&cal.comparison), verdict.as_ref())
+        );
+        println!(
+            "  images skipped: {skipped}; row {}; model file {}\n",
+            row.map_or("?".into(), |r| r.to_string()),
+            out.display()
+        );
+        reports.push(HeadReport {
+            model: cal.model,
+            comparison: cal.comparison,
+            certification: verdict,
+            warnings,
+        });
+    }
+    if let Some(path) = &args.report {
+        let html = html_report(&reports)?;
+        write_atomic(path, html.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
+        eprintln!("report: {}", path.display());
+    }
+    Ok(if some_failed {
+        ExitCode::from(laserprof_cli::EXIT_SOME_FAILED)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+/// Detects the peaks of one head's images and fits its model; returns the calibration, the
+/// number of images skipped, and the row used.
+fn calibrate_head(
+    args: &Args,
+    spec: &HeadSpec,
+    options: &laserprof_peak::PeakOptions,
+    fixed_row: Option<usize>,
+    created: &str,
+) -> anyhow::Result<(Calibration, usize, Option<usize>, Vec<String>)> {
+    let head = &spec.name;
+    let mut warnings: Vec<String> = spec.table.warnings.clone();
+    let images = list_images(&spec.images)?;
+    let (matched, match_warnings) = match_images(&spec.table, &images);
+    warnings.extend(match_warnings);
+    if matched.is_empty() {
+        bail!(
+            "{head}: no image of {} is named in {}",
+            spec.images.display(),
+            spec.table_path
+                .as_deref()
+                .map_or("the sequence".into(), |p: &Path| p.display().to_string())
+        );
+    }
+    let paths: Vec<&Path> = matched.iter().map(|m| m.path.as_path()).collect();
+    let bar = progress_bar(paths.len() as u64, head, args.quiet);
+    let mut points = Vec::new();
+    let mut skipped = 0;
+    let mut row_used = fixed_row;
+    detect_batch(&paths, options, args.jobs, |i, records| {
+        bar.inc(1);
+        let m = &matched[i];
+        let Some(rec) = records.first() else {
+            warnings.push(format!("{}: no record; skipped", m.path.display()));
+            skipped += 1;
+            return Ok::<(), anyhow::Error>(());
+        };
+        match rec.status {
+            RowStatus::Ok => {
+                if row_used.is_none() {
+                    row_used = rec.row;
+                }
+                if rec.row.is_some() && rec.row != row_used {
+                    warnings.push(format!(
+                        "{}: centre row {:?} differs from {:?} (image size differs); skipped",
+                        m.path.display(),
+                        rec.row,
+                        row_used
+                    ));
+                    skipped += 1;
+                    return Ok(());
+                }
+                if rec.peaks.len() > 1 {
+                    warnings.push(format!(
+                        "{}: {} peaks kept by --select; using the first",
+                        m.path.display(),
+                        rec.peaks.len()
+                    ));
+                }
+                points.push(JigPoint {
+                    image: Some(m.name.clone()),
+                    pixel: rec.peaks[0].location,
+                    distance: m.distance,
+                });
+            }
+            RowStatus::NoPeak => {
+                warnings.push(format!(
+                    "{}: no peak on row {} ({} found before selection); skipped",
+                    m.path.display(),
+                    rec.row.map_or("?".into(), |r| r.to_string()),
+                    rec.peaks_found
+                ));
+                skipped += 1;
+            }
+            RowStatus::Error => {
+                warnings.push(format!("{}; skipped", rec.message.trim()));
+                skipped += 1;
+            }
+        }
+        Ok(())
+    })?;
+    bar.finish_and_clear();
+    // The image size fixes the pinhole1d distortion centre; the header alone is read.
+    let image_width = points
+        .iter()
+        .filter_map(|p| {
+            matched
+                .iter()
+                .find(|m| p.image.as_deref() == Some(m.name.as_str()))
+        })
+        .find_map(|m| image::image_dimensions(&m.path).ok())
+        .map(|(w, _)| w);
+    let input = CalibrationInput {
+        head: head.clone(),
+        unit: spec.table.unit,
+        points,
+        row: row_used.map(|r| r as f64),
+        image_width,
+        peak_settings: peak_settings(args, row_used),
+        created: created.to_string(),
+        tool_version: format!("laserprof-jig {}", env!("CARGO_PKG_VERSION")),
+    };
+    for w in &warnings {
+        eprintln!("warning: {head}: {w}");
+    }
+    let cal = calibrate(&input, args.model)
+        .with_context(|| format!("{head}: calibrating {} points", input.points.len()))?;
+    for w in &cal.warnings {
+        eprintln!("warning: {head}: {w}");
+    }
+    warnings.extend(cal.warnings.iter().cloned());
+    Ok((cal, skipped, row_used, warnings))
 }

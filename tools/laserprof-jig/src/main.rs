@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 mod apply;
 mod calibrate;
 mod certify;
+mod common;
 mod compare;
 mod corners;
 mod export;
