@@ -330,3 +330,42 @@ fn poses_in_one_plane_are_refused() {
     let e = calibrate_multi_position(&poses, CalibrationModel::Triangular9).unwrap_err();
     assert!(matches!(e, AccelError::Degenerate(_)), "{e}");
 }
+
+/// The propagated calibration uncertainty of an angle matches the actual scatter of the angle
+/// over seeded calibrations: RMS of (error / u) near 1 for a noise-free reading.
+#[test]
+fn propagated_calibration_uncertainty_matches_the_scatter() {
+    let (pitch, roll) = (25f64.to_radians(), -40f64.to_radians());
+    let g = specific_force(pitch, roll);
+    let (mut zp, mut zr) = (0.0, 0.0);
+    let trials = 100;
+    for trial in 0..trials {
+        let mut rng = ChaCha8Rng::seed_from_u64(9000 + trial);
+        let sensor = AccelSensor::random(1e-3, &mut rng);
+        let dirs = random_directions(30, &mut rng);
+        let sim = static_set(&sensor, &dirs, SAMPLES_PER_POSE, 100.0, 7000 + trial).unwrap();
+        let cal = calibrate_multi_position(
+            &poses_of(&sim, &Normalisation::default()),
+            CalibrationModel::Triangular9,
+        )
+        .unwrap();
+        let exact =
+            Vector3::from(sensor.bias_v) + sensor.calibration_matrix().try_inverse().unwrap() * g;
+        let pipeline = TiltPipeline {
+            normalisation: Normalisation::default(),
+            calibration: Some(cal),
+            alignment: None,
+            noise_sd: Vector3::zeros(),
+        };
+        let t = pipeline.tilt(&exact, TiltForm::Atan2);
+        let (p, r) = (t.pitch.unwrap(), t.roll.unwrap());
+        zp += ((p.value_rad - pitch) / p.u_rad).powi(2);
+        zr += ((r.value_rad - roll) / r.u_rad).powi(2);
+    }
+    let (zp, zr) = ((zp / trials as f64).sqrt(), (zr / trials as f64).sqrt());
+    eprintln!("RMS (error / propagated u) over {trials} calibrations: pitch {zp:.3}, roll {zr:.3}");
+    assert!(
+        (0.75..1.3).contains(&zp) && (0.75..1.3).contains(&zr),
+        "{zp} {zr}"
+    );
+}

@@ -105,6 +105,19 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 )
             })
             .collect::<Result<Vec<_>, _>>()?;
+        if args.model != ModelArg::SixPosition && poses.len() < 10 {
+            let tried: Vec<String> = d
+                .trials
+                .iter()
+                .map(|t| format!("{:.3e}: {}", t.threshold, t.intervals))
+                .collect();
+            bail!(
+                "{}: found only {} static intervals, need at least 10 poses (thresholds tried, with the intervals each found: {}); is this a log of still poses with moves between them?",
+                args.file.display(),
+                poses.len(),
+                tried.join(", ")
+            );
+        }
         detection = Some(d);
         poses
     };
