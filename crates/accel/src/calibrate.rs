@@ -131,16 +131,18 @@ pub struct Calibration {
     pub residuals_g: Vec<f64>,
     /// Root mean square of the residuals, g.
     pub residual_rms_g: f64,
-    /// Standard error of regression `sqrt(RSS / (n - rank))`, g.
-    pub ser_g: f64,
+    /// Standard error of regression `sqrt(RSS / (n - rank))`, g; `None` with no degrees of
+    /// freedom.
+    pub ser_g: Option<f64>,
     /// Akaike's information criterion, `n ln(RSS/n) + 2k` with k the nominal parameter count.
     pub aic: f64,
     /// Number of residuals.
     pub n_residuals: usize,
     /// Numerical rank of the Jacobian at the solution.
     pub rank: usize,
-    /// Condition number of the column-scaled Jacobian at the solution.
-    pub condition: f64,
+    /// Condition number of the column-scaled Jacobian at the solution; `None` when a singular
+    /// value is exactly zero (the affine model's gauge directions can be).
+    pub condition: Option<f64>,
     /// LM iterations (0 for the closed form).
     pub iterations: usize,
     /// The static poses used, in order.
@@ -362,15 +364,11 @@ fn build(
         matrix: [0, 1, 2].map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)]]),
         residuals_g: residuals.iter().copied().collect(),
         residual_rms_g: (rss / n as f64).sqrt(),
-        ser_g: if dof > 0 {
-            (rss / dof as f64).sqrt()
-        } else {
-            f64::NAN
-        },
+        ser_g: (dof > 0).then(|| (rss / dof as f64).sqrt()),
         aic: n as f64 * (rss / n as f64).max(f64::MIN_POSITIVE).ln() + 2.0 * k as f64,
         n_residuals: n,
         rank,
-        condition,
+        condition: condition.is_finite().then_some(condition),
         iterations,
         poses: poses.to_vec(),
         reading_noise_sd: noise,

@@ -218,8 +218,13 @@ fn report(out: &mut impl Write, file: &CalibrationFile, path: &str) -> anyhow::R
     }
     writeln!(
         out,
-        "residual RMS {:.3e} g, SER {:.3e} g, rank {}, condition {:.2e}, {} iterations",
-        cal.residual_rms_g, cal.ser_g, cal.rank, cal.condition, cal.iterations
+        "residual RMS {:.3e} g, SER {} g, rank {}, condition {}, {} iterations",
+        cal.residual_rms_g,
+        cal.ser_g.map_or("undefined".into(), |x| format!("{x:.3e}")),
+        cal.rank,
+        cal.condition
+            .map_or("infinite".into(), |x| format!("{x:.2e}")),
+        cal.iterations
     )?;
     for m in &file.comparison {
         writeln!(

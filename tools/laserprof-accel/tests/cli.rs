@@ -55,6 +55,18 @@ fn simulate_calibrate_angles_round_trip() {
     );
     let report = ok(&["calibrate", "poses.csv", "--out", "accel.json"], d);
     assert!(report.contains("lowest AIC: imu-tk-9"), "{report}");
+    // The 12-parameter model's file loads and applies too (its gauge singular values are zero).
+    ok(
+        &[
+            "calibrate",
+            "poses.csv",
+            "--model",
+            "12",
+            "--out",
+            "affine.json",
+        ],
+        d,
+    );
     let cal: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("accel.json")).unwrap()).unwrap();
     let truth: serde_json::Value =
@@ -89,6 +101,8 @@ fn simulate_calibrate_angles_round_trip() {
         ],
         d,
     );
+    let affine = ok(&["angles", "--cal", "affine.json", "att.csv"], d);
+    assert_eq!(affine.lines().count(), 41);
     let csv = ok(&["angles", "--cal", "accel.json", "att.csv"], d);
     let mut lines = csv.lines();
     assert_eq!(
