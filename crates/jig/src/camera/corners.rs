@@ -349,7 +349,13 @@ fn grow_grid(cands: &[Candidate], seed: usize) -> Option<Grid> {
                 return Some(p + (cands[b].p - cands[a].p));
             }
         }
-        Some(p + if d.0 != 0 { e1 * f64::from(d.0) } else { e2 * f64::from(d.1) })
+        Some(
+            p + if d.0 != 0 {
+                e1 * f64::from(d.0)
+            } else {
+                e2 * f64::from(d.1)
+            },
+        )
     };
     while let Some(at) = queue.pop_front() {
         for d in [(1, 0), (-1, 0), (0, 1), (0, -1)] {
@@ -357,7 +363,9 @@ fn grow_grid(cands: &[Candidate], seed: usize) -> Option<Grid> {
             if grid.contains_key(&next) {
                 continue;
             }
-            let Some(pred) = step(&grid, at, d) else { continue };
+            let Some(pred) = step(&grid, at, d) else {
+                continue;
+            };
             let here = cands[grid[&at]].p;
             let tol = 0.35 * (pred - here).norm();
             if let Some(i) = nearest(cands, &used, &pred, tol) {
@@ -399,7 +407,11 @@ pub fn find_corners(
     // Seed from the strongest candidates nearest the centroid; keep the largest grid.
     let centroid = cands.iter().map(|c| c.p).sum::<Vector2<f64>>() / cands.len() as f64;
     let mut order: Vec<usize> = (0..cands.len()).collect();
-    order.sort_by(|&a, &b| (cands[a].p - centroid).norm().total_cmp(&(cands[b].p - centroid).norm()));
+    order.sort_by(|&a, &b| {
+        (cands[a].p - centroid)
+            .norm()
+            .total_cmp(&(cands[b].p - centroid).norm())
+    });
     let mut best: Option<Grid> = None;
     for &seed in order.iter().take(5) {
         if let Some(g) = grow_grid(&cands, seed) {
@@ -412,8 +424,14 @@ pub fn find_corners(
         }
     }
     let grid = best.ok_or_else(|| JigError::BoardNotFound("no grid of corners found".into()))?;
-    let (imin, imax) = (grid.keys().map(|k| k.0).min().unwrap_or(0), grid.keys().map(|k| k.0).max().unwrap_or(0));
-    let (jmin, jmax) = (grid.keys().map(|k| k.1).min().unwrap_or(0), grid.keys().map(|k| k.1).max().unwrap_or(0));
+    let (imin, imax) = (
+        grid.keys().map(|k| k.0).min().unwrap_or(0),
+        grid.keys().map(|k| k.0).max().unwrap_or(0),
+    );
+    let (jmin, jmax) = (
+        grid.keys().map(|k| k.1).min().unwrap_or(0),
+        grid.keys().map(|k| k.1).max().unwrap_or(0),
+    );
     let (nx, ny) = ((imax - imin + 1) as usize, (jmax - jmin + 1) as usize);
     let complete = grid.len() == nx * ny;
     let fits = (nx == board.cols && ny == board.rows) || (nx == board.rows && ny == board.cols);
@@ -421,7 +439,10 @@ pub fn find_corners(
         let found = if complete {
             format!("a complete {nx}x{ny} grid")
         } else {
-            format!("an incomplete grid of {} corners spanning {nx}x{ny}", grid.len())
+            format!(
+                "an incomplete grid of {} corners spanning {nx}x{ny}",
+                grid.len()
+            )
         };
         let hint = if complete && nx * ny > board.count() {
             " (is the board size right?)"
@@ -446,7 +467,11 @@ pub fn find_corners(
         }
         for (flip_a, flip_b) in [(false, false), (true, false), (false, true), (true, true)] {
             let map = |c: usize, r: usize| {
-                let (mut a, mut b) = if transpose { (r as i32, c as i32) } else { (c as i32, r as i32) };
+                let (mut a, mut b) = if transpose {
+                    (r as i32, c as i32)
+                } else {
+                    (c as i32, r as i32)
+                };
                 if flip_a {
                     a = sx - a;
                 }
@@ -471,16 +496,29 @@ pub fn find_corners(
             }
         }
     }
-    let (_, coarse) = best_order.ok_or_else(|| JigError::BoardNotFound("grid cannot be ordered".into()))?;
-    let refine_src = if opts.saddle_sigma > 0.0 { img.blurred(opts.saddle_sigma)? } else { img.clone() };
+    let (_, coarse) =
+        best_order.ok_or_else(|| JigError::BoardNotFound("grid cannot be ordered".into()))?;
+    let refine_src = if opts.saddle_sigma > 0.0 {
+        img.blurred(opts.saddle_sigma)?
+    } else {
+        img.clone()
+    };
     coarse
         .iter()
         .enumerate()
         .map(|(k, p)| {
             let (c, r) = (k % board.cols, k / board.cols);
             // Local square size from the grid neighbours caps the window.
-            let nb = if c + 1 < board.cols { coarse[k + 1] } else { coarse[k - 1] };
-            let nb2 = if r + 1 < board.rows { coarse[k + board.cols] } else { coarse[k - board.cols] };
+            let nb = if c + 1 < board.cols {
+                coarse[k + 1]
+            } else {
+                coarse[k - 1]
+            };
+            let nb2 = if r + 1 < board.rows {
+                coarse[k + board.cols]
+            } else {
+                coarse[k - board.cols]
+            };
             let square = (nb - p).norm().min((nb2 - p).norm());
             let default = match opts.refinement {
                 Refinement::Saddle => 3.0,
@@ -553,7 +591,10 @@ pub fn refine_corner(
                     }
                 }
                 let m = nalgebra::DMatrix::from_fn(rows.len(), 6, |i, j| rows[i][j]);
-                let c = m.svd(true, true).solve(&nalgebra::DVector::from_vec(rhs), 1e-12).ok()?;
+                let c = m
+                    .svd(true, true)
+                    .solve(&nalgebra::DVector::from_vec(rhs), 1e-12)
+                    .ok()?;
                 let hess = Matrix2::new(2.0 * c[0], c[1], c[1], 2.0 * c[2]);
                 if hess.determinant() >= 0.0 {
                     return None;
@@ -626,15 +667,24 @@ pub fn read_corners(path: &Path, board: BoardSize) -> Result<Vec<ImageCorners>, 
         let value: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| corner_file_error(path, e.line(), format!("invalid JSON: {e}")))?;
         let list = if value.is_object() {
-            let f: CornersFile = serde_json::from_value(value)
-                .map_err(|e| corner_file_error(path, 0, format!("not a laserprof corners file: {e}")))?;
+            let f: CornersFile = serde_json::from_value(value).map_err(|e| {
+                corner_file_error(path, 0, format!("not a laserprof corners file: {e}"))
+            })?;
             if f.format != "laserprof/corners" {
-                return Err(corner_file_error(path, 0, format!("format '{}', expected laserprof/corners", f.format)));
+                return Err(corner_file_error(
+                    path,
+                    0,
+                    format!("format '{}', expected laserprof/corners", f.format),
+                ));
             }
             f.images
         } else {
             serde_json::from_value(value).map_err(|e| {
-                corner_file_error(path, 0, format!("expected a list of {{\"image\", \"corners\"}}: {e}"))
+                corner_file_error(
+                    path,
+                    0,
+                    format!("expected a list of {{\"image\", \"corners\"}}: {e}"),
+                )
             })?
         };
         list
@@ -657,7 +707,11 @@ pub fn read_corners(path: &Path, board: BoardSize) -> Result<Vec<ImageCorners>, 
                 ));
             }
             if c.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(corner_file_error(path, 0, format!("image '{}' has a non-finite corner", r.image)));
+                return Err(corner_file_error(
+                    path,
+                    0,
+                    format!("image '{}' has a non-finite corner", r.image),
+                ));
             }
         }
     }
@@ -674,12 +728,20 @@ fn parse_mrgingham(path: &Path, text: &str) -> Result<Vec<ImageCorners>, JigErro
         }
         let f: Vec<&str> = line.split_whitespace().collect();
         if f.len() < 3 || f.len() > 4 {
-            return Err(corner_file_error(path, line_no, format!("expected 'filename x y [level]', got '{line}'")));
+            return Err(corner_file_error(
+                path,
+                line_no,
+                format!("expected 'filename x y [level]', got '{line}'"),
+            ));
         }
         let same = out.last().is_some_and(|r| r.image == f[0]);
         if f[1] == "-" {
             if same {
-                return Err(corner_file_error(path, line_no, format!("'{}' has both corners and a no-board line", f[0])));
+                return Err(corner_file_error(
+                    path,
+                    line_no,
+                    format!("'{}' has both corners and a no-board line", f[0]),
+                ));
             }
             out.push(ImageCorners {
                 image: f[0].to_string(),
@@ -692,12 +754,22 @@ fn parse_mrgingham(path: &Path, text: &str) -> Result<Vec<ImageCorners>, JigErro
             s.parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| corner_file_error(path, line_no, format!("{what} '{s}' is not a finite number")))
+                .ok_or_else(|| {
+                    corner_file_error(
+                        path,
+                        line_no,
+                        format!("{what} '{s}' is not a finite number"),
+                    )
+                })
         };
         let (u, v) = (num(f[1], "x")?, num(f[2], "y")?);
         if !same {
             if out.iter().any(|r| r.image == f[0]) {
-                return Err(corner_file_error(path, line_no, format!("the lines of '{}' are not contiguous", f[0])));
+                return Err(corner_file_error(
+                    path,
+                    line_no,
+                    format!("the lines of '{}' are not contiguous", f[0]),
+                ));
             }
             out.push(ImageCorners {
                 image: f[0].to_string(),
@@ -708,7 +780,11 @@ fn parse_mrgingham(path: &Path, text: &str) -> Result<Vec<ImageCorners>, JigErro
         match out.last_mut().and_then(|r| r.corners.as_mut()) {
             Some(c) => c.push([u, v]),
             None => {
-                return Err(corner_file_error(path, line_no, format!("'{}' has both corners and a no-board line", f[0])));
+                return Err(corner_file_error(
+                    path,
+                    line_no,
+                    format!("'{}' has both corners and a no-board line", f[0]),
+                ));
             }
         }
     }

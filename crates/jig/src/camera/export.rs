@@ -110,7 +110,13 @@ impl CameraFile {
     /// # Errors
     /// [`JigError::InvalidArgument`] when the parameters are inconsistent.
     pub fn camera(&self) -> Result<PinholeCamera, JigError> {
-        PinholeCamera::new(self.width, self.height, self.lens, [self.fx, self.fy, self.cx, self.cy], &self.distortion)
+        PinholeCamera::new(
+            self.width,
+            self.height,
+            self.lens,
+            [self.fx, self.fy, self.cx, self.cy],
+            &self.distortion,
+        )
     }
 }
 
@@ -133,13 +139,18 @@ impl std::str::FromStr for ExportFormat {
             "opencv" => Ok(Self::Opencv),
             "ros" => Ok(Self::Ros),
             "mrcal" => Ok(Self::Mrcal),
-            _ => Err(JigError::InvalidArgument(format!("export format '{s}': expected opencv, ros or mrcal"))),
+            _ => Err(JigError::InvalidArgument(format!(
+                "export format '{s}': expected opencv, ros or mrcal"
+            ))),
         }
     }
 }
 
 fn list(v: &[f64]) -> String {
-    v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(", ")
+    v.iter()
+        .map(|x| format!("{x:?}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// Writes a camera in the given format.
@@ -235,9 +246,19 @@ fn scalar_after(text: &str, key: &str, path: &Path) -> Result<u32, JigError> {
         .map_err(|_| file_error(path, format!("'{key}': '{line}' is not a pixel count")))
 }
 
-fn from_k_and_d(path: &Path, width: u32, height: u32, lens: Option<LensModel>, k: &[f64], d: &[f64]) -> Result<PinholeCamera, JigError> {
+fn from_k_and_d(
+    path: &Path,
+    width: u32,
+    height: u32,
+    lens: Option<LensModel>,
+    k: &[f64],
+    d: &[f64],
+) -> Result<PinholeCamera, JigError> {
     if k[1].abs() > 1e-12 * k[0].abs() {
-        return Err(file_error(path, "camera_matrix has skew; laserprof models zero skew"));
+        return Err(file_error(
+            path,
+            "camera_matrix has skew; laserprof models zero skew",
+        ));
     }
     let mut d = d.to_vec();
     let lens = match (lens, d.len()) {
@@ -248,7 +269,12 @@ fn from_k_and_d(path: &Path, width: u32, height: u32, lens: Option<LensModel>, k
             LensModel::Opencv5
         }
         (None, 8) => LensModel::Opencv8,
-        (_, n) => return Err(file_error(path, format!("{n} distortion coefficients: expected 4, 5 or 8"))),
+        (_, n) => {
+            return Err(file_error(
+                path,
+                format!("{n} distortion coefficients: expected 4, 5 or 8"),
+            ));
+        }
     };
     PinholeCamera::new(width, height, lens, [k[0], k[4], k[2], k[5]], &d)
         .map_err(|e| file_error(path, e.to_string()))
@@ -275,7 +301,13 @@ pub fn parse_camera(text: &str, path: &Path) -> Result<PinholeCamera, JigError> 
     // Strip comments for the YAML and Python-literal formats.
     let uncommented: String = text
         .lines()
-        .map(|l| if l.trim_start().starts_with('#') { "" } else { l })
+        .map(|l| {
+            if l.trim_start().starts_with('#') {
+                ""
+            } else {
+                l
+            }
+        })
         .collect::<Vec<_>>()
         .join("\n");
     if uncommented.contains("'lensmodel'") || uncommented.contains("\"lensmodel\"") {
@@ -284,17 +316,37 @@ pub fn parse_camera(text: &str, path: &Path) -> Result<PinholeCamera, JigError> 
         } else if uncommented.contains("LENSMODEL_OPENCV8") {
             LensModel::Opencv8
         } else {
-            return Err(file_error(path, "mrcal lens model must be LENSMODEL_OPENCV5 or LENSMODEL_OPENCV8"));
+            return Err(file_error(
+                path,
+                "mrcal lens model must be LENSMODEL_OPENCV5 or LENSMODEL_OPENCV8",
+            ));
         };
-        let key = if uncommented.contains("'intrinsics'") { "'intrinsics'" } else { "\"intrinsics\"" };
+        let key = if uncommented.contains("'intrinsics'") {
+            "'intrinsics'"
+        } else {
+            "\"intrinsics\""
+        };
         let intr = list_after(&uncommented, key, false, path)?;
-        let skey = if uncommented.contains("'imagersize'") { "'imagersize'" } else { "\"imagersize\"" };
+        let skey = if uncommented.contains("'imagersize'") {
+            "'imagersize'"
+        } else {
+            "\"imagersize\""
+        };
         let size = list_after(&uncommented, skey, false, path)?;
         if size.len() != 2 || intr.len() < 4 {
-            return Err(file_error(path, "mrcal model needs 'intrinsics' and a 2-element 'imagersize'"));
+            return Err(file_error(
+                path,
+                "mrcal model needs 'intrinsics' and a 2-element 'imagersize'",
+            ));
         }
-        return PinholeCamera::new(size[0] as u32, size[1] as u32, lens, [intr[0], intr[1], intr[2], intr[3]], &intr[4..])
-            .map_err(|e| file_error(path, e.to_string()));
+        return PinholeCamera::new(
+            size[0] as u32,
+            size[1] as u32,
+            lens,
+            [intr[0], intr[1], intr[2], intr[3]],
+            &intr[4..],
+        )
+        .map_err(|e| file_error(path, e.to_string()));
     }
     if text.trim_start().starts_with('{') {
         let f: CameraFile = serde_json::from_str(text).map_err(|e| JigError::CameraFile {
@@ -303,7 +355,10 @@ pub fn parse_camera(text: &str, path: &Path) -> Result<PinholeCamera, JigError> 
             message: format!("not a laserprof camera file: {e}"),
         })?;
         if f.format != CAMERA_FORMAT {
-            return Err(file_error(path, format!("format '{}', expected {CAMERA_FORMAT}", f.format)));
+            return Err(file_error(
+                path,
+                format!("format '{}', expected {CAMERA_FORMAT}", f.format),
+            ));
         }
         return f.camera().map_err(|e| file_error(path, e.to_string()));
     }
@@ -312,7 +367,10 @@ pub fn parse_camera(text: &str, path: &Path) -> Result<PinholeCamera, JigError> 
         let height = scalar_after(&uncommented, "image_height", path)?;
         let k = list_after(&uncommented, "camera_matrix", true, path)?;
         if k.len() != 9 {
-            return Err(file_error(path, format!("camera_matrix has {} entries, expected 9", k.len())));
+            return Err(file_error(
+                path,
+                format!("camera_matrix has {} entries, expected 9", k.len()),
+            ));
         }
         let d = list_after(&uncommented, "distortion_coefficients", true, path)?;
         let lens = if uncommented.contains("rational_polynomial") {
@@ -324,7 +382,10 @@ pub fn parse_camera(text: &str, path: &Path) -> Result<PinholeCamera, JigError> 
         };
         return from_k_and_d(path, width, height, lens, &k, &d);
     }
-    Err(file_error(path, "not a camera file: expected laserprof camera JSON, OpenCV or ROS YAML, or an mrcal .cameramodel"))
+    Err(file_error(
+        path,
+        "not a camera file: expected laserprof camera JSON, OpenCV or ROS YAML, or an mrcal .cameramodel",
+    ))
 }
 
 #[cfg(test)]
@@ -335,10 +396,43 @@ mod tests {
     #[test]
     fn every_format_round_trips_to_1e9_px() {
         for (lens, d) in [
-            (LensModel::Opencv5, vec![-0.2134567891234, 0.0812345, 0.00123456789, -0.000712345, -0.0101]),
-            (LensModel::Opencv8, vec![-0.21, 0.08, 0.0012, -0.0007, -0.01, 0.0512345678, 0.0101, 0.00213]),
+            (
+                LensModel::Opencv5,
+                vec![
+                    -0.2134567891234,
+                    0.0812345,
+                    0.00123456789,
+                    -0.000712345,
+                    -0.0101,
+                ],
+            ),
+            (
+                LensModel::Opencv8,
+                vec![
+                    -0.21,
+                    0.08,
+                    0.0012,
+                    -0.0007,
+                    -0.01,
+                    0.0512345678,
+                    0.0101,
+                    0.00213,
+                ],
+            ),
         ] {
-            let cam = PinholeCamera::new(1024, 768, lens, [1100.123456789, 1095.987654321, 517.3141592653, 381.2718281828], &d).unwrap();
+            let cam = PinholeCamera::new(
+                1024,
+                768,
+                lens,
+                [
+                    1100.123456789,
+                    1095.987654321,
+                    517.3141592653,
+                    381.2718281828,
+                ],
+                &d,
+            )
+            .unwrap();
             for fmt in [ExportFormat::Opencv, ExportFormat::Ros, ExportFormat::Mrcal] {
                 let text = export(&cam, fmt);
                 let back = parse_camera(&text, Path::new("x")).unwrap();
@@ -356,11 +450,22 @@ mod tests {
 
     #[test]
     fn broken_camera_files_are_clear_errors() {
-        let e = parse_camera("image_width: 640\nimage_height: 480\ncamera_matrix:\n  data: [1, 0, 2]\n", Path::new("c.yaml")).unwrap_err();
-        assert!(e.to_string().contains("c.yaml") && e.to_string().contains("9"), "{e}");
+        let e = parse_camera(
+            "image_width: 640\nimage_height: 480\ncamera_matrix:\n  data: [1, 0, 2]\n",
+            Path::new("c.yaml"),
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("c.yaml") && e.to_string().contains("9"),
+            "{e}"
+        );
         let e = parse_camera("hello", Path::new("c.txt")).unwrap_err();
         assert!(e.to_string().contains("not a camera file"));
-        let e = parse_camera("{'lensmodel': 'LENSMODEL_SPLINED_STEREOGRAPHIC'}", Path::new("m")).unwrap_err();
+        let e = parse_camera(
+            "{'lensmodel': 'LENSMODEL_SPLINED_STEREOGRAPHIC'}",
+            Path::new("m"),
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("OPENCV5"));
     }
 }

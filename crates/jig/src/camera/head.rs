@@ -70,9 +70,13 @@ impl PinholeHead {
     /// the laser plane in front of the camera.
     pub fn radius_at(&self, pixel: &Vector2<f64>) -> Result<RadiusEstimate, JigError> {
         let frame = self.frame.as_ref().ok_or_else(|| {
-            JigError::Calibration("the head is not tied to a jig: no radial direction and offset".into())
+            JigError::Calibration(
+                "the head is not tied to a jig: no radial direction and offset".into(),
+            )
         })?;
-        let (x, cov) = self.plane.intersect_with_covariance(&self.camera, pixel, self.pixel_sigma)?;
+        let (x, cov) =
+            self.plane
+                .intersect_with_covariance(&self.camera, pixel, self.pixel_sigma)?;
         let radius = frame.radial.dot(&x) - frame.offset;
         // Frame parameters: angle (radial turns about the plane normal) and offset.
         let tangent = self.plane.normal.cross(&frame.radial);
@@ -106,7 +110,9 @@ pub fn fit_head_frame(
     let dmin = samples.iter().map(|s| s.1).fold(f64::MAX, f64::min);
     let dmax = samples.iter().map(|s| s.1).fold(f64::MIN, f64::max);
     if dmax - dmin <= 0.0 {
-        return Err(JigError::Calibration("all jig samples are at one distance".into()));
+        return Err(JigError::Calibration(
+            "all jig samples are at one distance".into(),
+        ));
     }
     let pts: Vec<Vector3<f64>> = samples
         .iter()
@@ -156,12 +162,17 @@ pub fn fit_head_frame(
     let ss = res.norm_squared();
     let var = if n > 2 { ss / (n - 2) as f64 } else { 0.0 };
     let svd = jac.svd(false, true);
-    let vt = svd.v_t.ok_or_else(|| JigError::Calibration("SVD failed".into()))?;
+    let vt = svd
+        .v_t
+        .ok_or_else(|| JigError::Calibration("SVD failed".into()))?;
     let s = &svd.singular_values;
     let mut covariance = [[0.0; 2]; 2];
     for (i, row) in covariance.iter_mut().enumerate() {
         for (j, cell) in row.iter_mut().enumerate() {
-            *cell = var * (0..2).map(|m| vt[(m, i)] * vt[(m, j)] / (s[m] * s[m])).sum::<f64>();
+            *cell = var
+                * (0..2)
+                    .map(|m| vt[(m, i)] * vt[(m, j)] / (s[m] * s[m]))
+                    .sum::<f64>();
         }
     }
     Ok(HeadFrame {

@@ -125,7 +125,11 @@ fn homography(obj: &[Vector3<f64>], img: &[Vector2<f64>]) -> Result<Matrix3<f64>
         let n = pts.len() as f64;
         let c = pts.iter().sum::<Vector2<f64>>() / n;
         let d = pts.iter().map(|p| (p - c).norm()).sum::<f64>() / n;
-        let s = if d > 0.0 { std::f64::consts::SQRT_2 / d } else { 1.0 };
+        let s = if d > 0.0 {
+            std::f64::consts::SQRT_2 / d
+        } else {
+            1.0
+        };
         Matrix3::new(s, 0.0, -s * c.x, 0.0, s, -s * c.y, 0.0, 0.0, 1.0)
     };
     let o2: Vec<Vector2<f64>> = obj.iter().map(|p| p.xy()).collect();
@@ -213,7 +217,9 @@ fn perspective_strength(h: &Matrix3<f64>, obj: &[Vector3<f64>]) -> f64 {
         .map(|p| h[(2, 0)] * p.x + h[(2, 1)] * p.y + h[(2, 2)])
         .collect();
     let mean = w.iter().sum::<f64>() / w.len() as f64;
-    w.iter().map(|x| ((x - mean) / mean).abs()).fold(0.0, f64::max)
+    w.iter()
+        .map(|x| ((x - mean) / mean).abs())
+        .fold(0.0, f64::max)
 }
 
 /// Zhang's closed-form start: zero skew, no distortion; one pose per view.
@@ -264,7 +270,10 @@ pub fn zhang_initial(
     }
     // Work in pixel coordinates centred and scaled by the image size for conditioning.
     let s = f64::from(width + height) / 2.0;
-    let (c0, c1) = ((f64::from(width) - 1.0) / 2.0, (f64::from(height) - 1.0) / 2.0);
+    let (c0, c1) = (
+        (f64::from(width) - 1.0) / 2.0,
+        (f64::from(height) - 1.0) / 2.0,
+    );
     let nmat = Matrix3::new(1.0 / s, 0.0, -c0 / s, 0.0, 1.0 / s, -c1 / s, 0.0, 0.0, 1.0);
     let mut a = DMatrix::<f64>::zeros(2 * hs.len() + 1, 6);
     for (k, h) in hs.iter().enumerate() {
@@ -341,7 +350,12 @@ impl Problem<'_> {
         2 * self.inlier.iter().flatten().filter(|b| **b).count()
     }
     fn n_cols(&self) -> usize {
-        self.free.len() + if self.poses_free { 6 * self.views.len() } else { 0 }
+        self.free.len()
+            + if self.poses_free {
+                6 * self.views.len()
+            } else {
+                0
+            }
     }
 
     fn evaluate(
@@ -362,7 +376,10 @@ impl Problem<'_> {
                 let xb = poses[v].rotation * self.obj[c];
                 let xc = xb + poses[v].translation;
                 let proj = cam.project_with_jacobian(&xc).ok_or_else(|| {
-                    JigError::Calibration(format!("corner {c} of view '{}' is behind the camera", view.name))
+                    JigError::Calibration(format!(
+                        "corner {c} of view '{}' is behind the camera",
+                        view.name
+                    ))
                 })?;
                 r.push(proj.pixel.x - obs.x);
                 r.push(proj.pixel.y - obs.y);
@@ -388,7 +405,12 @@ impl Problem<'_> {
         Ok(r)
     }
 
-    fn apply(&self, cam: &PinholeCamera, poses: &[Pose], step: &[f64]) -> (PinholeCamera, Vec<Pose>) {
+    fn apply(
+        &self,
+        cam: &PinholeCamera,
+        poses: &[Pose],
+        step: &[f64],
+    ) -> (PinholeCamera, Vec<Pose>) {
         let mut c = cam.clone();
         for (k, &p) in self.free.iter().enumerate() {
             c.params[p] += step[k];
@@ -400,7 +422,10 @@ impl Problem<'_> {
             .map(|(v, pose)| {
                 if self.poses_free {
                     let s = &step[nf + 6 * v..nf + 6 * v + 6];
-                    pose.perturbed(&Vector3::new(s[0], s[1], s[2]), &Vector3::new(s[3], s[4], s[5]))
+                    pose.perturbed(
+                        &Vector3::new(s[0], s[1], s[2]),
+                        &Vector3::new(s[3], s[4], s[5]),
+                    )
                 } else {
                     *pose
                 }
@@ -413,7 +438,10 @@ impl Problem<'_> {
 fn column_scale(j: &Mat<f64>) -> Vec<f64> {
     (0..j.ncols())
         .map(|c| {
-            let n = (0..j.nrows()).map(|r| j[(r, c)] * j[(r, c)]).sum::<f64>().sqrt();
+            let n = (0..j.nrows())
+                .map(|r| j[(r, c)] * j[(r, c)])
+                .sum::<f64>()
+                .sqrt();
             if n > 0.0 { n } else { 1.0 }
         })
         .collect()
@@ -422,7 +450,11 @@ fn column_scale(j: &Mat<f64>) -> Vec<f64> {
 /// Levenberg–Marquardt on the problem; stops when the cost falls by less than 1e-16
 /// relatively or below 1e-28 px^2 (noise-free data must be recovered to ~1e-9 px), or the
 /// scaled step is below 1e-14; at most 200 iterations.
-fn solve(problem: &Problem<'_>, cam: &mut PinholeCamera, poses: &mut Vec<Pose>) -> Result<(), JigError> {
+fn solve(
+    problem: &Problem<'_>,
+    cam: &mut PinholeCamera,
+    poses: &mut Vec<Pose>,
+) -> Result<(), JigError> {
     let (n, k) = (problem.n_rows(), problem.n_cols());
     if n <= k {
         return Err(JigError::Calibration(format!(
@@ -469,7 +501,9 @@ fn solve(problem: &Problem<'_>, cam: &mut PinholeCamera, poses: &mut Vec<Pose>) 
                 Err(_) => lambda *= 10.0,
             }
         }
-        let Some((tc, tp, tcost, zn)) = accepted else { break };
+        let Some((tc, tp, tcost, zn)) = accepted else {
+            break;
+        };
         let drop = cost - tcost;
         *cam = tc;
         *poses = tp;
@@ -497,7 +531,9 @@ fn free_params(lens: LensModel, fixed: &[String]) -> Result<Vec<usize>, JigError
             )));
         }
     }
-    Ok((0..names.len()).filter(|&i| !fixed.iter().any(|f| f == names[i])).collect())
+    Ok((0..names.len())
+        .filter(|&i| !fixed.iter().any(|f| f == names[i]))
+        .collect())
 }
 
 /// Calibrates intrinsics and distortion from chessboard views of one camera.
@@ -648,7 +684,11 @@ pub fn calibrate(
         }
         total += sv;
         count += nv;
-        per_view_rms.push(if nv > 0 { (sv / nv as f64).sqrt() } else { f64::NAN });
+        per_view_rms.push(if nv > 0 {
+            (sv / nv as f64).sqrt()
+        } else {
+            f64::NAN
+        });
         residuals.push(rv);
     }
     Ok(Calibration {

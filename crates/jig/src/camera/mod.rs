@@ -16,7 +16,9 @@ pub mod plane;
 pub mod report;
 
 pub use corners::{BoardSize, Channel, CornerOptions, GrayImage, Refinement, find_corners};
-pub use intrinsics::{BoardGeometry, Calibration, CalibrationOptions, View, calibrate, estimate_pose};
+pub use intrinsics::{
+    BoardGeometry, Calibration, CalibrationOptions, View, calibrate, estimate_pose,
+};
 pub use model::{LensModel, PinholeCamera, Pose};
 
 #[cfg(test)]

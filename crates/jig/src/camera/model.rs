@@ -117,12 +117,7 @@ impl PinholeCamera {
                 self.params.len().saturating_sub(4)
             )));
         }
-        if let Some((i, v)) = self
-            .params
-            .iter()
-            .enumerate()
-            .find(|(_, v)| !v.is_finite())
-        {
+        if let Some((i, v)) = self.params.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(JigError::InvalidArgument(format!(
                 "camera parameter {} is {v}",
                 self.lens.param_names()[i]
@@ -135,7 +130,9 @@ impl PinholeCamera {
             )));
         }
         if self.width == 0 || self.height == 0 {
-            return Err(JigError::InvalidArgument("image size must be positive".into()));
+            return Err(JigError::InvalidArgument(
+                "image size must be positive".into(),
+            ));
         }
         Ok(())
     }
@@ -398,7 +395,13 @@ mod tests {
 
     #[test]
     fn wrong_coefficient_count_is_an_error() {
-        let e = PinholeCamera::new(640, 480, LensModel::Opencv8, [500.0, 500.0, 320.0, 240.0], &[0.0; 5]);
+        let e = PinholeCamera::new(
+            640,
+            480,
+            LensModel::Opencv8,
+            [500.0, 500.0, 320.0, 240.0],
+            &[0.0; 5],
+        );
         assert!(e.is_err());
     }
 }

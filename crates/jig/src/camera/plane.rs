@@ -44,7 +44,11 @@ impl LaserPlane {
     /// # Errors
     /// [`JigError::Calibration`] when the ray is parallel to the plane or meets it behind the
     /// camera, or the pixel cannot be undistorted.
-    pub fn intersect(&self, camera: &PinholeCamera, pixel: &Vector2<f64>) -> Result<Vector3<f64>, JigError> {
+    pub fn intersect(
+        &self,
+        camera: &PinholeCamera,
+        pixel: &Vector2<f64>,
+    ) -> Result<Vector3<f64>, JigError> {
         let ray = camera.ray(pixel)?;
         self.intersect_ray(&ray).ok_or_else(|| {
             JigError::Calibration(format!(
@@ -131,11 +135,23 @@ pub fn fit_plane(points: &[Vector3<f64>]) -> Result<LaserPlane, JigError> {
         }
     }
     let (normal, distance) = plane_svd(points, &keep)?;
-    let used: Vec<&Vector3<f64>> = points.iter().zip(&keep).filter(|(_, k)| **k).map(|(p, _)| p).collect();
+    let used: Vec<&Vector3<f64>> = points
+        .iter()
+        .zip(&keep)
+        .filter(|(_, k)| **k)
+        .map(|(p, _)| p)
+        .collect();
     let n = used.len();
-    let ss: f64 = used.iter().map(|p| (normal.dot(p) - distance).powi(2)).sum();
+    let ss: f64 = used
+        .iter()
+        .map(|p| (normal.dot(p) - distance).powi(2))
+        .sum();
     let var = ss / (n - 3) as f64;
-    let helper = if normal.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let helper = if normal.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
     let e1 = normal.cross(&helper).normalize();
     let e2 = normal.cross(&e1);
     let j = DMatrix::from_fn(n, 3, |i, c| match c {
@@ -144,15 +160,22 @@ pub fn fit_plane(points: &[Vector3<f64>]) -> Result<LaserPlane, JigError> {
         _ => -1.0,
     });
     let svd = j.svd(false, true);
-    let vt = svd.v_t.ok_or_else(|| JigError::Calibration("SVD failed".into()))?;
+    let vt = svd
+        .v_t
+        .ok_or_else(|| JigError::Calibration("SVD failed".into()))?;
     let s = &svd.singular_values;
     if s.min() <= 1e-12 * s.max() {
-        return Err(JigError::Calibration("laser points are collinear: the plane is undetermined".into()));
+        return Err(JigError::Calibration(
+            "laser points are collinear: the plane is undetermined".into(),
+        ));
     }
     let mut covariance = [[0.0; 3]; 3];
     for (a, row) in covariance.iter_mut().enumerate() {
         for (b, cell) in row.iter_mut().enumerate() {
-            *cell = var * (0..3).map(|m| vt[(m, a)] * vt[(m, b)] / (s[m] * s[m])).sum::<f64>();
+            *cell = var
+                * (0..3)
+                    .map(|m| vt[(m, a)] * vt[(m, b)] / (s[m] * s[m]))
+                    .sum::<f64>();
         }
     }
     Ok(LaserPlane {
@@ -168,7 +191,12 @@ pub fn fit_plane(points: &[Vector3<f64>]) -> Result<LaserPlane, JigError> {
 }
 
 fn plane_svd(points: &[Vector3<f64>], keep: &[bool]) -> Result<(Vector3<f64>, f64), JigError> {
-    let used: Vec<&Vector3<f64>> = points.iter().zip(keep).filter(|(_, k)| **k).map(|(p, _)| p).collect();
+    let used: Vec<&Vector3<f64>> = points
+        .iter()
+        .zip(keep)
+        .filter(|(_, k)| **k)
+        .map(|(p, _)| p)
+        .collect();
     if used.len() < 4 {
         return Err(JigError::Calibration(format!(
             "a plane needs at least 4 laser points, got {}",
@@ -178,7 +206,9 @@ fn plane_svd(points: &[Vector3<f64>], keep: &[bool]) -> Result<(Vector3<f64>, f6
     let c = used.iter().copied().sum::<Vector3<f64>>() / used.len() as f64;
     let m = DMatrix::from_fn(used.len(), 3, |i, j| used[i][j] - c[j]);
     let svd = m.svd(false, true);
-    let vt = svd.v_t.ok_or_else(|| JigError::Calibration("SVD failed".into()))?;
+    let vt = svd
+        .v_t
+        .ok_or_else(|| JigError::Calibration("SVD failed".into()))?;
     let (imin, _) = svd
         .singular_values
         .iter()
@@ -198,7 +228,11 @@ fn plane_svd(points: &[Vector3<f64>], keep: &[bool]) -> Result<(Vector3<f64>, f6
 /// Laser pixels: in each row, the peak of `laser - background` (for a red line on a grey
 /// board, the red channel minus the green), located by `laserprof-peak`'s Gaussian fit, kept
 /// when its amplitude reaches `threshold` (0..1 of full scale).
-pub fn laser_pixels(laser: &GrayImage, background: &GrayImage, threshold: f64) -> Vec<Vector2<f64>> {
+pub fn laser_pixels(
+    laser: &GrayImage,
+    background: &GrayImage,
+    threshold: f64,
+) -> Vec<Vector2<f64>> {
     let opts = laserprof_peak::DetectorOptions {
         method: laserprof_peak::Method::GaussFit,
         threshold,
@@ -220,7 +254,8 @@ pub fn laser_pixels(laser: &GrayImage, background: &GrayImage, threshold: f64) -
 }
 
 /// Back-projects laser pixels onto the board plane of a view; keeps the points that fall on the
-/// board's squares (inside the outer corners, shrunk by half a square so edge effects stay out).
+/// board (within half a square of the outer corners) at least 3 px from any square's edge, where
+/// the step in reflectance would bias the laser peak.
 ///
 /// # Errors
 /// [`JigError::Calibration`] when a pixel cannot be undistorted.
@@ -242,13 +277,31 @@ pub fn board_points(
         n_rejected: 0,
     };
     let s = board.square;
-    let (xmax, ymax) = ((board.size.cols - 1) as f64 * s, (board.size.rows - 1) as f64 * s);
+    let (xmax, ymax) = (
+        (board.size.cols - 1) as f64 * s,
+        (board.size.rows - 1) as f64 * s,
+    );
     let mut out = Vec::new();
     for p in pixels {
         let ray = camera.ray(p)?;
-        let Some(x) = plane.intersect_ray(&ray) else { continue };
+        let Some(x) = plane.intersect_ray(&ray) else {
+            continue;
+        };
         let b = pose.rotation.inverse() * (x - pose.translation);
-        if b.x > -0.5 * s && b.y > -0.5 * s && b.x < xmax + 0.5 * s && b.y < ymax + 0.5 * s {
+        // Keep clear of the squares' edges, where the reflectance step biases the laser peak:
+        // 3 px on the board, from the point's depth and the focal length.
+        let clear = 3.0 * x.z / camera.fx();
+        let edge_gap = |c: f64| {
+            let f = (c / s).rem_euclid(1.0);
+            f.min(1.0 - f) * s
+        };
+        if b.x > -0.5 * s
+            && b.y > -0.5 * s
+            && b.x < xmax + 0.5 * s
+            && b.y < ymax + 0.5 * s
+            && edge_gap(b.x) > clear
+            && edge_gap(b.y) > clear
+        {
             out.push(x);
         }
     }

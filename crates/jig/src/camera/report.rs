@@ -30,7 +30,11 @@ pub fn intrinsics_report(cal: &Calibration, cv: Option<&CrossValidation>) -> Str
         cal.worst.corner
     );
     for (i, n) in names.iter().enumerate() {
-        let _ = write!(h, "<tr><td>{n}</td><td>{:.6}</td><td>{:.2e}</td></tr>", cal.camera.params[i], cal.std[i]);
+        let _ = write!(
+            h,
+            "<tr><td>{n}</td><td>{:.6}</td><td>{:.2e}</td></tr>",
+            cal.camera.params[i], cal.std[i]
+        );
     }
     h.push_str("</table><h2>Per-view RMS (px)</h2><table><tr><th>view</th><th>RMS</th></tr>");
     for (name, r) in cal.view_names.iter().zip(&cal.per_view_rms) {
@@ -43,14 +47,26 @@ pub fn intrinsics_report(cal: &Calibration, cv: Option<&CrossValidation>) -> Str
         .flatten()
         .map(|e| e[0].abs().max(e[1].abs()))
         .fold(1e-9, f64::max);
-    let _ = write!(h, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"420\" height=\"420\" viewBox=\"-210 -210 420 420\">\
+    let _ = write!(
+        h,
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"420\" height=\"420\" viewBox=\"-210 -210 420 420\">\
         <rect x=\"-200\" y=\"-200\" width=\"400\" height=\"400\" fill=\"none\" stroke=\"#888\"/>\
         <line x1=\"-200\" y1=\"0\" x2=\"200\" y2=\"0\" stroke=\"#ccc\"/><line x1=\"0\" y1=\"-200\" x2=\"0\" y2=\"200\" stroke=\"#ccc\"/>\
-        <text x=\"-200\" y=\"-203\" font-size=\"10\">±{lim:.3} px</text>");
+        <text x=\"-200\" y=\"-203\" font-size=\"10\">±{lim:.3} px</text>"
+    );
     for (v, rs) in cal.residuals.iter().enumerate() {
         for (c, e) in rs.iter().enumerate() {
-            let colour = if cal.inlier[v][c] { "#1f77b4" } else { "#d62728" };
-            let _ = write!(h, "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"1.5\" fill=\"{colour}\"/>", e[0] / lim * 200.0, e[1] / lim * 200.0);
+            let colour = if cal.inlier[v][c] {
+                "#1f77b4"
+            } else {
+                "#d62728"
+            };
+            let _ = write!(
+                h,
+                "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"1.5\" fill=\"{colour}\"/>",
+                e[0] / lim * 200.0,
+                e[1] / lim * 200.0
+            );
         }
     }
     h.push_str("</svg>");
@@ -74,5 +90,7 @@ pub fn intrinsics_report(cal: &Calibration, cv: Option<&CrossValidation>) -> Str
 }
 
 fn html_escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }

@@ -45,9 +45,21 @@ pub(crate) fn sim_range() -> PoseRange {
 }
 
 /// Renders `n` views; returns (image, true corners) per view.
-pub(crate) fn render_views(n: usize, seed: u64, look: &Look) -> Vec<(GrayImage, Vec<Vector2<f64>>)> {
+pub(crate) fn render_views(
+    n: usize,
+    seed: u64,
+    look: &Look,
+) -> Vec<(GrayImage, Vec<Vector2<f64>>)> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let poses = chessboard::random_poses(&sim_intrinsics(), &sim_board(), &sim_range(), None, n, &mut rng).unwrap();
+    let poses = chessboard::random_poses(
+        &sim_intrinsics(),
+        &sim_board(),
+        &sim_range(),
+        None,
+        n,
+        &mut rng,
+    )
+    .unwrap();
     poses
         .into_iter()
         .map(|pose| {
@@ -66,7 +78,12 @@ pub(crate) fn render_views(n: usize, seed: u64, look: &Look) -> Vec<(GrayImage, 
 pub(crate) fn corner_rms(found: &[Vector2<f64>], truth: &[Vector2<f64>]) -> f64 {
     let ss: f64 = found
         .iter()
-        .map(|f| truth.iter().map(|t| (f - t).norm_squared()).fold(f64::MAX, f64::min))
+        .map(|f| {
+            truth
+                .iter()
+                .map(|t| (f - t).norm_squared())
+                .fold(f64::MAX, f64::min)
+        })
         .sum();
     (ss / found.len() as f64).sqrt()
 }
@@ -111,8 +128,16 @@ fn corners_are_ordered_row_major_right_handed_from_the_image_origin() {
 fn wrong_board_size_and_partial_board_are_clear_errors() {
     let views = render_views(1, 3, &Look::default());
     let (img, truth) = &views[0];
-    let err = find_corners(img, BoardSize { cols: 7, rows: 6 }, &CornerOptions::default()).unwrap_err();
-    assert!(err.to_string().contains("9x6") || err.to_string().contains("6x9"), "{err}");
+    let err = find_corners(
+        img,
+        BoardSize { cols: 7, rows: 6 },
+        &CornerOptions::default(),
+    )
+    .unwrap_err();
+    assert!(
+        err.to_string().contains("9x6") || err.to_string().contains("6x9"),
+        "{err}"
+    );
     // Blank out the right third of the board: the grid is incomplete.
     let mut cut = img.clone();
     let umin = truth.iter().map(|p| p.x).fold(f64::MAX, f64::min);
@@ -123,7 +148,12 @@ fn wrong_board_size_and_partial_board_are_clear_errors() {
             cut.data[v * cut.width + u] = 0.35;
         }
     }
-    let err = find_corners(&cut, BoardSize { cols: 9, rows: 6 }, &CornerOptions::default()).unwrap_err();
+    let err = find_corners(
+        &cut,
+        BoardSize { cols: 9, rows: 6 },
+        &CornerOptions::default(),
+    )
+    .unwrap_err();
     assert!(matches!(err, crate::JigError::BoardNotFound(_)), "{err}");
     // No board at all.
     let blank = GrayImage {
@@ -131,12 +161,27 @@ fn wrong_board_size_and_partial_board_are_clear_errors() {
         height: 100,
         data: vec![0.5; 20000],
     };
-    assert!(find_corners(&blank, BoardSize { cols: 9, rows: 6 }, &CornerOptions::default()).is_err());
+    assert!(
+        find_corners(
+            &blank,
+            BoardSize { cols: 9, rows: 6 },
+            &CornerOptions::default()
+        )
+        .is_err()
+    );
 }
 
 fn exact_views(n: usize, seed: u64) -> (Vec<View>, Vec<laserprof_sim::camera::CameraPose>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let poses = chessboard::random_poses(&sim_intrinsics(), &sim_board(), &sim_range(), None, n, &mut rng).unwrap();
+    let poses = chessboard::random_poses(
+        &sim_intrinsics(),
+        &sim_board(),
+        &sim_range(),
+        None,
+        n,
+        &mut rng,
+    )
+    .unwrap();
     let views = poses
         .iter()
         .enumerate()
@@ -172,12 +217,29 @@ fn geometry() -> BoardGeometry {
 #[test]
 fn exact_corners_recover_the_camera_to_1e6_px() {
     let (views, _) = exact_views(12, 21);
-    let cal = calibrate(&views, &geometry(), 640, 480, &CalibrationOptions::default()).unwrap();
+    let cal = calibrate(
+        &views,
+        &geometry(),
+        640,
+        480,
+        &CalibrationOptions::default(),
+    )
+    .unwrap();
     let t = sim_intrinsics();
     let d = t.distortion;
-    let truth = PinholeCamera::new(640, 480, LensModel::Opencv5, [t.fx, t.fy, t.cx, t.cy], &[d.k1, d.k2, d.p1, d.p2, d.k3]).unwrap();
+    let truth = PinholeCamera::new(
+        640,
+        480,
+        LensModel::Opencv5,
+        [t.fx, t.fy, t.cx, t.cy],
+        &[d.k1, d.k2, d.p1, d.p2, d.k3],
+    )
+    .unwrap();
     let (rms, max) = intrinsics::projection_difference(&truth, &cal.camera).unwrap();
-    eprintln!("exact: rms_px {:e}, projection diff rms {rms:e} max {max:e}, params {:?}", cal.rms_px, cal.camera.params);
+    eprintln!(
+        "exact: rms_px {:e}, projection diff rms {rms:e} max {max:e}, params {:?}",
+        cal.rms_px, cal.camera.params
+    );
     assert!(cal.rms_px < 1e-6);
     assert!(max < 1e-6, "max projection difference {max}");
     assert!((cal.camera.fx() - t.fx).abs() < 1e-6 && (cal.camera.cy() - t.cy).abs() < 1e-6);
@@ -197,45 +259,99 @@ fn noisy_corners_give_honest_standard_deviations_and_reject_an_outlier() {
         }
     }
     views[3].corners[10].x += 3.0;
-    let cal = calibrate(&views, &geometry(), 640, 480, &CalibrationOptions::default()).unwrap();
+    let cal = calibrate(
+        &views,
+        &geometry(),
+        640,
+        480,
+        &CalibrationOptions::default(),
+    )
+    .unwrap();
     assert!(!cal.inlier[3][10], "the 3 px outlier is rejected");
     assert!(cal.rejected <= 3, "rejected {}", cal.rejected);
     assert!((cal.sigma_px - 0.1).abs() < 0.01, "sigma {}", cal.sigma_px);
     let t = sim_intrinsics();
     let z = (cal.camera.fx() - t.fx) / cal.std[0];
-    assert!(z.abs() < 4.0, "fx error {} std {}", cal.camera.fx() - t.fx, cal.std[0]);
+    assert!(
+        z.abs() < 4.0,
+        "fx error {} std {}",
+        cal.camera.fx() - t.fx,
+        cal.std[0]
+    );
     assert!(cal.std[0] > 0.0 && cal.std[2] > 0.0);
 }
 
 #[test]
 fn too_few_and_fronto_parallel_views_are_clear_errors() {
     let (views, _) = exact_views(2, 23);
-    let e = calibrate(&views, &geometry(), 640, 480, &CalibrationOptions::default()).unwrap_err();
+    let e = calibrate(
+        &views,
+        &geometry(),
+        640,
+        480,
+        &CalibrationOptions::default(),
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("at least 3 views"), "{e}");
     // Fronto-parallel boards at different places and distances.
-    let truth = PinholeCamera::new(640, 480, LensModel::Opencv5, [620.0, 615.0, 325.5, 236.0], &[0.0; 5]).unwrap();
+    let truth = PinholeCamera::new(
+        640,
+        480,
+        LensModel::Opencv5,
+        [620.0, 615.0, 325.5, 236.0],
+        &[0.0; 5],
+    )
+    .unwrap();
     let flat: Vec<View> = (0..5)
         .map(|i| {
             let pose = Pose {
-                rotation: nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), 0.1 * i as f64),
-                translation: nalgebra::Vector3::new(-80.0 + 5.0 * i as f64, -50.0, 400.0 + 20.0 * i as f64),
+                rotation: nalgebra::Rotation3::from_axis_angle(
+                    &nalgebra::Vector3::z_axis(),
+                    0.1 * i as f64,
+                ),
+                translation: nalgebra::Vector3::new(
+                    -80.0 + 5.0 * i as f64,
+                    -50.0,
+                    400.0 + 20.0 * i as f64,
+                ),
             };
             View {
                 name: format!("flat{i}"),
-                corners: geometry().object_points().iter().map(|p| truth.project(&pose.apply(p)).unwrap()).collect(),
+                corners: geometry()
+                    .object_points()
+                    .iter()
+                    .map(|p| truth.project(&pose.apply(p)).unwrap())
+                    .collect(),
             }
         })
         .collect();
     let e = calibrate(&flat, &geometry(), 640, 480, &CalibrationOptions::default()).unwrap_err();
     assert!(e.to_string().contains("fronto-parallel"), "{e}");
-    let e = calibrate(&views, &geometry(), 640, 480, &CalibrationOptions { fixed: vec!["k9".into()], ..Default::default() }).unwrap_err();
+    let e = calibrate(
+        &views,
+        &geometry(),
+        640,
+        480,
+        &CalibrationOptions {
+            fixed: vec!["k9".into()],
+            ..Default::default()
+        },
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("k9"));
 }
 
 /// The library camera equal to a sim camera's intrinsics.
 pub(crate) fn library_camera(k: &Intrinsics) -> PinholeCamera {
     let d = k.distortion;
-    PinholeCamera::new(k.width, k.height, LensModel::Opencv5, [k.fx, k.fy, k.cx, k.cy], &[d.k1, d.k2, d.p1, d.p2, d.k3]).unwrap()
+    PinholeCamera::new(
+        k.width,
+        k.height,
+        LensModel::Opencv5,
+        [k.fx, k.fy, k.cx, k.cy],
+        &[d.k1, d.k2, d.p1, d.p2, d.k3],
+    )
+    .unwrap()
 }
 
 #[test]
@@ -247,12 +363,17 @@ fn exact_plane_and_jig_samples_give_the_radius_on_every_row() {
         let pts: Vec<nalgebra::Vector3<f64>> = (0..40)
             .map(|i| {
                 let (x, y) = (4.0 + 0.1 * i as f64, -1.0 + 0.05 * (i * 7 % 40) as f64);
-                head.camera.pose.to_camera(&nalgebra::Vector3::new(x, y, 0.0))
+                head.camera
+                    .pose
+                    .to_camera(&nalgebra::Vector3::new(x, y, 0.0))
             })
             .collect();
         let plane = plane::fit_plane(&pts).unwrap();
         let truth = head.laser_plane_camera();
-        assert!((plane.normal - truth.normal).norm() < 1e-12 || (plane.normal + truth.normal).norm() < 1e-12);
+        assert!(
+            (plane.normal - truth.normal).norm() < 1e-12
+                || (plane.normal + truth.normal).norm() < 1e-12
+        );
         // Jig samples on 5 rows of 8 distances.
         let mut samples = Vec::new();
         for k in 0..8 {
@@ -275,7 +396,11 @@ fn exact_plane_and_jig_samples_give_the_radius_on_every_row() {
         for v in [10.0, 333.3, 757.0] {
             let u = head.column_at_row(6.123, v).unwrap();
             let r = model.radius_at(&Vector2::new(u, v)).unwrap();
-            assert!((r.radius - 6.123).abs() < 1e-9, "radius {} at row {v}", r.radius);
+            assert!(
+                (r.radius - 6.123).abs() < 1e-9,
+                "radius {} at row {v}",
+                r.radius
+            );
             assert!(r.u > 0.0 && r.u < 0.01);
         }
     }
@@ -292,12 +417,22 @@ fn corner_refinement_study() {
                 if method == Refinement::Gradient && saddle_sigma > 0.0 {
                     continue;
                 }
-                let opts = CornerOptions { refinement: method, window: Some(window), saddle_sigma, ..CornerOptions::default() };
+                let opts = CornerOptions {
+                    refinement: method,
+                    window: Some(window),
+                    saddle_sigma,
+                    ..CornerOptions::default()
+                };
                 let ss: f64 = views
                     .iter()
-                    .map(|(img, truth)| corner_rms(&find_corners(img, board, &opts).unwrap(), truth).powi(2))
+                    .map(|(img, truth)| {
+                        corner_rms(&find_corners(img, board, &opts).unwrap(), truth).powi(2)
+                    })
                     .sum();
-                eprintln!("{method:?} window {window} sigma {saddle_sigma}: RMS {:.4} px", (ss / views.len() as f64).sqrt());
+                eprintln!(
+                    "{method:?} window {window} sigma {saddle_sigma}: RMS {:.4} px",
+                    (ss / views.len() as f64).sqrt()
+                );
             }
         }
     }

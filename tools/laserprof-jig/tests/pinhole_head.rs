@@ -1,0 +1,176 @@
+//! End-to-end: a full-pinhole head calibrated from calib-data with the tool (intrinsics from the
+//! chessboard views, laser plane from the laser-on-board views, head frame from the jig images),
+//! then the radius of the laser line on EVERY row of every jig image against the true distance.
+//!
+//! `LASERPROF_CALIB_DATA` may point at another copy of calib-data (default: the workspace's).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use laserprof_jig::camera::head::HeadFile;
+use nalgebra::Vector2;
+
+fn calib_data() -> PathBuf {
+    std::env::var_os("LASERPROF_CALIB_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../calib-data"))
+}
+
+fn jig_tool(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_laserprof-jig"))
+        .args(args)
+        .output()
+        .expect("run laserprof-jig")
+}
+
+fn sorted(dir: &Path, prefix: &str) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| {
+            let p = e.ok()?.path();
+            let name = p.file_name()?.to_str()?.to_string();
+            (name.starts_with(prefix) && name.ends_with(".jpg")).then(|| p.display().to_string())
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+/// (image name, true distance in inches) from the jig set's truth.csv.
+fn true_distances(path: &Path) -> Vec<(String, f64)> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = header
+        .iter()
+        .position(|c| *c == "true_distance_in")
+        .unwrap();
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0].to_string(), f[col].parse().unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn full_pinhole_head_gives_the_jig_distance_on_any_row() {
+    let data = calib_data();
+    let tmp = tempfile::tempdir().unwrap();
+    let heads = laserprof_sim::jig::seed_like_heads().unwrap();
+    for head in &heads {
+        let name = head.name.as_str();
+        let boards = data.join("chessboard").join(name);
+        let camera = tmp.path().join(format!("{name}_camera.json"));
+        let mut args = vec![
+            "intrinsics",
+            "--board",
+            "9x6",
+            "--square",
+            "0.25in",
+            "--out",
+            camera.to_str().unwrap(),
+        ];
+        let views = sorted(&boards, "board_");
+        assert!(
+            views.len() >= 15,
+            "chessboard views in {}",
+            boards.display()
+        );
+        args.extend(views.iter().map(String::as_str));
+        let out = jig_tool(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let cam: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&camera).unwrap()).unwrap();
+        for key in [
+            "fx",
+            "fy",
+            "cx",
+            "cy",
+            "distortion",
+            "rms_px",
+            "std",
+            "per_view_rms",
+        ] {
+            assert!(cam.get(key).is_some(), "camera.json lacks {key}");
+        }
+        let k = &head.camera.intrinsics;
+        assert!(
+            (cam["fx"].as_f64().unwrap() - k.fx).abs() < 0.5
+                && (cam["cy"].as_f64().unwrap() - k.cy).abs() < 0.5
+        );
+
+        let head_file = tmp.path().join(format!("{name}_head.json"));
+        let jig_dir = data.join("jig").join(name);
+        let distances = jig_dir.join("distances.csv");
+        let mut args = vec![
+            "laser-plane",
+            "--camera",
+            camera.to_str().unwrap(),
+            "--board",
+            "9x6",
+            "--square",
+            "0.25in",
+            "--jig",
+            distances.to_str().unwrap(),
+            "--out",
+            head_file.to_str().unwrap(),
+        ];
+        let lasers = sorted(&boards, "laser_");
+        args.extend(lasers.iter().map(String::as_str));
+        let out = jig_tool(&args);
+        // Exit 1 is allowed: calib-data has a corrupt jig image that must be reported and skipped.
+        assert!(
+            matches!(out.status.code(), Some(0 | 1)),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let model = HeadFile::open(&head_file).unwrap().head;
+
+        // Every detected laser pixel of every jig image, against the TRUE distance; and the
+        // exact line pixel of rows spread over the image (model error alone).
+        let (mut ss_detected, mut n_detected, mut ss_exact, mut n_exact) =
+            (0.0, 0usize, 0.0, 0usize);
+        let mut worst_band = [0.0f64; 3];
+        for (image, d) in true_distances(&jig_dir.join("truth.csv")) {
+            if let Ok(samples) =
+                laserprof_jig::camera::head::jig_samples_from_image(&jig_dir.join(&image), d, 0.05)
+            {
+                for (p, _) in samples {
+                    let r = model.radius_at(&p).unwrap();
+                    ss_detected += (r.radius - d).powi(2);
+                    n_detected += 1;
+                }
+            }
+            for v in (0..768).step_by(32) {
+                let Ok(u) = head.column_at_row(d, f64::from(v)) else {
+                    continue;
+                };
+                if !(0.0..1023.0).contains(&u) {
+                    continue;
+                }
+                let r = model.radius_at(&Vector2::new(u, f64::from(v))).unwrap();
+                let e = (r.radius - d).abs();
+                ss_exact += e * e;
+                n_exact += 1;
+                let band = (v as usize * 3) / 768;
+                worst_band[band] = worst_band[band].max(e);
+            }
+        }
+        let rms_detected = (ss_detected / n_detected as f64).sqrt();
+        let rms_exact = (ss_exact / n_exact as f64).sqrt();
+        eprintln!(
+            "{name}: radius RMS vs true distance: {rms_detected:.6} in over {n_detected} detected laser pixels (all rows); \
+             {rms_exact:.6} in on exact line pixels ({n_exact}); worst |error| top/middle/bottom third {worst_band:.6?} in"
+        );
+        assert!(rms_detected <= 0.0005, "{name}: RMS {rms_detected} in");
+        assert!(
+            rms_exact <= 0.0005,
+            "{name}: exact-pixel RMS {rms_exact} in"
+        );
+    }
+}
