@@ -248,10 +248,14 @@ fn report(out: &mut impl Write, file: &CalibrationFile, path: &str) -> anyhow::R
         writeln!(out, "note: {n}")?;
     }
     if let Some(a) = &file.alignment {
+        let show = |x: Option<f64>| x.map_or("unobservable".to_string(), |v| format!("{v:.4} deg"));
         writeln!(
             out,
-            "alignment: {:?}, mount roll {:?} pitch {:?} yaw {:?} deg",
-            a.method, a.mount_roll_deg, a.mount_pitch_deg, a.mount_yaw_deg
+            "alignment: {:?}, mount roll {}, pitch {}, yaw {}",
+            a.method,
+            show(a.mount_roll_deg),
+            show(a.mount_pitch_deg),
+            show(a.mount_yaw_deg)
         )?;
     }
     Ok(())
