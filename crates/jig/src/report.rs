@@ -322,12 +322,12 @@ pub fn html_report(heads: &[HeadReport]) -> Result<String, JigError> {
             escape(&m.tool_version)
         );
         if let Some(c) = &head.certification {
-            let _ = write!(
+            let _ = writeln!(
                 h,
                 "<table><tr><th>figure</th><th>worst value ({u})</th><th>where</th></tr>\
                  <tr><td>prediction-interval half-width (t = {:.4})</td><td>{:.6}</td><td>pixel {:.2}, distance {:.4}</td></tr>\
                  <tr><td>|residual|</td><td>{:.6}</td><td>{} pixel {:.2}, distance {:.4}</td></tr>\
-                 <tr><td>|leave-one-out error|</td><td>{:.6}</td><td>{} pixel {:.2}, distance {:.4}</td></tr></table>\n",
+                 <tr><td>|leave-one-out error|</td><td>{:.6}</td><td>{} pixel {:.2}, distance {:.4}</td></tr></table>",
                 c.t_critical,
                 c.max_prediction_half_width.value,
                 c.max_prediction_half_width.pixel,
