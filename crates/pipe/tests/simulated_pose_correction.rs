@@ -64,7 +64,37 @@ fn seed_example_corrected_in_a_round_pipe() {
     let mut pipe = PipeShape::round(6.0);
     pipe.grade_rad = 7.5f64.to_radians();
     let seed_pose = RobotPose::from_seed_offsets(PQ, (0.5, 2.0), (3.0, 3.5));
-    let stop = simulate_stop(&pipe, &seed_pose, PQ, 200, &SimNoise::default()).unwrap();
+    // Roll the whole robot about the pipe axis until its accelerometer reads the seed's
+    // theta_R = 10 deg: in a round pipe its rings and offsets are unchanged.
+    let up = nalgebra::Vector3::new(pipe.grade_rad.sin(), pipe.grade_rad.cos(), 0.0);
+    let roll_of = |beta: f64| {
+        let turn = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::x_axis(), beta);
+        let u = (turn.matrix() * seed_pose.axes).transpose() * up;
+        u.z.atan2(u.y)
+    };
+    let target = 10f64.to_radians();
+    let (mut b0, mut b1) = (0.0, -target);
+    for _ in 0..30 {
+        let (f0, f1) = (roll_of(b0) - target, roll_of(b1) - target);
+        if f1.abs() < 1e-15 || f1 == f0 {
+            break;
+        }
+        (b0, b1) = (b1, b1 - f1 * (b1 - b0) / (f1 - f0));
+    }
+    let turn = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::x_axis(), b1);
+    let rolled = RobotPose {
+        rear_point: turn * seed_pose.rear_point,
+        axes: turn.matrix() * seed_pose.axes,
+    };
+    let stop = simulate_stop(&pipe, &rolled, PQ, 200, &SimNoise::default()).unwrap();
+    assert!(
+        (stop.accel.roll_rad.to_degrees() - 10.0).abs() < 1e-9,
+        "{}",
+        stop.accel.roll_rad.to_degrees()
+    );
+    let close =
+        |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12;
+    assert!(close(stop.rear_offset, (0.5, 2.0)) && close(stop.front_offset, (3.0, 3.5)));
     let attitude = Attitude {
         pitch: stop.accel.pitch_rad,
         roll: stop.accel.roll_rad,

@@ -729,6 +729,27 @@ mod tests {
     }
 
     #[test]
+    fn table_2_1_atan2_column_as_it_should_read() {
+        // Mathcad's atan2(x, y) of (cos theta, sin theta) is theta in (-pi, pi].
+        let rows = [0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0].map(|k| k * PI);
+        let right = [0.0, 0.25, 0.5, 0.75, 1.0, -0.75, -0.5, -0.25, 0.0].map(|k| k * PI);
+        for (theta, want) in rows.iter().zip(right) {
+            let got = mathcad_atan2(theta.cos(), theta.sin());
+            // pi and -pi are the same angle; the rounding of sin(pi) picks one.
+            assert!(
+                (got - want).abs() < 1e-12 || (got.abs() - PI).abs() < 1e-12,
+                "{theta}"
+            );
+        }
+        // Erratum: the printed column holds, from the pi/4 row, 0, pi/4, "3 pi/2": the values of
+        // the rows above (the header took the first cell; 3 pi/2 is a misprint of pi/2).
+        let printed = [0.0, 0.25].map(|k| k * PI);
+        for (k, p) in printed.iter().enumerate() {
+            assert!((mathcad_atan2(rows[k].cos(), rows[k].sin()) - p).abs() < 1e-12);
+        }
+    }
+
+    #[test]
     fn eq_4_12_points_lie_on_the_offset_ellipse() {
         let (a, b, h, k) = (6.2, 6.0, -1.3, 0.7);
         for i in 0..50 {
