@@ -37,6 +37,7 @@ pub mod fit;
 pub mod frames;
 pub mod liner;
 pub mod misalignment;
+pub mod output;
 pub mod ovality;
 pub mod pose;
 pub mod records;

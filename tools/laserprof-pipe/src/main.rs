@@ -23,7 +23,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Process a whole scan: raw records and images to corrected rings, ovality and a report.
-    Process(process::Args),
+    Process(Box<process::Args>),
     /// Centroid, diameters and ovality of one ring.
     Ring(ring::Args),
     /// Robot yaw and pitch relative to the pipe from a front and a rear ring.

@@ -1,0 +1,309 @@
+//! End-to-end tests of `laserprof-pipe process` on a small simulated scan: a raw data file and
+//! laser images generated through laserprof-sim, head models calibrated through the same peak
+//! detector, and bad input (missing and corrupt images, unknown head letters, stops out of
+//! order, a zero |PQ|, an all-zero ring).
+
+// Test helpers may panic on failure: that is how a test reports it.
+#![allow(clippy::unwrap_used)]
+
+use std::path::Path;
+use std::process::Command;
+
+mod support {
+    pub mod scan_gen;
+}
+use support::scan_gen::{GenSpec, TACTILE_ZERO_IN, generate};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_laserprof-pipe"))
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = bin().args(args).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn read_csv(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let headers = r.headers().unwrap().clone();
+    r.records()
+        .map(|row| {
+            let row = row.unwrap();
+            headers
+                .iter()
+                .map(String::from)
+                .zip(row.iter().map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn a_simulated_scan_goes_from_images_to_a_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 16;
+    let g = generate(
+        &dir.path().join("scan"),
+        &GenSpec {
+            stops: 3,
+            angular_stops: n,
+            threads: 2,
+            meander_deg: 6.0,
+        },
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let tz = format!("{TACTILE_ZERO_IN}in");
+    let pq = format!("{}in", g.pq);
+    let base = |out: &Path, images: &Path| -> Vec<String> {
+        [
+            "process",
+            "--raw",
+            s(&g.raw),
+            "--images",
+            s(images),
+            "--front",
+            s(&g.front_model),
+            "--rear",
+            s(&g.rear_model),
+            "--pq",
+            &pq,
+            "--tactile-zero-front",
+            &tz,
+            "--tactile-zero-rear",
+            &tz,
+            "--quiet",
+            "--out",
+            s(out),
+        ]
+        .iter()
+        .map(|a| a.to_string())
+        .collect()
+    };
+    let args = base(&out, &g.images);
+    let (code, stdout, stderr) = run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    assert!(
+        stdout.contains("front images: 48 expected, 0 missing"),
+        "{stdout}"
+    );
+
+    // The ring table: both sources, every ring, poses close to the simulated truth.
+    let rings = read_csv(&out.join("rings.csv"));
+    assert_eq!(rings.len(), 2 * 3 * 2);
+    for row in &rings {
+        assert_eq!(row["status"], "ok", "{row:?}");
+        let stop: usize = row["stop"].parse().unwrap();
+        let truth = &g.truth.stops[stop - 1];
+        let theta_h: f64 = row["theta_h_deg"].parse().unwrap();
+        let theta_v: f64 = row["theta_v_deg"].parse().unwrap();
+        // 16 points per ring and a cubic head model fitted to 12 jig images: a few
+        // hundredths of a degree.
+        assert!(
+            (theta_h - truth.theta_h.to_degrees()).abs() < 0.05,
+            "{row:?} vs {}",
+            truth.theta_h.to_degrees()
+        );
+        assert!(
+            (theta_v - truth.theta_v.to_degrees()).abs() < 0.05,
+            "{row:?}"
+        );
+        let q: f64 = row["ovality_pct"].parse().unwrap();
+        assert!((q - 0.34).abs() < 0.05, "corrected ovality {q} {row:?}");
+        let u: f64 = row["ovality_uncertainty_pct"].parse().unwrap();
+        assert!(u > 0.01 && u < 0.03, "{u}");
+    }
+    // The point clouds hold every point, the radius map one pixel per point.
+    for name in [
+        "laser_uncorrected.ply",
+        "laser_corrected.ply",
+        "tactile_corrected.ply",
+    ] {
+        let text = std::fs::read_to_string(out.join(name)).unwrap();
+        let (header, body) = text.split_once("end_header\n").unwrap();
+        assert!(
+            header.contains(&format!("element vertex {}", 3 * 2 * n)),
+            "{name}"
+        );
+        assert_eq!(body.lines().count(), 3 * 2 * n);
+    }
+    let png = image::open(out.join("laser_radius_map.png")).unwrap();
+    assert_eq!((png.width(), png.height()), ((2 * n as u32 + 2) * 3, 3 * 3));
+    let exr = std::fs::read(out.join("laser_radius_map.exr")).unwrap();
+    assert_eq!(&exr[..4], &[0x76, 0x2f, 0x31, 0x01]); // the OpenEXR magic number
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("<svg") && html.contains("data:image/png;base64,"));
+    let points = read_csv(&out.join("scan_points.csv"));
+    assert_eq!(points.len(), 2 * 3 * 2 * n);
+
+    // A missing image and a corrupt one: flagged, repaired from the ring, exit 1.
+    let images = dir.path().join("images_bad");
+    std::fs::create_dir_all(&images).unwrap();
+    for e in std::fs::read_dir(&g.images).unwrap() {
+        let e = e.unwrap();
+        std::fs::copy(e.path(), images.join(e.file_name())).unwrap();
+    }
+    std::fs::remove_file(images.join("2FL5.png")).unwrap();
+    std::fs::write(images.join("3RL9.png"), b"not a png").unwrap();
+    let out_bad = dir.path().join("out_bad");
+    let args = base(&out_bad, &images);
+    let (code, stdout, stderr) = run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(code, 1, "{stdout}\n{stderr}");
+    assert!(
+        stdout.contains("front images: 48 expected, 1 missing, 0 unreadable"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("rear images: 48 expected, 0 missing, 1 unreadable"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("laser repair: 2 flagged (2 missing"),
+        "{stdout}"
+    );
+    assert!(
+        stderr.contains("2FL5.png") && stderr.contains("3RL9.png"),
+        "{stderr}"
+    );
+    let points = read_csv(&out_bad.join("scan_points.csv"));
+    let flagged: Vec<_> = points
+        .iter()
+        .filter(|p| p["source"] == "laser" && p["defect"] == "missing")
+        .map(|p| {
+            (
+                p["stop"].as_str(),
+                p["head"].as_str(),
+                p["angular_stop"].as_str(),
+                p["status"].as_str(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        flagged,
+        [
+            ("2", "F", "5", "repaired_ring"),
+            ("3", "R", "9", "repaired_ring")
+        ]
+    );
+}
+
+/// A tactile-only raw file of `stops` stops and 12 angular stops: a 6 in pipe seen from heads
+/// 0.2 in above its axis.
+fn tactile_raw(stops: u32) -> String {
+    let mut t = String::from(
+        "C:\\scan.csv\n10/26/2006,08:28:,PM\nImage file type:,PNG\n\
+         Stop #,Front/Rear,Angular Stop,Distance Traveled,Roll Angle,Pitch Angle,Tactile Probe Measurement\n",
+    );
+    for stop in 1..=stops {
+        for k in 0..12 {
+            let a = f64::from(k) * std::f64::consts::TAU / 12.0;
+            let b = -a.sin() * 0.2;
+            let r = b + (b * b - (0.04 - 36.0)).sqrt();
+            for head in ["F", "R"] {
+                t.push_str(&format!(
+                    "{stop},{head},{k},5.0E-01,0.0E+00,0.0E+00,{:E}\n",
+                    r - 5.0
+                ));
+            }
+        }
+    }
+    t
+}
+
+#[test]
+fn bad_raw_files_give_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let raw = dir.path().join("raw.csv");
+    let out = dir.path().join("out");
+    let go = |text: &str, pq: &str| {
+        std::fs::write(&raw, text).unwrap();
+        run(&[
+            "process",
+            "--raw",
+            s(&raw),
+            "--pq",
+            pq,
+            "--tactile-zero-front",
+            "5in",
+            "--tactile-zero-rear",
+            "5in",
+            "--out",
+            s(&out),
+        ])
+    };
+    let good = tactile_raw(3);
+    let (code, stdout, stderr) = go(&good, "32.358in");
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    // A round pipe: the 12-point rings give next to no ovality.
+    let mean: f64 = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("tactile mean ovality: "))
+        .and_then(|l| l.split(' ').next())
+        .and_then(|q| q.parse().ok())
+        .unwrap();
+    assert!(mean.abs() < 0.001, "{stdout}");
+
+    // An unknown head letter: exit 2, naming the file, the line and the column.
+    let bad = good.replacen("2,R,3,", "2,Q,3,", 1);
+    let (code, _, stderr) = go(&bad, "32.358in");
+    assert_eq!(code, 2);
+    let line = good.lines().position(|l| l.starts_with("2,R,3,")).unwrap() + 1;
+    assert!(
+        stderr.contains(&format!("raw.csv:{line}")) && stderr.contains("Front/Rear"),
+        "{stderr}"
+    );
+
+    // Stops out of order.
+    let mut swapped = tactile_raw(3);
+    swapped.push_str("1,F,0,5.0E-01,0.0E+00,0.0E+00,1.0E+00\n");
+    let (code, _, stderr) = go(&swapped, "32.358in");
+    assert_eq!(code, 2);
+    assert!(stderr.contains("out of order"), "{stderr}");
+
+    // A |PQ| of zero.
+    let (code, _, stderr) = go(&good, "0in");
+    assert_eq!(code, 2);
+    assert!(stderr.contains("|PQ|"), "{stderr}");
+
+    // An all-zero ring (the rear probe logged nothing at stop 2) and a missing record: the ring
+    // is rejected, its stop has no pose, everything else is processed; exit 1.
+    let zeroed: String = good
+        .lines()
+        .map(|l| {
+            if l.starts_with("2,R,") {
+                let mut cells: Vec<&str> = l.split(',').collect();
+                cells[6] = "0";
+                cells.join(",")
+            } else {
+                l.to_string()
+            }
+        })
+        .filter(|l| !l.starts_with("3,F,4,"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let (code, stdout, stderr) = go(&zeroed, "32.358in");
+    assert_eq!(code, 1, "{stdout}{stderr}");
+    assert!(stdout.contains("records (missing): 71 (1)"), "{stdout}");
+    assert!(stdout.contains("1 missing, 12 zero"), "{stdout}");
+    assert!(stdout.contains("1 rings rejected"), "{stdout}");
+    assert!(
+        stdout.contains("tactile stops without a pose: 1"),
+        "{stdout}"
+    );
+    let rings = read_csv(&out.join("rings.csv"));
+    assert_eq!(rings.len(), 6);
+    let rear2 = rings
+        .iter()
+        .find(|r| r["stop"] == "2" && r["head"] == "R")
+        .unwrap();
+    assert!(rear2["status"].contains("rejected"), "{rear2:?}");
+    assert_eq!(rings.iter().filter(|r| r["status"] == "ok").count(), 4);
+}
