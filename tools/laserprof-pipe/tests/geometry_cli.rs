@@ -158,3 +158,64 @@ fn bad_rings_and_zero_pq_are_clear_errors() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("|PQ|"));
 }
+
+#[test]
+fn whole_scan_mode_writes_the_simulation_as_json() {
+    use laserprof_sim::pipe::{Bump, PipeShape, ScanSimulation, ScanSpec, SimNoise};
+    let dir = tempfile::tempdir().unwrap();
+    let spec = ScanSpec {
+        pipe: PipeShape::round(6.0),
+        pq: 32.358,
+        stops: 5,
+        stop_spacing: 2.0,
+        start_x: 0.0,
+        angular_stops: 24,
+        axis_height: 1.0,
+        lateral_offset: 0.0,
+        meander_amplitude_rad: 0.1,
+        meander_period_stops: 5.0,
+        roll_amplitude_rad: 0.0,
+        bumps: vec![Bump {
+            x: 8.0,
+            height: 1.0,
+            length: 4.0,
+        }],
+        encoder_pulses_per_length: 179.049311,
+        noise: SimNoise::default(),
+    };
+    let spec_path = dir.path().join("spec.json");
+    std::fs::write(&spec_path, serde_json::to_string(&spec).unwrap()).unwrap();
+    let out = tool()
+        .args(["simulate", "--scan"])
+        .arg(&spec_path)
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let scan: ScanSimulation =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("scan.json")).unwrap())
+            .unwrap();
+    assert_eq!(scan.stops.len(), 5);
+    assert_eq!(scan.spec, spec);
+    assert!(
+        scan.stops
+            .iter()
+            .all(|s| s.rear.len() == 24 && s.front.len() == 24)
+    );
+    // A spec that is not JSON is a clear error.
+    std::fs::write(&spec_path, "{").unwrap();
+    let out = tool()
+        .args(["simulate", "--scan"])
+        .arg(&spec_path)
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a ScanSpec"));
+}
