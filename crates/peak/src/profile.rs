@@ -411,40 +411,66 @@ struct WindowFit {
     a2: f64,
 }
 
+/// Windows between exact recomputations of the sliding sums. A rounding error in the O(1)
+/// update of the zeroth moment reaches the second moment multiplied by the square of the steps
+/// taken since (the update is a unipotent 3 x 3 recurrence), so the sums are recomputed every
+/// 16 windows: errors stay below ~1e-12 of the samples' magnitude (integer samples are exact).
+const SLIDING_SUM_REFRESH: usize = 16;
+
 /// The least-squares quadratic of every window of `width` consecutive samples.
 ///
 /// The design matrix `[1, t, t^2]` of a window is the same for every window; its QR
 /// factorisation is the discrete orthogonal (Gram) polynomial basis `1, t, t^2 - mean(t^2)`,
-/// so each coefficient is a projection onto one basis vector — no normal equations.
+/// so each coefficient is a projection onto one basis vector — no normal equations. The
+/// projections come from the moments `sum k^p y(s + k)`, `p = 0, 1, 2`, updated in O(1) per
+/// window.
 fn window_fits(y: &[f64], width: usize) -> Vec<WindowFit> {
     let n = y.len();
     if width < 3 || n < width {
         return Vec::new();
     }
-    let half = (width - 1) as f64 / 2.0;
-    let t: Vec<f64> = (0..width).map(|k| k as f64 - half).collect();
-    let mean_t2 = t.iter().map(|v| v * v).sum::<f64>() / width as f64;
-    let p2: Vec<f64> = t.iter().map(|v| v * v - mean_t2).collect();
-    let norm_t: f64 = t.iter().map(|v| v * v).sum();
-    let norm_p2: f64 = p2.iter().map(|v| v * v).sum();
-    (0..=n - width)
-        .map(|s| {
-            let win = &y[s..s + width];
-            let (mut c0, mut c1, mut c2) = (0.0, 0.0, 0.0);
-            for k in 0..width {
-                c0 += win[k];
-                c1 += t[k] * win[k];
-                c2 += p2[k] * win[k];
+    let w = width as f64;
+    let half = (w - 1.0) / 2.0;
+    let norm_t: f64 = (0..width).map(|k| (k as f64 - half).powi(2)).sum();
+    let mean_t2 = norm_t / w;
+    let norm_p2: f64 = (0..width)
+        .map(|k| ((k as f64 - half).powi(2) - mean_t2).powi(2))
+        .sum();
+    let moments = |s: usize| {
+        y[s..s + width]
+            .iter()
+            .enumerate()
+            .fold((0.0, 0.0, 0.0), |(m0, m1, m2), (k, &v)| {
+                let k = k as f64;
+                (m0 + v, m1 + k * v, m2 + k * k * v)
+            })
+    };
+    let (mut m0, mut m1, mut m2) = moments(0);
+    let mut fits = Vec::with_capacity(n - width + 1);
+    for s in 0..=n - width {
+        if s > 0 {
+            if s % SLIDING_SUM_REFRESH == 0 {
+                (m0, m1, m2) = moments(s);
+            } else {
+                // Slide by one: drop y[s - 1] (local index 0), add y[s + width - 1].
+                let (out, inc) = (y[s - 1], y[s + width - 1]);
+                let n0 = m0 - out + inc;
+                let n1 = m1 + w * inc - n0;
+                let n2 = m2 + w * w * inc - 2.0 * (m1 + w * inc) + n0;
+                (m0, m1, m2) = (n0, n1, n2);
             }
-            let a2 = c2 / norm_p2;
-            WindowFit {
-                centre: s as f64 + half,
-                a0: c0 / width as f64 - a2 * mean_t2,
-                a1: c1 / norm_t,
-                a2,
-            }
-        })
-        .collect()
+        }
+        let c1 = m1 - half * m0;
+        let t2y = m2 - 2.0 * half * m1 + half * half * m0;
+        let a2 = (t2y - mean_t2 * m0) / norm_p2;
+        fits.push(WindowFit {
+            centre: s as f64 + half,
+            a0: m0 / w - a2 * mean_t2,
+            a1: c1 / norm_t,
+            a2,
+        });
+    }
+    fits
 }
 
 /// Every peak of `y` found with NI Peak Detector semantics (width coerced to >= 3), in order
@@ -544,6 +570,35 @@ mod tests {
                 );
                 assert!((peaks[0].amplitude - 50.0).abs() < 1e-9);
                 assert!((peaks[0].second_derivative + 1.0).abs() < 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn sliding_window_fits_match_a_qr_least_squares_fit_of_each_window() {
+        // Pseudo-random floats with an offset, longer than the refresh period.
+        let y: Vec<f64> = (0..700)
+            .map(|i| 1000.0 + 50.0 * (i as f64 * 0.37).sin() + ((i * 7919) % 101) as f64 / 7.0)
+            .collect();
+        for width in [3, 4, 5, 8, 13] {
+            let fits = window_fits(&y, width);
+            assert_eq!(fits.len(), y.len() - width + 1);
+            for (s, f) in fits.iter().enumerate().step_by(7) {
+                let half = (width - 1) as f64 / 2.0;
+                let design =
+                    nalgebra::DMatrix::from_fn(width, 3, |k, p| (k as f64 - half).powi(p as i32));
+                let rhs = nalgebra::DVector::from_column_slice(&y[s..s + width]);
+                let qr = design.qr();
+                let coef = qr
+                    .r()
+                    .solve_upper_triangular(&(qr.q().transpose() * rhs))
+                    .unwrap();
+                // 1e-9 of samples near 1000 (1e-12 relative): far below any location error
+                // that matters, and far above the O(1) update's rounding (see its constant).
+                assert!((f.a0 - coef[0]).abs() < 1e-9, "width {width} window {s}");
+                assert!((f.a1 - coef[1]).abs() < 1e-9, "width {width} window {s}");
+                assert!((f.a2 - coef[2]).abs() < 1e-9, "width {width} window {s}");
+                assert_eq!(f.centre, s as f64 + half);
             }
         }
     }

@@ -185,9 +185,10 @@ impl Layout {
 struct BandAccumulator {
     width: usize,
     height: usize,
-    band: usize,
     /// (requested row, running sum, rows summed), in request order.
     targets: Vec<(usize, Vec<f64>, usize)>,
+    /// For each image row, the targets whose band holds it.
+    by_row: Vec<Vec<usize>>,
     /// Last decoded row any target needs; decoding can stop after it.
     last_needed: Option<usize>,
 }
@@ -195,49 +196,46 @@ struct BandAccumulator {
 impl BandAccumulator {
     fn new(width: usize, height: usize, rows: &[usize], band: usize) -> Self {
         let targets: Vec<_> = rows.iter().map(|&r| (r, Vec::new(), 0)).collect();
-        let last_needed = rows
-            .iter()
-            .filter(|&&r| r < height)
-            .map(|&r| (r + band).min(height - 1))
-            .max();
+        let mut by_row = vec![Vec::new(); height];
+        for (t, &r) in rows.iter().enumerate() {
+            if r < height {
+                for row in r.saturating_sub(band)..=(r + band).min(height - 1) {
+                    by_row[row].push(t);
+                }
+            }
+        }
+        let last_needed = by_row.iter().rposition(|t| !t.is_empty());
         Self {
             width,
             height,
-            band,
             targets,
+            by_row,
             last_needed,
         }
     }
 
     fn needs(&self, row: usize) -> bool {
-        self.targets
-            .iter()
-            .any(|(r, _, _)| *r < self.height && row + self.band >= *r && row <= r + self.band)
+        self.by_row.get(row).is_some_and(|t| !t.is_empty())
     }
 
     fn add(&mut self, row: usize, bytes: &[u8], layout: &Layout, weights: &[(usize, f64)]) {
-        let band = self.band;
-        let height = self.height;
-        let width = self.width;
-        let mut profile: Option<Vec<f64>> = None;
-        for (r, sum, count) in &mut self.targets {
-            if *r >= height || row + band < *r || row > *r + band {
-                continue;
-            }
-            let values = profile.get_or_insert_with(|| {
-                (0..width)
-                    .map(|x| {
-                        weights
-                            .iter()
-                            .map(|&(c, w)| w * layout.sample(bytes, x * layout.channels + c))
-                            .sum()
-                    })
-                    .collect()
-            });
+        let Some(targets) = self.by_row.get(row).filter(|t| !t.is_empty()) else {
+            return;
+        };
+        let values: Vec<f64> = (0..self.width)
+            .map(|x| {
+                weights
+                    .iter()
+                    .map(|&(c, w)| w * layout.sample(bytes, x * layout.channels + c))
+                    .sum()
+            })
+            .collect();
+        for &t in targets {
+            let (_, sum, count) = &mut self.targets[t];
             if sum.is_empty() {
-                sum.clone_from(values);
+                sum.clone_from(&values);
             } else {
-                for (s, v) in sum.iter_mut().zip(values.iter()) {
+                for (s, v) in sum.iter_mut().zip(&values) {
                     *s += v;
                 }
             }

@@ -350,3 +350,29 @@ fn a_sink_error_stops_the_batch() {
     assert_eq!(result.unwrap_err().to_string(), "invalid option: stop");
     assert_eq!(calls, 3);
 }
+
+#[test]
+fn tiff_8_and_16_bit_read_like_png() {
+    let dir = tempfile::tempdir().unwrap();
+    let style = StripeStyle::default();
+    let raster = render_stripe(WIDTH, HEIGHT, &LINE.centres(HEIGHT), &style, 5).unwrap();
+    let png16 = dir.path().join("a.png");
+    std::fs::write(&png16, encode_raster(&raster, ImageFormat::Png16).unwrap()).unwrap();
+    let png8 = dir.path().join("a8.png");
+    std::fs::write(&png8, encode_raster(&raster, ImageFormat::Png8).unwrap()).unwrap();
+    // The same pixels re-encoded as TIFF through `image`.
+    let wide = image::open(&png16).unwrap().into_rgb16();
+    let tiff16 = dir.path().join("a16.tif");
+    wide.save(&tiff16).unwrap();
+    let narrow = image::open(&png8).unwrap().into_rgb8();
+    let tiff8 = dir.path().join("a8.tif");
+    narrow.save(&tiff8).unwrap();
+    for (tiff, png, scale) in [(&tiff16, &png16, 65535.0), (&tiff8, &png8, 255.0)] {
+        let t = read_rows(tiff, Channel::Red, &RowSpec::All, 0).unwrap();
+        let p = read_rows(png, Channel::Red, &RowSpec::All, 0).unwrap();
+        assert_eq!(t.full_scale, Some(scale));
+        for ((_, a), (_, b)) in t.rows.iter().zip(&p.rows) {
+            assert_eq!(a.as_ref().unwrap(), b.as_ref().unwrap());
+        }
+    }
+}
