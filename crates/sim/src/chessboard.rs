@@ -255,12 +255,12 @@ pub fn render_view(
             grey[y * w + x] = level as f32;
             if let Some(sheet) = laser {
                 // The laser is smooth on the pixel scale: sample it at the pixel centre.
-                if let Some((bx, by, p)) = ray_board_hit(camera, x as f64, y as f64)? {
-                    if let Some(refl) = board.reflectance(bx, by, look) {
-                        let dist = sheet.normal.dot(&p) - sheet.distance;
-                        let g = (-0.5 * (dist / sheet.sigma).powi(2)).exp();
-                        red[y * w + x] = (sheet.peak * refl * g) as f32;
-                    }
+                if let Some((bx, by, p)) = ray_board_hit(camera, x as f64, y as f64)?
+                    && let Some(refl) = board.reflectance(bx, by, look)
+                {
+                    let dist = sheet.normal.dot(&p) - sheet.distance;
+                    let g = (-0.5 * (dist / sheet.sigma).powi(2)).exp();
+                    red[y * w + x] = (sheet.peak * refl * g) as f32;
                 }
             }
         }
@@ -563,10 +563,17 @@ pub fn encode_view(image: &DynamicImage, encoding: ViewEncoding) -> Result<Vec<u
             .map_err(|e| SimError::Encode(format!("PNG: {e}")))?,
         ViewEncoding::Jpeg(q) => {
             if !(1..=100).contains(&q) {
-                return Err(SimError::InvalidParameter(format!("JPEG quality {q}: expected 1..=100")));
+                return Err(SimError::InvalidParameter(format!(
+                    "JPEG quality {q}: expected 1..=100"
+                )));
             }
-            if matches!(image, DynamicImage::ImageLuma16(_) | DynamicImage::ImageRgb16(_)) {
-                return Err(SimError::InvalidParameter("JPEG cannot hold a 16-bit image".into()));
+            if matches!(
+                image,
+                DynamicImage::ImageLuma16(_) | DynamicImage::ImageRgb16(_)
+            ) {
+                return Err(SimError::InvalidParameter(
+                    "JPEG cannot hold a 16-bit image".into(),
+                ));
             }
             image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, q)
                 .encode_image(image)
@@ -575,6 +582,9 @@ pub fn encode_view(image: &DynamicImage, encoding: ViewEncoding) -> Result<Vec<u
     }
     Ok(out.into_inner())
 }
+
+/// Encoded images `(file name, bytes)` and the truth of a set.
+pub type RenderedSet = (Vec<(String, Vec<u8>)>, SetTruth);
 
 /// Renders a set: `views` plain boards (`board_NN`) and `laser_views` boards crossed by the
 /// laser line (`laser_NN`), each encoded, with the truth. `done` is called after each image.
@@ -592,11 +602,13 @@ pub fn render_set(
     encoding: ViewEncoding,
     seed: u64,
     done: &dyn Fn(),
-) -> Result<(Vec<(String, Vec<u8>)>, SetTruth), SimError> {
+) -> Result<RenderedSet, SimError> {
     use rand::SeedableRng;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     if counts.1 > 0 && laser.is_none() {
-        return Err(SimError::InvalidParameter("laser views need a laser sheet".into()));
+        return Err(SimError::InvalidParameter(
+            "laser views need a laser sheet".into(),
+        ));
     }
     let plain = random_poses(intrinsics, board, range, None, counts.0, &mut rng)?;
     let lased = random_poses(intrinsics, board, range, laser, counts.1, &mut rng)?;

@@ -10,9 +10,11 @@ use laserprof_jig::camera::corners::{
 
 /// Find chessboard corners to sub-pixel accuracy.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Example:\n  laserprof-jig corners views/*.png --board 9x6 -o corners.json\n\n\
+#[command(
+    after_help = "Example:\n  laserprof-jig corners views/*.png --board 9x6 -o corners.json\n\n\
 One record per image, in input order; an image without the whole board gets its reason.\n\
-Exit 0 when every board was found, 1 when some were not, 2 on a usage error.")]
+Exit 0 when every board was found, 1 when some were not, 2 on a usage error."
+)]
 pub struct Args {
     /// Chessboard images (8- or 16-bit, grey or colour).
     #[arg(required = true)]
@@ -80,7 +82,13 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         ..CornerOptions::default()
     };
     let bar = laserprof_cli::progress_bar(args.images.len() as u64, "corners", false);
-    let results = find_corners_batch(&args.images, args.board, args.channel.into(), &opts, &|| bar.inc(1));
+    let results = find_corners_batch(
+        &args.images,
+        args.board,
+        args.channel.into(),
+        &opts,
+        &|| bar.inc(1),
+    );
     bar.finish_and_clear();
     let mut size = None;
     let mut failed = 0;
@@ -123,5 +131,9 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         args.images.len(),
         args.board
     );
-    Ok(ExitCode::from(if failed > 0 { laserprof_cli::EXIT_SOME_FAILED } else { laserprof_cli::EXIT_OK }))
+    Ok(ExitCode::from(if failed > 0 {
+        laserprof_cli::EXIT_SOME_FAILED
+    } else {
+        laserprof_cli::EXIT_OK
+    }))
 }

@@ -9,10 +9,12 @@ use laserprof_jig::camera::head::HeadFile;
 
 /// Export a camera model to OpenCV, ROS or mrcal.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Examples:\n  laserprof-jig export camera.json --to opencv -o camera.yaml\n  \
+#[command(
+    after_help = "Examples:\n  laserprof-jig export camera.json --to opencv -o camera.yaml\n  \
 laserprof-jig export head.json --to mrcal -o front.cameramodel\n\n\
 The input may be a laserprof camera or head file, or an OpenCV/ROS YAML or mrcal model\n\
-(so a camera calibrated elsewhere converts too).")]
+(so a camera calibrated elsewhere converts too)."
+)]
 pub struct Args {
     /// The camera (or head) file.
     pub camera: PathBuf,

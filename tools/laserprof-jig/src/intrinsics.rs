@@ -5,21 +5,27 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use laserprof_cli::Length;
-use laserprof_jig::camera::corners::{BoardSize, Channel, CornerOptions, find_corners_batch, read_corners};
-use laserprof_jig::camera::export::CameraFile;
-use laserprof_jig::camera::intrinsics::{BoardGeometry, CalibrationOptions, View, calibrate, cross_validate};
-use laserprof_jig::camera::report::intrinsics_report;
 use laserprof_jig::camera::LensModel;
+use laserprof_jig::camera::corners::{
+    BoardSize, Channel, CornerOptions, find_corners_batch, read_corners,
+};
+use laserprof_jig::camera::export::CameraFile;
+use laserprof_jig::camera::intrinsics::{
+    BoardGeometry, CalibrationOptions, View, calibrate, cross_validate,
+};
+use laserprof_jig::camera::report::intrinsics_report;
 use nalgebra::Vector2;
 
 /// Calibrate a camera's intrinsics and distortion from chessboard views.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Examples:\n  laserprof-jig intrinsics views/*.png --board 9x6 --square 20mm --out camera.json\n  \
+#[command(
+    after_help = "Examples:\n  laserprof-jig intrinsics views/*.png --board 9x6 --square 20mm --out camera.json\n  \
 laserprof-jig intrinsics --corners corners.json --board 9x6 --square 0.4in --lens opencv8 \\\n      \
 --fix k3 --cross-validate --out camera.json --report camera.html\n\n\
 camera.json has fx, fy, cx, cy, distortion (OpenCV order), rms_px, std (same layout) and\n\
 per_view_rms. Corner files: laserprof corners JSON, a JSON list of {image, corners}, or\n\
-mrgingham's 'filename x y level' lines (give --image-size unless the images can be read).")]
+mrgingham's 'filename x y level' lines (give --image-size unless the images can be read)."
+)]
 pub struct Args {
     /// Chessboard images (or use --corners).
     pub images: Vec<PathBuf>,
@@ -65,11 +71,19 @@ pub enum LensArg {
 }
 
 fn parse_size(s: &str) -> anyhow::Result<[u32; 2]> {
-    let (w, h) = s.split_once(['x', 'X']).context("--image-size: expected WxH, e.g. 1024x768")?;
-    Ok([w.trim().parse().context("--image-size width")?, h.trim().parse().context("--image-size height")?])
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .context("--image-size: expected WxH, e.g. 1024x768")?;
+    Ok([
+        w.trim().parse().context("--image-size width")?,
+        h.trim().parse().context("--image-size height")?,
+    ])
 }
 
-fn views_from_corners(args: &Args, path: &Path) -> anyhow::Result<(Vec<View>, Option<[u32; 2]>, usize)> {
+fn views_from_corners(
+    args: &Args,
+    path: &Path,
+) -> anyhow::Result<(Vec<View>, Option<[u32; 2]>, usize)> {
     let records = read_corners(path, args.board)?;
     let mut size = None;
     // A laserprof corners file records the size.
@@ -110,7 +124,13 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         (Some(path), _) => views_from_corners(args, path)?,
         (None, false) => {
             let bar = laserprof_cli::progress_bar(args.images.len() as u64, "corners", false);
-            let found = find_corners_batch(&args.images, args.board, Channel::Luma, &CornerOptions::default(), &|| bar.inc(1));
+            let found = find_corners_batch(
+                &args.images,
+                args.board,
+                Channel::Luma,
+                &CornerOptions::default(),
+                &|| bar.inc(1),
+            );
             bar.finish_and_clear();
             let mut size = None;
             let mut skipped = 0;
@@ -119,7 +139,12 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 match r {
                     Ok((c, wh)) => {
                         if size.is_some_and(|s| s != wh) {
-                            bail!("{}: image size {}x{} differs from the first image's", path.display(), wh[0], wh[1]);
+                            bail!(
+                                "{}: image size {}x{} differs from the first image's",
+                                path.display(),
+                                wh[0],
+                                wh[1]
+                            );
                         }
                         size = Some(wh);
                         views.push(View {
@@ -178,10 +203,12 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         file.extra = m;
     }
     let text = serde_json::to_string_pretty(&file)? + "\n";
-    laserprof_cli::write_atomic(&args.out, text.as_bytes()).with_context(|| format!("writing {}", args.out.display()))?;
+    laserprof_cli::write_atomic(&args.out, text.as_bytes())
+        .with_context(|| format!("writing {}", args.out.display()))?;
     if let Some(r) = &args.report {
         let html = intrinsics_report(&cal, cv.as_ref());
-        laserprof_cli::write_atomic(r, html.as_bytes()).with_context(|| format!("writing {}", r.display()))?;
+        laserprof_cli::write_atomic(r, html.as_bytes())
+            .with_context(|| format!("writing {}", r.display()))?;
     }
     let c = &cal.camera;
     println!(
@@ -207,5 +234,9 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             cv.rms_difference_px, cv.max_difference_px
         );
     }
-    Ok(ExitCode::from(if skipped > 0 { laserprof_cli::EXIT_SOME_FAILED } else { laserprof_cli::EXIT_OK }))
+    Ok(ExitCode::from(if skipped > 0 {
+        laserprof_cli::EXIT_SOME_FAILED
+    } else {
+        laserprof_cli::EXIT_OK
+    }))
 }

@@ -7,17 +7,21 @@ use anyhow::{Context, bail};
 use laserprof_cli::{Length, LengthUnit};
 use laserprof_jig::camera::corners::{BoardSize, CornerOptions};
 use laserprof_jig::camera::export::import;
-use laserprof_jig::camera::head::{HEAD_FORMAT, HeadFile, ImageRecord, PinholeHead, fit_head_frame, jig_samples_from_image};
+use laserprof_jig::camera::head::{
+    HEAD_FORMAT, HeadFile, ImageRecord, PinholeHead, fit_head_frame, jig_samples_from_image,
+};
 use laserprof_jig::camera::intrinsics::BoardGeometry;
 use laserprof_jig::camera::plane::{fit_plane, laser_points_batch};
 
 /// Fit the laser plane from images of the laser line on a chessboard.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Example:\n  laserprof-jig laser-plane --camera camera.json laser/*.png --board 9x6 --square 0.4in \\\n      \
+#[command(
+    after_help = "Example:\n  laserprof-jig laser-plane --camera camera.json laser/*.png --board 9x6 --square 0.4in \\\n      \
 --jig calib-data/front/distances.csv --out head.json\n\n\
 Corners are found in the green channel, the laser line in red minus green. With --jig (CSV\n\
 'image,distance' of jig images, relative to the CSV; the header may say distance_in or\n\
-distance_mm) the head frame is fitted so pixel -> radius works on any row.")]
+distance_mm) the head frame is fitted so pixel -> radius works on any row."
+)]
 pub struct Args {
     /// The camera (laserprof camera JSON, OpenCV/ROS YAML or mrcal .cameramodel).
     #[arg(long)]
@@ -49,33 +53,72 @@ pub struct Args {
 }
 
 fn read_jig_table(path: &Path, unit: LengthUnit) -> anyhow::Result<Vec<(PathBuf, f64)>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let dir = path.parent().unwrap_or(Path::new("."));
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
-    let (_, header) = lines.next().with_context(|| format!("{}: empty table", path.display()))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
+    let (_, header) = lines
+        .next()
+        .with_context(|| format!("{}: empty table", path.display()))?;
     let cols: Vec<String> = header.split(',').map(|c| c.trim().to_lowercase()).collect();
-    let img_col = cols.iter().position(|c| c == "image").with_context(|| format!("{}:1: no 'image' column", path.display()))?;
+    let img_col = cols
+        .iter()
+        .position(|c| c == "image")
+        .with_context(|| format!("{}:1: no 'image' column", path.display()))?;
     let (dist_col, scale) = cols
         .iter()
         .enumerate()
         .find_map(|(i, c)| match c.as_str() {
-            "distance_in" => Some((i, Length { value: 1.0, unit: LengthUnit::In }.to_unit(unit))),
-            "distance_mm" => Some((i, Length { value: 1.0, unit: LengthUnit::Mm }.to_unit(unit))),
+            "distance_in" => Some((
+                i,
+                Length {
+                    value: 1.0,
+                    unit: LengthUnit::In,
+                }
+                .to_unit(unit),
+            )),
+            "distance_mm" => Some((
+                i,
+                Length {
+                    value: 1.0,
+                    unit: LengthUnit::Mm,
+                }
+                .to_unit(unit),
+            )),
             "distance" => Some((i, 1.0)),
             _ => None,
         })
-        .with_context(|| format!("{}:1: no distance, distance_in or distance_mm column", path.display()))?;
+        .with_context(|| {
+            format!(
+                "{}:1: no distance, distance_in or distance_mm column",
+                path.display()
+            )
+        })?;
     let mut out = Vec::new();
     for (n, line) in lines {
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
         let (Some(img), Some(d)) = (f.get(img_col), f.get(dist_col)) else {
-            bail!("{}:{}: expected {} columns", path.display(), n + 1, cols.len());
+            bail!(
+                "{}:{}: expected {} columns",
+                path.display(),
+                n + 1,
+                cols.len()
+            );
         };
         let d: f64 = d
             .parse()
             .ok()
             .filter(|v: &f64| v.is_finite())
-            .with_context(|| format!("{}:{}: distance '{d}' is not a number", path.display(), n + 1))?;
+            .with_context(|| {
+                format!(
+                    "{}:{}: distance '{d}' is not a number",
+                    path.display(),
+                    n + 1
+                )
+            })?;
         out.push((dir.join(img), d * scale));
     }
     Ok(out)
@@ -105,12 +148,20 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             Ok(pts) => {
                 let n = pts.len();
                 points.extend(pts);
-                ImageRecord { image: p.display().to_string(), points: n, error: None }
+                ImageRecord {
+                    image: p.display().to_string(),
+                    points: n,
+                    error: None,
+                }
             }
             Err(e) => {
                 failed += 1;
                 eprintln!("{}: skipped: {e}", p.display());
-                ImageRecord { image: p.display().to_string(), points: 0, error: Some(e.to_string()) }
+                ImageRecord {
+                    image: p.display().to_string(),
+                    points: 0,
+                    error: Some(e.to_string()),
+                }
             }
         })
         .collect();
@@ -128,13 +179,21 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         for (path, d) in read_jig_table(table, unit)? {
             match jig_samples_from_image(&path, d, args.threshold) {
                 Ok(s) => {
-                    jig_images.push(ImageRecord { image: path.display().to_string(), points: s.len(), error: None });
+                    jig_images.push(ImageRecord {
+                        image: path.display().to_string(),
+                        points: s.len(),
+                        error: None,
+                    });
                     samples.extend(s);
                 }
                 Err(e) => {
                     failed += 1;
                     eprintln!("{}: skipped: {e}", path.display());
-                    jig_images.push(ImageRecord { image: path.display().to_string(), points: 0, error: Some(e.to_string()) });
+                    jig_images.push(ImageRecord {
+                        image: path.display().to_string(),
+                        points: 0,
+                        error: Some(e.to_string()),
+                    });
                 }
             }
         }
@@ -149,14 +208,30 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         jig_images,
     };
     let text = serde_json::to_string_pretty(&file)? + "\n";
-    laserprof_cli::write_atomic(&args.out, text.as_bytes()).with_context(|| format!("writing {}", args.out.display()))?;
+    laserprof_cli::write_atomic(&args.out, text.as_bytes())
+        .with_context(|| format!("writing {}", args.out.display()))?;
     let p = &file.head.plane;
     println!(
         "laser plane from {} points ({} rejected): normal ({:.6}, {:.6}, {:.6}), distance {:.6} {}, residual SD {:.2e} {}",
-        p.n_points, p.n_rejected, p.normal.x, p.normal.y, p.normal.z, p.distance, file.unit, p.residual_sd, file.unit
+        p.n_points,
+        p.n_rejected,
+        p.normal.x,
+        p.normal.y,
+        p.normal.z,
+        p.distance,
+        file.unit,
+        p.residual_sd,
+        file.unit
     );
     if let Some(f) = &file.head.frame {
-        println!("head frame from {} jig samples: RMS {:.6} {} (radius vs known distance, all rows)", f.n_samples, f.rms, file.unit);
+        println!(
+            "head frame from {} jig samples: RMS {:.6} {} (radius vs known distance, all rows)",
+            f.n_samples, f.rms, file.unit
+        );
     }
-    Ok(ExitCode::from(if failed > 0 { laserprof_cli::EXIT_SOME_FAILED } else { laserprof_cli::EXIT_OK }))
+    Ok(ExitCode::from(if failed > 0 {
+        laserprof_cli::EXIT_SOME_FAILED
+    } else {
+        laserprof_cli::EXIT_OK
+    }))
 }

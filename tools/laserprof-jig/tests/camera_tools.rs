@@ -1,6 +1,9 @@
 //! End-to-end tests of `corners`, `intrinsics` and `export` on sim chessboards, and their
 //! errors on bad input.
 
+// Test helpers outside #[test] functions may unwrap: a failure is a test failure.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::Path;
 use std::process::Command;
 
@@ -8,7 +11,10 @@ use laserprof_sim::camera::{BrownConrady, Intrinsics};
 use laserprof_sim::chessboard::{Board, Look, PoseRange, ViewEncoding, render_set};
 
 fn tool(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_laserprof-jig")).args(args).output().expect("run laserprof-jig")
+    Command::new(env!("CARGO_BIN_EXE_laserprof-jig"))
+        .args(args)
+        .output()
+        .expect("run laserprof-jig")
 }
 
 fn write_views(dir: &Path, n: usize) -> Vec<String> {
@@ -17,13 +23,40 @@ fn write_views(dir: &Path, n: usize) -> Vec<String> {
         fy: 615.0,
         cx: 325.5,
         cy: 236.0,
-        distortion: BrownConrady { k1: -0.18, k2: 0.06, p1: 0.0008, p2: -0.0006, k3: 0.0 },
+        distortion: BrownConrady {
+            k1: -0.18,
+            k2: 0.06,
+            p1: 0.0008,
+            p2: -0.0006,
+            k3: 0.0,
+        },
         width: 640,
         height: 480,
     };
-    let board = Board { cols: 9, rows: 6, square: 20.0, margin: 12.0 };
-    let range = PoseRange { depth: (330.0, 480.0), max_tilt_deg: 40.0, max_roll_deg: 25.0, border_px: 8.0 };
-    let (files, _) = render_set(&k, &board, None, &Look::default(), &range, (n, 0), ViewEncoding::Png, 5, &|| {}).unwrap();
+    let board = Board {
+        cols: 9,
+        rows: 6,
+        square: 20.0,
+        margin: 12.0,
+    };
+    let range = PoseRange {
+        depth: (330.0, 480.0),
+        max_tilt_deg: 40.0,
+        max_roll_deg: 25.0,
+        border_px: 8.0,
+    };
+    let (files, _) = render_set(
+        &k,
+        &board,
+        None,
+        &Look::default(),
+        &range,
+        (n, 0),
+        ViewEncoding::Png,
+        5,
+        &|| {},
+    )
+    .unwrap();
     files
         .into_iter()
         .map(|(name, bytes)| {
@@ -40,7 +73,9 @@ fn corners_intrinsics_export_and_their_errors() {
     let mut views = write_views(tmp.path(), 6);
     // A blank image and a corrupt file: reported, one record each, exit 1.
     let blank = tmp.path().join("blank.png");
-    image::GrayImage::from_pixel(320, 240, image::Luma([128])).save(&blank).unwrap();
+    image::GrayImage::from_pixel(320, 240, image::Luma([128]))
+        .save(&blank)
+        .unwrap();
     let corrupt = tmp.path().join("corrupt.png");
     std::fs::write(&corrupt, b"not a png").unwrap();
     views.push(blank.display().to_string());
@@ -49,14 +84,30 @@ fn corners_intrinsics_export_and_their_errors() {
     let mut args = vec!["corners", "--board", "9x6", "-o", corners.to_str().unwrap()];
     args.extend(views.iter().map(String::as_str));
     let out = tool(&args);
-    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("blank.png") && stderr.contains("chessboard not found"), "{stderr}");
-    assert!(stderr.contains("corrupt.png") && stderr.contains("decode"), "{stderr}");
-    let file: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&corners).unwrap()).unwrap();
+    assert!(
+        stderr.contains("blank.png") && stderr.contains("chessboard not found"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("corrupt.png") && stderr.contains("decode"),
+        "{stderr}"
+    );
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&corners).unwrap()).unwrap();
     let images = file["images"].as_array().unwrap();
     assert_eq!(images.len(), 8);
-    assert!(images[..6].iter().all(|r| r["corners"].as_array().is_some_and(|c| c.len() == 54)));
+    assert!(
+        images[..6]
+            .iter()
+            .all(|r| r["corners"].as_array().is_some_and(|c| c.len() == 54))
+    );
     assert!(images[6]["corners"].is_null() && images[6]["error"].is_string());
 
     // Wrong board size: every image fails with the size found.
@@ -68,11 +119,27 @@ fn corners_intrinsics_export_and_their_errors() {
     let camera = tmp.path().join("camera.json");
     let report = tmp.path().join("camera.html");
     let out = tool(&[
-        "intrinsics", "--corners", corners.to_str().unwrap(), "--board", "9x6", "--square", "20mm",
-        "--out", camera.to_str().unwrap(), "--report", report.to_str().unwrap(), "--cross-validate",
+        "intrinsics",
+        "--corners",
+        corners.to_str().unwrap(),
+        "--board",
+        "9x6",
+        "--square",
+        "20mm",
+        "--out",
+        camera.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--cross-validate",
     ]);
-    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
-    let cam: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&camera).unwrap()).unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let cam: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&camera).unwrap()).unwrap();
     assert!((cam["fx"].as_f64().unwrap() - 620.0).abs() < 2.0, "{cam}");
     assert_eq!(cam["distortion"].as_array().unwrap().len(), 5);
     assert_eq!(cam["std"]["distortion"].as_array().unwrap().len(), 5);
@@ -81,17 +148,41 @@ fn corners_intrinsics_export_and_their_errors() {
     assert!(std::fs::read_to_string(&report).unwrap().contains("<svg"));
 
     // Fewer than 3 views: exit 2 with the reason.
-    let out = tool(&["intrinsics", "--board", "9x6", "--square", "20mm", "--out", camera.to_str().unwrap(), &views[0], &views[1]]);
+    let out = tool(&[
+        "intrinsics",
+        "--board",
+        "9x6",
+        "--square",
+        "20mm",
+        "--out",
+        camera.to_str().unwrap(),
+        &views[0],
+        &views[1],
+    ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("at least 3 views"));
 
     // Export to each format and back through export (import of the same): same numbers.
     for to in ["opencv", "ros", "mrcal"] {
         let f = tmp.path().join(format!("cam.{to}"));
-        let out = tool(&["export", camera.to_str().unwrap(), "--to", to, "-o", f.to_str().unwrap()]);
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let out = tool(&[
+            "export",
+            camera.to_str().unwrap(),
+            "--to",
+            to,
+            "-o",
+            f.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let again = tool(&["export", f.to_str().unwrap(), "--to", to]);
         assert!(again.status.success());
-        assert_eq!(String::from_utf8_lossy(&again.stdout), std::fs::read_to_string(&f).unwrap());
+        assert_eq!(
+            String::from_utf8_lossy(&again.stdout),
+            std::fs::read_to_string(&f).unwrap()
+        );
     }
 }

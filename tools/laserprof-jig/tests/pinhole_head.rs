@@ -4,6 +4,9 @@
 //!
 //! `LASERPROF_CALIB_DATA` may point at another copy of calib-data (default: the workspace's).
 
+// Test helpers outside #[test] functions may unwrap: a failure is a test failure.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -10,11 +10,13 @@ use laserprof_sim::jig::seed_like_heads;
 
 /// Chessboard images through a known camera, with the laser line on the board.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Examples:\n  laserprof-sim chessboard --camera front --views 20 --laser-views 6 --out calib-data/front/chessboard\n  \
+#[command(
+    after_help = "Examples:\n  laserprof-sim chessboard --camera front --views 20 --laser-views 6 --out calib-data/front/chessboard\n  \
 laserprof-sim chessboard --camera test --views 20 --noise 2 --format png --out /tmp/boards\n\n\
 Cameras: front and rear are the shipped jig heads (1024x768, inches, with their laser planes);\n\
 test is a 640x480 camera in millimetres without a laser. truth.json beside the images holds\n\
-the camera, the board, every pose and true corner, and the laser plane (camera frame).")]
+the camera, the board, every pose and true corner, and the laser plane (camera frame)."
+)]
 pub struct Args {
     /// Output directory (created).
     #[arg(long)]
@@ -83,7 +85,13 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 sigma: 0.008,
                 peak: 0.14,
             };
-            (head.camera.intrinsics, Some(sheet), "in", args.square.unwrap_or(0.25), (3.0, 5.5))
+            (
+                head.camera.intrinsics,
+                Some(sheet),
+                "in",
+                args.square.unwrap_or(0.25),
+                (3.0, 5.5),
+            )
         }
         "test" => (
             Intrinsics {
@@ -132,7 +140,8 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         max_roll_deg: 25.0,
         border_px: 8.0,
     };
-    let bar = laserprof_cli::progress_bar((args.views + args.laser_views) as u64, "chessboards", false);
+    let bar =
+        laserprof_cli::progress_bar((args.views + args.laser_views) as u64, "chessboards", false);
     let (files, mut truth) = render_set(
         &intrinsics,
         &board,
@@ -146,16 +155,24 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     )?;
     bar.finish_and_clear();
     truth.unit = unit.into();
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
     let mut bytes = 0;
     for (name, data) in &files {
         let path = args.out.join(name);
-        laserprof_cli::write_atomic(&path, data).with_context(|| format!("writing {}", path.display()))?;
+        laserprof_cli::write_atomic(&path, data)
+            .with_context(|| format!("writing {}", path.display()))?;
         bytes += data.len();
     }
     let path = args.out.join("truth.json");
     let text = serde_json::to_string_pretty(&truth)? + "\n";
-    laserprof_cli::write_atomic(&path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
-    eprintln!("{} images ({} bytes) and truth.json in {}", files.len(), bytes, args.out.display());
+    laserprof_cli::write_atomic(&path, text.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))?;
+    eprintln!(
+        "{} images ({} bytes) and truth.json in {}",
+        files.len(),
+        bytes,
+        args.out.display()
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -666,7 +666,7 @@ pub fn read_corners(path: &Path, board: BoardSize) -> Result<Vec<ImageCorners>, 
     let records = if trimmed.starts_with('{') || trimmed.starts_with('[') {
         let value: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| corner_file_error(path, e.line(), format!("invalid JSON: {e}")))?;
-        let list = if value.is_object() {
+        if value.is_object() {
             let f: CornersFile = serde_json::from_value(value).map_err(|e| {
                 corner_file_error(path, 0, format!("not a laserprof corners file: {e}"))
             })?;
@@ -686,8 +686,7 @@ pub fn read_corners(path: &Path, board: BoardSize) -> Result<Vec<ImageCorners>, 
                     format!("expected a list of {{\"image\", \"corners\"}}: {e}"),
                 )
             })?
-        };
-        list
+        }
     } else {
         parse_mrgingham(path, &text)?
     };
@@ -791,6 +790,9 @@ fn parse_mrgingham(path: &Path, text: &str) -> Result<Vec<ImageCorners>, JigErro
     Ok(out)
 }
 
+/// The corners of an image and its size `[width, height]`.
+pub type FoundCorners = (Vec<Vector2<f64>>, [u32; 2]);
+
 /// Reads one image and finds its corners; also returns the image size.
 ///
 /// # Errors
@@ -800,7 +802,7 @@ pub fn find_corners_in_file(
     board: BoardSize,
     channel: Channel,
     opts: &CornerOptions,
-) -> Result<(Vec<Vector2<f64>>, [u32; 2]), JigError> {
+) -> Result<FoundCorners, JigError> {
     let img = GrayImage::open(path, channel)?;
     let c = find_corners(&img, board, opts)?;
     Ok((c, [img.width as u32, img.height as u32]))
@@ -814,7 +816,7 @@ pub fn find_corners_batch(
     channel: Channel,
     opts: &CornerOptions,
     done: &(dyn Fn() + Sync),
-) -> Vec<(PathBuf, Result<(Vec<Vector2<f64>>, [u32; 2]), JigError>)> {
+) -> Vec<(PathBuf, Result<FoundCorners, JigError>)> {
     use rayon::prelude::*;
     paths
         .par_iter()

@@ -582,17 +582,15 @@ pub fn calibrate(
         let threshold = sigma2 * 2.0 * (100.0 * (n / 2) as f64).ln();
         let mut idx = 0;
         let mut dropped = 0;
-        for (v, view) in views.iter().enumerate() {
-            for c in 0..view.corners.len() {
-                if !inlier[v][c] {
-                    continue;
-                }
-                let e2 = r[idx] * r[idx] + r[idx + 1] * r[idx + 1];
-                idx += 2;
-                if e2 > threshold {
-                    inlier[v][c] = false;
-                    dropped += 1;
-                }
+        for used in inlier.iter_mut().flatten() {
+            if !*used {
+                continue;
+            }
+            let e2 = r[idx] * r[idx] + r[idx + 1] * r[idx + 1];
+            idx += 2;
+            if e2 > threshold {
+                *used = false;
+                dropped += 1;
             }
         }
         rejected += dropped;
@@ -665,11 +663,11 @@ pub fn calibrate(
     for (vi, view) in views.iter().enumerate() {
         let mut rv = Vec::new();
         let (mut sv, mut nv) = (0.0, 0usize);
-        for c in 0..view.corners.len() {
+        for (c, &used) in inlier[vi].iter().enumerate().take(view.corners.len()) {
             let e = [r_all[idx], r_all[idx + 1]];
             idx += 2;
             let e2 = e[0] * e[0] + e[1] * e[1];
-            if inlier[vi][c] {
+            if used {
                 sv += e2;
                 nv += 1;
                 if e2.sqrt() > worst.residual_px {
