@@ -352,6 +352,31 @@ fn print_pose_correction_table() {
             r.wireframe_err
         );
     }
+    // The same scan with the seed's camera-laser error as radius noise (0.001446 in) and
+    // accelerometer noise of 0.001 g.
+    let mut noisy = spec.clone();
+    noisy.noise = SimNoise {
+        radius_sigma: 0.001446,
+        accel_sigma_g: 0.001,
+        seed: 2026,
+    };
+    let noisy_rings = run_scan(&noisy);
+    let n = noisy_rings.len() as f64;
+    let mean_err = noisy_rings.iter().map(|r| r.corrected_err_pct).sum::<f64>() / n;
+    let max_abs = noisy_rings
+        .iter()
+        .map(|r| r.corrected_err_pct.abs())
+        .fold(0.0, f64::max);
+    let sd = (noisy_rings
+        .iter()
+        .map(|r| (r.corrected_err_pct - mean_err).powi(2))
+        .sum::<f64>()
+        / (n - 1.0))
+        .sqrt();
+    println!(
+        "noisy: corrected error mean {mean_err:.4} %, sd {sd:.4} %, max |err| {max_abs:.4} % over {} rings",
+        noisy_rings.len()
+    );
     let max = |f: &dyn Fn(&RingError) -> f64| rings.iter().map(f).fold(0.0, f64::max);
     println!(
         "| max over {} rings | {:.3} | {:.3} | {:.4} | {:.4} | {:.2e} | {:.2e} | {:.3} | {:.1e} | {:.1e} |",
