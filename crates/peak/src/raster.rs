@@ -199,8 +199,9 @@ impl BandAccumulator {
         let mut by_row = vec![Vec::new(); height];
         for (t, &r) in rows.iter().enumerate() {
             if r < height {
-                for row in r.saturating_sub(band)..=(r + band).min(height - 1) {
-                    by_row[row].push(t);
+                for contributors in &mut by_row[r.saturating_sub(band)..=(r + band).min(height - 1)]
+                {
+                    contributors.push(t);
                 }
             }
         }
