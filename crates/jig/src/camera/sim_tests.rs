@@ -437,3 +437,62 @@ fn corner_refinement_study() {
         }
     }
 }
+
+#[test]
+fn rational_model_and_fixed_parameters_recover_exact_corners() {
+    let (views, _) = exact_views(12, 24);
+    let opts = CalibrationOptions {
+        lens: LensModel::Opencv8,
+        fixed: vec!["k4".into(), "k5".into(), "k6".into()],
+        ..Default::default()
+    };
+    let cal = calibrate(&views, &geometry(), 640, 480, &opts).unwrap();
+    assert_eq!(cal.camera.params.len(), 12);
+    assert!(cal.rms_px < 1e-6, "rms {}", cal.rms_px);
+    assert_eq!(&cal.camera.params[9..], &[0.0, 0.0, 0.0]);
+    assert_eq!(&cal.std[9..], &[0.0, 0.0, 0.0]);
+    let truth = library_camera(&sim_intrinsics());
+    let (_, max) = intrinsics::projection_difference(&truth, &cal.camera).unwrap();
+    assert!(max < 1e-6, "max {max}");
+}
+
+#[test]
+fn batch_corners_equal_sequential_and_mrgingham_files_read_back() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let views = render_views(3, 31, &Look::default());
+    let mut paths = Vec::new();
+    for (i, (img, _)) in views.iter().enumerate() {
+        let p = dir.join(format!("v{i}.png"));
+        let bytes: Vec<u8> = img.data.iter().map(|v| (v * 255.0).round() as u8).collect();
+        image::GrayImage::from_raw(img.width as u32, img.height as u32, bytes).unwrap().save(&p).unwrap();
+        paths.push(p);
+    }
+    let board = BoardSize { cols: 9, rows: 6 };
+    let opts = CornerOptions::default();
+    let batch = corners::find_corners_batch(&paths, board, Channel::Luma, &opts, &|| {});
+    let mut text = String::from("# filename x y level\n");
+    for (p, r) in &batch {
+        let seq = corners::find_corners_in_file(p, board, Channel::Luma, &opts).unwrap();
+        assert_eq!(r.as_ref().unwrap(), &seq);
+        for c in &seq.0 {
+            text.push_str(&format!("{} {:?} {:?} 0\n", p.display(), c.x, c.y));
+        }
+    }
+    text.push_str("missing.png - - -\n");
+    let file = dir.join("corners.vnl");
+    std::fs::write(&file, &text).unwrap();
+    let back = corners::read_corners(&file, board).unwrap();
+    assert_eq!(back.len(), 4);
+    assert!(back[3].corners.is_none());
+    assert_eq!(back[1].corners.as_ref().unwrap()[5], [batch[1].1.as_ref().unwrap().0[5].x, batch[1].1.as_ref().unwrap().0[5].y]);
+    // A file with a wrong count names the board.
+    let bad = dir.join("bad.vnl");
+    std::fs::write(&bad, "a.png 1 2 0\na.png 3 4 0\n").unwrap();
+    let e = corners::read_corners(&bad, board).unwrap_err();
+    assert!(e.to_string().contains("9x6") && e.to_string().contains("bad.vnl"), "{e}");
+    let bad = dir.join("bad2.vnl");
+    std::fs::write(&bad, "a.png 1 nan 0\n").unwrap();
+    let e = corners::read_corners(&bad, board).unwrap_err();
+    assert!(e.to_string().contains(":1:"), "{e}");
+}
