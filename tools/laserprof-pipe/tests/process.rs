@@ -88,9 +88,19 @@ fn a_simulated_scan_goes_from_images_to_a_report() {
         .map(|a| a.to_string())
         .collect()
     };
-    let args = base(&out, &g.images);
+    // Three bump scans for the measured-versus-predicted plot.
+    let bumps = dir.path().join("bumps.csv");
+    std::fs::write(
+        &bumps,
+        "bump_in,measured_pct,uncertainty_pct\n0,0.340,0.017\n0.5,0.346,0.017\n1.25,0.378,0.017\n",
+    )
+    .unwrap();
+    let mut args = base(&out, &g.images);
+    args.extend(["--bumps".to_string(), s(&bumps).to_string()]);
     let (code, stdout, stderr) = run(&args.iter().map(String::as_str).collect::<Vec<_>>());
     assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let bump_svg = std::fs::read_to_string(out.join("bump_ovality.svg")).unwrap();
+    assert!(bump_svg.contains("predicted (Eq. 7.2)") && bump_svg.contains("measured"));
     assert!(
         stdout.contains("front images: 48 expected, 0 missing"),
         "{stdout}"
