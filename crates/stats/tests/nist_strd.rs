@@ -186,3 +186,60 @@ fn wampler4() {
 fn wampler5() {
     run("Wampler5", 7.0);
 }
+
+/// The design choice measured: Filip and Wampler4 with the centred-x working basis (the
+/// `fit_polynomial` path) against the same refinement on powers of raw x given as columns
+/// (`fit_linear`, which only centres each column on its mean), and against a plain faer
+/// column-pivoted QR of the raw Vandermonde without refinement. Prints min LRE per route.
+#[test]
+fn filip_and_wampler4_routes_compared() {
+    use faer::Mat;
+    use faer::linalg::solvers::SolveLstsq;
+    let Some(dir) = data_dir() else { return };
+    let all: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("certified_values.json")).unwrap())
+            .unwrap();
+    for name in ["Filip", "Wampler4"] {
+        let certified = &all[name];
+        let rows = load(&dir, name, certified);
+        let y: Vec<f64> = rows.iter().map(|r| r[0]).collect();
+        let x: Vec<f64> = rows.iter().map(|r| r[1]).collect();
+        let params = certified["params"].as_array().unwrap();
+        let degree = params.len() - 1;
+        let coef_lre = |b: &[f64]| {
+            params
+                .iter()
+                .zip(b)
+                .map(|(p, &v)| lre(v, num(&p["estimate"])))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let centred = fit_polynomial(&x, &y, degree, true).unwrap();
+        let powers: Vec<Vec<f64>> = (1..=degree)
+            .map(|k| x.iter().map(|v| v.powi(k as i32)).collect())
+            .collect();
+        let names: Vec<String> = (1..=degree).map(|k| format!("x{k}")).collect();
+        let columns: Vec<(&str, &[f64])> = names
+            .iter()
+            .zip(&powers)
+            .map(|(n, c)| (n.as_str(), c.as_slice()))
+            .collect();
+        let raw = fit_linear(&columns, &y, true);
+        let a = Mat::<f64>::from_fn(x.len(), degree + 1, |i, k| x[i].powi(k as i32));
+        let rhs = Mat::<f64>::from_fn(y.len(), 1, |i, _| y[i]);
+        let plain = a.col_piv_qr().solve_lstsq(&rhs);
+        let plain: Vec<f64> = (0..=degree).map(|k| plain[(k, 0)]).collect();
+        let centred_lre = coef_lre(centred.coefficients());
+        let raw_lre = raw
+            .as_ref()
+            .map_or(f64::NAN, |f| coef_lre(f.coefficients()));
+        let plain_lre = coef_lre(&plain);
+        println!(
+            "{name}: coefficient min LRE: centred-x refined {centred_lre:.1}, raw-power columns \
+             refined {}, plain faer QR {plain_lre:.1}",
+            raw.as_ref()
+                .map_or_else(|e| format!("not fitted ({e})"), |_| format!("{raw_lre:.1}"))
+        );
+        assert!(centred_lre >= plain_lre);
+        assert!(raw.is_err() || centred_lre >= raw_lre - 0.5);
+    }
+}

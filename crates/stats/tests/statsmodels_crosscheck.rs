@@ -3,7 +3,7 @@
 //! from `fixtures/make_statsmodels_fixtures.py` (seeded; run once, committed). The designs
 //! there have cond(X) <= ~4e3, where statsmodels itself is good to 1e-9; an ill-conditioned
 //! case (cond 6.5e6) is checked against 50-digit mpmath values instead, to 1e-12.
-#![allow(clippy::unwrap_used)]
+#![allow(clippy::unwrap_used, clippy::panic)]
 
 use laserprof_stats::fit_polynomial;
 use serde_json::Value;
