@@ -916,6 +916,30 @@ mod tests {
         assert_eq!(fit.df_residual(), 16);
     }
 
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+        /// Integer data on an integer polynomial are exact in f64: the fit must recover the
+        /// coefficients and report an exact fit.
+        #[test]
+        fn exact_integer_polynomials_are_recovered(
+            coefs in proptest::collection::vec(-20i32..=20, 2..=6),
+            n_extra in 1usize..20,
+            offset in -15i32..15,
+        ) {
+            let degree = coefs.len() - 1;
+            let x: Vec<f64> = (0..degree + 1 + n_extra).map(|i| f64::from(offset) + i as f64).collect();
+            let y: Vec<f64> = x
+                .iter()
+                .map(|&v| coefs.iter().rev().fold(0.0, |acc, &c| acc * v + f64::from(c)))
+                .collect();
+            let fit = fit_polynomial(&x, &y, degree, true).unwrap();
+            for (b, &c) in fit.coefficients().iter().zip(&coefs) {
+                proptest::prop_assert!((b - f64::from(c)).abs() < 1e-9, "{b} vs {c}");
+            }
+            proptest::prop_assert_eq!(fit.ss_residual(), 0.0);
+        }
+    }
+
     #[test]
     fn constant_column_is_rank_deficient() {
         let x = [1.0, 2.0, 3.0, 4.0, 5.0];
