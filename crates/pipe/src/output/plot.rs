@@ -82,7 +82,7 @@ pub fn ovality_along_pipe_svg(series: &SeriesResult) -> Result<String, Error> {
     }
     let all = || lines.iter().flat_map(|l| l.2.iter());
     let x = axis_range(all().map(|p| p.0)).ok_or_else(|| fail(WHAT, "no ring has an ovality"))?;
-    let y = axis_range(all().flat_map(|p| [p.1 - p.2, p.1 + p.2]).chain([0.0]))
+    let y = axis_range(all().flat_map(|p| [p.1 - p.2, p.1 + p.2]))
         .ok_or_else(|| fail(WHAT, "no ring has an ovality"))?;
     let mut svg = String::new();
     {
