@@ -26,7 +26,8 @@
 //! The design is declared rank deficient when a pivot of the working `R` satisfies
 //! `|R_kk| <= max(n, p) * 2^-52 * |R_11|` (the LAPACK / numpy `lstsq` default). Because the
 //! working design is centred and scaled, NIST Filip (raw `cond(X) ~ 1.8e15`) keeps all 11
-//! terms with a wide margin (its working design has `cond(W) ~ 1e4`), while a constant or
+//! terms with a wide margin (its centred, scaled working design has `cond(W) = 1.8e3`; the
+//! raw Vandermonde column-scaled would have 5.2e9), while a constant or
 //! duplicated column, or more powers than distinct x values, is caught.
 
 use faer::Mat;
