@@ -26,7 +26,7 @@
 //! - Distributions ([`dist`]): t, F, chi-square and normal CDFs and accurate quantiles.
 //! - Summaries ([`summary`]): [`Summary::of`] with [`Summary::mean_ci_z`] and
 //!   [`Summary::mean_ci_t`].
-//! - Uncertainty propagation ([`propagate`], GUM): [`Model::parse`]`(&["q = 100*(dmax -
+//! - Uncertainty propagation ([`propagate`](mod@propagate), GUM): [`Model::parse`]`(&["q = 100*(dmax -
 //!   dmean)/dmean"])`, inputs [`InputSet::new`]`(vec![`[`Input::new`]`(name, value, u)])` with
 //!   [`InputSet::correlate`], or [`InputSet::from_samples`]; then
 //!   [`propagate()`]`(&model, &inputs, &`[`PropagationOptions`]`)` -> [`Propagation`]
