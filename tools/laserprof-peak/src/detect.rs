@@ -165,17 +165,19 @@ impl Table {
     fn write(&mut self, record: &RowRecord, all: bool) -> anyhow::Result<()> {
         let opt = |v: Option<usize>| v.map(|v| v.to_string()).unwrap_or_default();
         match self {
-            Table::Csv(w) => w.write_record([
-                record.path.display().to_string(),
-                opt(record.row),
-                record.status.as_str().to_string(),
-                record.peaks_found.to_string(),
-                joined(record, |p| p.location),
-                joined(record, |p| p.amplitude),
-                joined(record, |p| p.second_derivative),
-                opt(record.width_used),
-                record.message.clone(),
-            ])?,
+            Table::Csv(w) => w
+                .write_record([
+                    record.path.display().to_string(),
+                    opt(record.row),
+                    record.status.as_str().to_string(),
+                    record.peaks_found.to_string(),
+                    joined(record, |p| p.location),
+                    joined(record, |p| p.amplitude),
+                    joined(record, |p| p.second_derivative),
+                    opt(record.width_used),
+                    record.message.clone(),
+                ])
+                .map_err(crate::csv_error)?,
             Table::Jsonl(w) => {
                 let line = JsonRecord {
                     path: record.path.display().to_string(),
@@ -188,8 +190,9 @@ impl Table {
                     width_used: record.width_used,
                     message: &record.message,
                 };
-                serde_json::to_writer(&mut *w, &line)?;
-                w.write_all(b"\n")?;
+                let mut bytes = serde_json::to_vec(&line)?;
+                bytes.push(b'\n');
+                w.write_all(&bytes)?;
             }
         }
         Ok(())
@@ -226,7 +229,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let mut table = match args.format {
         Format::Csv => {
             let mut w = csv::Writer::from_writer(out);
-            w.write_record(COLUMNS)?;
+            w.write_record(COLUMNS).map_err(crate::csv_error)?;
             Table::Csv(Box::new(w))
         }
         Format::Jsonl => Table::Jsonl(out),

@@ -279,3 +279,26 @@ fn series_lists_every_peak_of_a_column_or_a_list() {
     let out = run(&["series", "--threshold", "1000"], Some(&plain));
     assert_eq!(out.status.code(), Some(1));
 }
+
+#[test]
+fn a_closed_stdout_ends_detect_quietly_with_exit_0() {
+    use std::io::{BufRead, BufReader};
+    let dir = tempfile::tempdir().unwrap();
+    write_images(dir.path(), 20);
+    // Every noise peak of every row: far more output than a pipe buffers.
+    let mut child = Command::new(BIN)
+        .args(["detect", "--all-rows", "--select", "all", "--jobs", "1"])
+        .arg(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    assert_eq!(first.trim_end(), HEADER);
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
+}
