@@ -8,7 +8,6 @@ use std::str::FromStr;
 use serde::{Deserialize, Serialize};
 
 use crate::JigError;
-use crate::lm::inverse_gram;
 use crate::pinhole1d::Pinhole1d;
 
 /// The `"format"` field of a model file.
@@ -155,6 +154,9 @@ pub enum ModelParams {
     Poly(Polynomial),
     /// `pinhole1d` / `pinhole1d:N`.
     Pinhole1d(Pinhole1d),
+    /// `pinhole`: a full pinhole camera + laser plane + head frame, read on one row
+    /// ([`crate::camera::head::PinholeRaster`]).
+    Pinhole(crate::camera::head::PinholeRaster),
 }
 
 impl ModelParams {
@@ -163,6 +165,7 @@ impl ModelParams {
         match self {
             Self::Poly(p) => ModelSpec::Poly(p.degree).to_string(),
             Self::Pinhole1d(p) => ModelSpec::Pinhole1d(p.distortion.len()).to_string(),
+            Self::Pinhole(_) => "pinhole".to_string(),
         }
     }
 
@@ -171,6 +174,7 @@ impl ModelParams {
         match self {
             Self::Poly(p) => (0..=p.degree).map(|k| format!("t^{k}")).collect(),
             Self::Pinhole1d(p) => p.parameter_names(),
+            Self::Pinhole(p) => p.parameter_names(),
         }
     }
 
@@ -179,6 +183,7 @@ impl ModelParams {
         match self {
             Self::Poly(p) => p.degree + 1,
             Self::Pinhole1d(p) => p.n_params(),
+            Self::Pinhole(p) => p.n_params(),
         }
     }
 
@@ -196,6 +201,7 @@ impl ModelParams {
         match self {
             Self::Poly(p) => Ok(p.distance_and_gradient(pixel)),
             Self::Pinhole1d(p) => p.distance_and_gradient(pixel),
+            Self::Pinhole(p) => p.distance_and_gradient(pixel),
         }
     }
 }
@@ -447,6 +453,13 @@ impl JigModel {
         })
     }
 
+    /// [`JigModel::distance_at`] over many pixels on rayon's pool: one result per pixel, in
+    /// input order, identical to the sequential calls for any thread count.
+    pub fn distances_at(&self, pixels: &[f64]) -> Vec<Result<DistanceEstimate, JigError>> {
+        use rayon::prelude::*;
+        pixels.par_iter().map(|&p| self.distance_at(p)).collect()
+    }
+
     /// Standard uncertainty of the fitted mean at `pixel` (parameter uncertainty only).
     ///
     /// # Errors
@@ -595,10 +608,10 @@ fn fit_params(
                     got: pixels.len(),
                 });
             }
-            let cov = inverse_gram(&spec.to_string(), &sol.jacobian)?;
-            let k = cov.ncols();
+            let unscaled = sol.unscaled_covariance();
+            let k = sol.params.len();
             let cov = (0..k)
-                .map(|a| (0..k).map(|b| cov[(a, b)]).collect())
+                .map(|a| (0..k).map(|b| unscaled[a * k + b]).collect())
                 .collect();
             Ok((ModelParams::Pinhole1d(model), cov, sol.residuals))
         }
@@ -682,5 +695,6 @@ fn params_vector(params: &ModelParams) -> Vec<f64> {
     match params {
         ModelParams::Poly(p) => p.coefficients.clone(),
         ModelParams::Pinhole1d(p) => p.parameters(),
+        ModelParams::Pinhole(p) => p.parameters(),
     }
 }

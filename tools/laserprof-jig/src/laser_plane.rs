@@ -8,7 +8,8 @@ use laserprof_cli::{Length, LengthUnit};
 use laserprof_jig::camera::corners::{BoardSize, CornerOptions};
 use laserprof_jig::camera::export::import;
 use laserprof_jig::camera::head::{
-    HEAD_FORMAT, HeadFile, ImageRecord, PinholeHead, fit_head_frame, jig_samples_from_image,
+    HEAD_FORMAT, HeadFile, ImageRecord, JigImageSamples, PinholeHead, fit_head_frame,
+    jig_samples_from_image, pinhole_jig_model,
 };
 use laserprof_jig::camera::intrinsics::BoardGeometry;
 use laserprof_jig::camera::plane::{fit_plane, laser_points_batch};
@@ -50,6 +51,16 @@ pub struct Args {
     /// Head file to write.
     #[arg(long)]
     pub out: PathBuf,
+    /// Also write a jig model file of kind `pinhole` (needs --jig), usable by apply, certify,
+    /// compare and the report.
+    #[arg(long, requires = "jig")]
+    pub model_out: Option<PathBuf>,
+    /// Head name in the model file.
+    #[arg(long, default_value = "head")]
+    pub head: String,
+    /// Image row the model file's pixels are columns of; default the centre row (height / 2).
+    #[arg(long)]
+    pub row: Option<f64>,
 }
 
 fn read_jig_table(path: &Path, unit: LengthUnit) -> anyhow::Result<Vec<(PathBuf, f64)>> {
@@ -174,6 +185,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         pixel_sigma: args.pixel_sigma,
     };
     let mut jig_images = Vec::new();
+    let mut per_image = Vec::new();
     if let Some(table) = &args.jig {
         let mut samples = Vec::new();
         for (path, d) in read_jig_table(table, unit)? {
@@ -183,6 +195,14 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                         image: path.display().to_string(),
                         points: s.len(),
                         error: None,
+                    });
+                    per_image.push(JigImageSamples {
+                        image: path.file_name().map_or_else(
+                            || path.display().to_string(),
+                            |n| n.to_string_lossy().into_owned(),
+                        ),
+                        distance: d,
+                        pixels: s.iter().map(|(p, _)| *p).collect(),
                     });
                     samples.extend(s);
                 }
@@ -210,6 +230,30 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let text = serde_json::to_string_pretty(&file)? + "\n";
     laserprof_cli::write_atomic(&args.out, text.as_bytes())
         .with_context(|| format!("writing {}", args.out.display()))?;
+    if let Some(model_out) = &args.model_out {
+        let row = args.row.unwrap_or(f64::from(file.head.camera.height / 2));
+        let model = pinhole_jig_model(
+            &file.head,
+            &per_image,
+            row,
+            &args.head,
+            crate::common::jig_unit(unit),
+            serde_json::json!({"channel": "red-green", "method": "gauss-fit", "threshold": args.threshold, "rows": "all"}),
+            &crate::common::utc_now_rfc3339(),
+            env!("CARGO_PKG_VERSION"),
+        )?;
+        laserprof_cli::write_atomic(model_out, model.to_json_string()?.as_bytes())
+            .with_context(|| format!("writing {}", model_out.display()))?;
+        println!(
+            "pinhole model on row {row}: residual SD {:.6} {}, LOO RMSE {:.6} {}, seed average error {:.6} {}",
+            model.statistics.residual_sd,
+            file.unit,
+            model.statistics.loo_rmse,
+            file.unit,
+            model.statistics.seed_average_error,
+            file.unit
+        );
+    }
     let p = &file.head.plane;
     println!(
         "laser plane from {} points ({} rejected): normal ({:.6}, {:.6}, {:.6}), distance {:.6} {}, residual SD {:.2e} {}",

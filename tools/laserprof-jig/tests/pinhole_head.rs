@@ -123,6 +123,8 @@ fn full_pinhole_head_gives_the_jig_distance_on_any_row() {
             "--out",
             head_file.to_str().unwrap(),
         ];
+        let model_file = tmp.path().join(format!("{name}_pinhole.json"));
+        args.extend(["--model-out", model_file.to_str().unwrap(), "--head", name]);
         let lasers = sorted(&boards, "laser_");
         args.extend(lasers.iter().map(String::as_str));
         let out = jig_tool(&args);
@@ -133,6 +135,35 @@ fn full_pinhole_head_gives_the_jig_distance_on_any_row() {
             String::from_utf8_lossy(&out.stderr)
         );
         let model = HeadFile::open(&head_file).unwrap().head;
+        // The `pinhole` kind works where a jig model does: apply and certify.
+        let out = jig_tool(&[
+            "certify",
+            "--model",
+            model_file.to_str().unwrap(),
+            "--tolerance",
+            "0.002in",
+        ]);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+        let out = jig_tool(&[
+            "apply",
+            "--model",
+            model_file.to_str().unwrap(),
+            "--pixel",
+            "450",
+        ]);
+        assert!(out.status.success());
+        let line = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .nth(1)
+            .unwrap()
+            .to_string();
+        let d: f64 = line.split(',').nth(1).unwrap().parse().unwrap();
+        assert!((4.4..7.4).contains(&d), "{line}");
 
         // Every detected laser pixel of every jig image, against the TRUE distance; and the
         // exact line pixel of rows spread over the image (model error alone).

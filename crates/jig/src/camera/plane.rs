@@ -67,6 +67,18 @@ impl LaserPlane {
         (s > 0.0).then(|| ray * s)
     }
 
+    /// d X / d (a, b, d) for the intersection point `x` of a fixed ray (columns in that order).
+    pub fn point_jacobian(&self, x: &Vector3<f64>) -> Matrix3<f64> {
+        let ray = x / x.z;
+        let nr = self.normal.dot(&ray);
+        let d = self.distance;
+        let mut jp = Matrix3::zeros();
+        jp.set_column(0, &(-d * self.e1.dot(&ray) / (nr * nr) * ray));
+        jp.set_column(1, &(-d * self.e2.dot(&ray) / (nr * nr) * ray));
+        jp.set_column(2, &(ray / nr));
+        jp
+    }
+
     /// The point for `pixel` and its 3x3 covariance from the plane's covariance and an
     /// isotropic pixel standard uncertainty `sigma_px` (first-order propagation with the
     /// analytic derivatives of `X = d r / (n . r)`).
@@ -83,11 +95,7 @@ impl LaserPlane {
         let ray = x / x.z;
         let nr = self.normal.dot(&ray);
         let d = self.distance;
-        // Plane parameters (a, b, d).
-        let mut jp = nalgebra::Matrix3::zeros();
-        jp.set_column(0, &(-d * self.e1.dot(&ray) / (nr * nr) * ray));
-        jp.set_column(1, &(-d * self.e2.dot(&ray) / (nr * nr) * ray));
-        jp.set_column(2, &(ray / nr));
+        let jp = self.point_jacobian(&x);
         let cp = Matrix3::from_fn(|i, j| self.covariance[i][j]);
         // Pixel: d ray / d pixel through the inverse of the projection's Jacobian at X.
         let proj = camera

@@ -465,7 +465,10 @@ fn batch_corners_equal_sequential_and_mrgingham_files_read_back() {
     for (i, (img, _)) in views.iter().enumerate() {
         let p = dir.join(format!("v{i}.png"));
         let bytes: Vec<u8> = img.data.iter().map(|v| (v * 255.0).round() as u8).collect();
-        image::GrayImage::from_raw(img.width as u32, img.height as u32, bytes).unwrap().save(&p).unwrap();
+        image::GrayImage::from_raw(img.width as u32, img.height as u32, bytes)
+            .unwrap()
+            .save(&p)
+            .unwrap();
         paths.push(p);
     }
     let board = BoardSize { cols: 9, rows: 6 };
@@ -485,12 +488,21 @@ fn batch_corners_equal_sequential_and_mrgingham_files_read_back() {
     let back = corners::read_corners(&file, board).unwrap();
     assert_eq!(back.len(), 4);
     assert!(back[3].corners.is_none());
-    assert_eq!(back[1].corners.as_ref().unwrap()[5], [batch[1].1.as_ref().unwrap().0[5].x, batch[1].1.as_ref().unwrap().0[5].y]);
+    assert_eq!(
+        back[1].corners.as_ref().unwrap()[5],
+        [
+            batch[1].1.as_ref().unwrap().0[5].x,
+            batch[1].1.as_ref().unwrap().0[5].y
+        ]
+    );
     // A file with a wrong count names the board.
     let bad = dir.join("bad.vnl");
     std::fs::write(&bad, "a.png 1 2 0\na.png 3 4 0\n").unwrap();
     let e = corners::read_corners(&bad, board).unwrap_err();
-    assert!(e.to_string().contains("9x6") && e.to_string().contains("bad.vnl"), "{e}");
+    assert!(
+        e.to_string().contains("9x6") && e.to_string().contains("bad.vnl"),
+        "{e}"
+    );
     let bad = dir.join("bad2.vnl");
     std::fs::write(&bad, "a.png 1 nan 0\n").unwrap();
     let e = corners::read_corners(&bad, board).unwrap_err();
