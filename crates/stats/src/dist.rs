@@ -171,6 +171,14 @@ fn fisher(d1: f64, d2: f64) -> Result<FisherSnedecor, StatsError> {
     FisherSnedecor::new(d1, d2).map_err(|e| StatsError::Distribution(e.to_string()))
 }
 
+/// The F CDF `P(F <= f)`.
+///
+/// # Errors
+/// [`StatsError::InvalidArgument`] when a `dof` is not positive.
+pub fn f_cdf(f: f64, d1: f64, d2: f64) -> Result<f64, StatsError> {
+    Ok(ContinuousCDF::cdf(&fisher(d1, d2)?, f))
+}
+
 /// Upper tail of the F distribution, `P(F >= f)`: the p-value of an F test.
 ///
 /// # Errors
@@ -198,6 +206,14 @@ pub fn f_quantile(p: f64, d1: f64, d2: f64) -> Result<f64, StatsError> {
 fn chi_squared(dof: f64) -> Result<ChiSquared, StatsError> {
     check_dof("chi-square", dof)?;
     ChiSquared::new(dof).map_err(|e| StatsError::Distribution(e.to_string()))
+}
+
+/// The chi-square CDF `P(X <= x)`.
+///
+/// # Errors
+/// [`StatsError::InvalidArgument`] when `dof <= 0`.
+pub fn chi2_cdf(x: f64, dof: f64) -> Result<f64, StatsError> {
+    Ok(ContinuousCDF::cdf(&chi_squared(dof)?, x))
 }
 
 /// Upper tail of the chi-square distribution, `P(X >= x)`.
@@ -262,6 +278,9 @@ mod tests {
         let x = chi2_quantile(0.95, 2.0).unwrap();
         assert!(rel(x, -2.0 * 0.05f64.ln()) < 1e-13);
         assert!((chi2_sf(x, 2.0).unwrap() - 0.05).abs() < 1e-15);
+        assert!((chi2_cdf(x, 2.0).unwrap() - 0.95).abs() < 1e-15);
+        let f = f_quantile(0.95, 10.0, 71.0).unwrap();
+        assert!((f_cdf(f, 10.0, 71.0).unwrap() - 0.95).abs() < 1e-12);
         assert!((t_two_sided_p(2.0261924630, 37.0).unwrap() - 0.05).abs() < 1e-10);
         assert_eq!(f_sf(f64::INFINITY, 3.0, 5.0).unwrap(), 0.0);
         assert!(t_quantile(1.0, 3.0).is_err());

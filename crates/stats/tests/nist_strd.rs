@@ -240,6 +240,12 @@ fn filip_and_wampler4_routes_compared() {
                 .map_or_else(|e| format!("not fitted ({e})"), |_| format!("{raw_lre:.1}"))
         );
         assert!(centred_lre >= plain_lre);
-        assert!(raw.is_err() || centred_lre >= raw_lre - 0.5);
+        // The rank tolerance keeps all terms even on the raw-power route (Filip's raw
+        // Vandermonde has cond 1.8e15).
+        assert!(
+            raw.is_ok(),
+            "{name}: raw-power columns must keep every term"
+        );
+        assert!(raw_lre >= 7.0 && centred_lre >= raw_lre);
     }
 }
