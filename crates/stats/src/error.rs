@@ -85,4 +85,7 @@ pub enum StatsError {
     /// A covariance or correlation matrix is not valid.
     #[error("invalid correlation: {0}")]
     Correlation(String),
+    /// A nonlinear least-squares fit failed (an SVD of the Jacobian did not converge).
+    #[error("nonlinear least squares: {0}")]
+    Nonlinear(String),
 }

@@ -71,6 +71,7 @@ mod error;
 pub mod expr;
 pub mod json;
 pub mod lsq;
+pub mod nls;
 pub mod propagate;
 pub mod select;
 pub mod summary;
@@ -79,6 +80,7 @@ pub mod table;
 pub use error::StatsError;
 pub use expr::{Expression, parse_equation};
 pub use lsq::{Basis, LinearFit, fit_linear, fit_polynomial};
+pub use nls::{Evaluation, JacobianSvd, NlsOptions, NlsSolution, Stop, levenberg_marquardt};
 pub use propagate::{
     Contribution, Input, InputSet, Model, MonteCarlo, OutputEstimate, Propagation,
     PropagationOptions, kline_mcclintock, propagate, propagate_sequential,
