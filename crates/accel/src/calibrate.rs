@@ -21,11 +21,11 @@
 //! The multi-position models are fitted by Levenberg–Marquardt (analytic Jacobian, SVD steps)
 //! on `r_k = |a_k| - 1` over N static poses of unknown orientation, started from a sphere fit.
 
+use laserprof_stats::nls::{Evaluation, JacobianSvd, NlsOptions, levenberg_marquardt};
 use nalgebra::{DMatrix, DVector, Matrix3, SymmetricEigen, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{AccelError, Result};
-use crate::lm::{covariance_from_jacobian, levenberg_marquardt};
 use crate::readings::StaticPose;
 
 /// The calibration models.
@@ -167,7 +167,7 @@ pub const MIN_DIRECTION_SPREAD: f64 = 0.05;
 /// [`calibrate_six_position`]); [`AccelError::TooFew`] with fewer than k + 1 poses;
 /// [`AccelError::Degenerate`] when the poses do not span enough directions
 /// ([`MIN_DIRECTION_SPREAD`]) or the fit is rank deficient beyond the model's known gauge;
-/// [`AccelError::NoConvergence`] when LM fails.
+/// [`AccelError::Fit`] when LM fails.
 pub fn calibrate_multi_position(
     poses: &[StaticPose],
     model: CalibrationModel,
@@ -207,40 +207,45 @@ pub fn calibrate_multi_position(
             p0.extend(m.transpose().iter().copied());
         }
     }
-    let fit = levenberg_marquardt(DVector::from_vec(p0), 500, |p| {
-        let mut r = DVector::zeros(readings.len());
-        let mut j = DMatrix::zeros(readings.len(), k);
+    // laserprof-stats' defaults (cost 1e-15, scaled step 1e-12, rank tolerance 1e-9) suit
+    // residuals of order 1e-4 g; the budget is raised because Affine12 drifts along its gauge.
+    let options = NlsOptions {
+        max_iterations: 500,
+        ..NlsOptions::default()
+    };
+    let fit = levenberg_marquardt(&p0, &options, |p| {
+        let mut e = Evaluation::zeros(readings.len(), k);
         for (i, v) in readings.iter().enumerate() {
-            let (a, da) = evaluate(model, p.as_slice(), v);
+            let (a, da) = evaluate(model, p, v);
             let norm = a.norm();
-            r[i] = norm - 1.0;
+            e.residuals[i] = norm - 1.0;
             let row = (a.transpose() / norm.max(f64::MIN_POSITIVE)) * &da;
-            j.set_row(i, &row);
+            e.jacobian[i * k..(i + 1) * k].copy_from_slice(row.as_slice());
         }
-        (r, j)
+        Ok::<_, AccelError>(e)
     })?;
+    let (rank, condition) = (fit.rank(), fit.condition());
     let identifiable = 9;
-    if fit.rank < identifiable {
+    if rank < identifiable {
         return Err(AccelError::Degenerate(format!(
             "the poses determine only {} of the {identifiable} identifiable parameters (Jacobian condition {:.3e}); add poses in more directions",
-            fit.rank, fit.condition
+            rank, condition
         )));
     }
     let mut notes = Vec::new();
     if model == CalibrationModel::Affine12 {
         notes.push(format!(
-            "rank {} of 12: the rotation part of M is not observable from |a| alone (3 gauge freedoms); standard errors are for the minimum-norm gauge, and AIC with k = 12 penalises the 3 unobservable parameters",
-            fit.rank
+            "rank {rank} of 12: the rotation part of M is not observable from |a| alone (3 gauge freedoms); standard errors are for the minimum-norm gauge, and AIC with k = 12 penalises the 3 unobservable parameters"
         ));
     }
     let cal = build(
         model,
         poses,
-        fit.params.as_slice(),
+        &fit.params,
         &fit.residuals,
-        &fit.covariance,
-        fit.rank,
-        fit.condition,
+        &fit.covariance(),
+        rank,
+        condition,
         fit.iterations,
         notes,
     );
@@ -302,22 +307,34 @@ pub fn calibrate_six_position(poses: &[StaticPose]) -> Result<Calibration> {
         -Vector3::z(),
     ];
     let model = CalibrationModel::SixPosition;
-    let mut r = DVector::zeros(18);
-    let mut j = DMatrix::zeros(18, 12);
+    let mut at = Evaluation::zeros(18, 12);
     for (i, (vi, gi)) in v.iter().zip(&truth).enumerate() {
         let (a, da) = evaluate(model, &p, vi);
         for c in 0..3 {
-            r[3 * i + c] = a[c] - gi[c];
-            j.set_row(3 * i + c, &da.row(c));
+            let row = 3 * i + c;
+            at.residuals[row] = a[c] - gi[c];
+            for (col, d) in da.row(c).iter().enumerate() {
+                at.jacobian[row * 12 + col] = *d;
+            }
         }
     }
-    let (cov, rank, condition) = covariance_from_jacobian(&j, r.norm_squared())?;
+    let svd = JacobianSvd::new(&at.jacobian, 12, NlsOptions::default().rank_tolerance)?;
+    let rss: f64 = at.residuals.iter().map(|x| x * x).sum();
+    let cov = svd.covariance(rss);
     let notes = vec![
         "closed form; standard errors from the 18 vector residuals with 6 degrees of freedom"
             .into(),
     ];
     Ok(build(
-        model, &ordered, &p, &r, &cov, rank, condition, 0, notes,
+        model,
+        &ordered,
+        &p,
+        &at.residuals,
+        &cov,
+        svd.rank(),
+        svd.condition(),
+        0,
+        notes,
     ))
 }
 
@@ -326,8 +343,8 @@ fn build(
     model: CalibrationModel,
     poses: &[StaticPose],
     p: &[f64],
-    residuals: &DVector<f64>,
-    cov: &DMatrix<f64>,
+    residuals: &[f64],
+    cov: &[f64],
     rank: usize,
     condition: f64,
     iterations: usize,
@@ -339,12 +356,12 @@ fn build(
         .map(|i| Parameter {
             name: names[i].clone(),
             value: p[i],
-            se: cov[(i, i)].max(0.0).sqrt(),
+            se: cov[i * p.len() + i].max(0.0).sqrt(),
             unit: units[i].to_string(),
         })
         .collect();
     let n = residuals.len();
-    let rss = residuals.norm_squared();
+    let rss: f64 = residuals.iter().map(|x| x * x).sum();
     let k = model.parameter_count();
     let dof = n.saturating_sub(rank);
     let m = matrix_of(model, p);
@@ -357,12 +374,10 @@ fn build(
     Calibration {
         model,
         parameters,
-        covariance: (0..k)
-            .map(|i| (0..k).map(|j| cov[(i, j)]).collect())
-            .collect(),
+        covariance: (0..k).map(|i| cov[i * k..(i + 1) * k].to_vec()).collect(),
         bias: [p[0], p[1], p[2]],
         matrix: [0, 1, 2].map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)]]),
-        residuals_g: residuals.iter().copied().collect(),
+        residuals_g: residuals.to_vec(),
         residual_rms_g: (rss / n as f64).sqrt(),
         ser_g: (dof > 0).then(|| (rss / dof as f64).sqrt()),
         aic: n as f64 * (rss / n as f64).max(f64::MIN_POSITIVE).ln() + 2.0 * k as f64,

@@ -59,9 +59,10 @@ pub enum AccelError {
     /// A parameter outside its valid range.
     #[error("invalid parameter: {0}")]
     InvalidParameter(String),
-    /// Levenberg–Marquardt stopped without a usable solution.
-    #[error("the fit did not converge: {0}")]
-    NoConvergence(String),
+    /// The least-squares fit (laserprof-stats' Levenberg–Marquardt) failed: non-finite residuals
+    /// at the starting point, an SVD that did not converge.
+    #[error("the least-squares fit failed: {0}")]
+    Fit(#[from] laserprof_stats::StatsError),
     /// A calibration or alignment file that is not what it should be.
     #[error("{}: {message}", path.display())]
     File {

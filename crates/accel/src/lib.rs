@@ -44,7 +44,6 @@ mod calibrate;
 mod detect;
 mod error;
 mod file;
-mod lm;
 mod readings;
 pub mod tilt;
 
