@@ -55,6 +55,9 @@
 //!    threshold are ignored").
 //! 4. **Duplicates**: each sign change gives at most one peak, so a true peak is reported
 //!    once.
+//!    On a flat (saturated) top the windows inside the plateau have no curvature, so the peak
+//!    comes from a window at the plateau's edge and is biased (see BENCHMARKS.md): use
+//!    `gauss-fit` for saturated stripes.
 //! 5. **Edges**: when the first non-zero slope is negative, the peak may lie in the first
 //!    half-window: the windows up to it are tested as in 3; likewise a last slope that is
 //!    positive tests the windows from it to the end. When every slope is exactly zero (one

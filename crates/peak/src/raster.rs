@@ -286,6 +286,22 @@ impl BandAccumulator {
     }
 }
 
+/// Largest image accepted, in pixels (16384 x 16384): a corrupt header cannot make the reader
+/// allocate without bound.
+const MAX_PIXELS: usize = 1 << 28;
+
+fn check_size(path: &Path, width: usize, height: usize) -> Result<(), PeakError> {
+    match width.checked_mul(height) {
+        Some(pixels) if pixels <= MAX_PIXELS => Ok(()),
+        _ => Err(PeakError::Decode {
+            path: path.to_path_buf(),
+            detail: format!(
+                "image of {width} x {height} pixels is larger than the {MAX_PIXELS}-pixel limit"
+            ),
+        }),
+    }
+}
+
 /// The file formats recognised by their first bytes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Format {
@@ -406,6 +422,7 @@ pub fn read_decoded(
     };
     let (width, height) = (img.width() as usize, img.height() as usize);
     let weights = layout.weights(channel, path)?;
+    check_size(path, width, height)?;
     let wanted = rows.rows(height);
     let mut acc = BandAccumulator::new(width, height, &wanted, band);
     let bytes = img.as_bytes();
@@ -476,6 +493,7 @@ fn read_png_streaming(
     let info = reader.info();
     let (width, height) = (info.width as usize, info.height as usize);
     let weights = layout.weights(channel, path)?;
+    check_size(path, width, height)?;
     let wanted = rows.rows(height);
     let mut acc = BandAccumulator::new(width, height, &wanted, band);
     if let Some(last) = acc.last_needed {
@@ -544,6 +562,7 @@ fn read_bmp_seeking(
     let height = raw_height.unsigned_abs() as usize;
     let bottom_up = raw_height > 0;
     let bytes_pp = usize::from(bpp / 8);
+    check_size(path, width, height)?;
     let stride = (width * bytes_pp).div_ceil(4) * 4;
     let needed = data_offset + (stride * height) as u64;
     if file_len < needed {
@@ -643,6 +662,7 @@ fn read_exr(
         .enumerate()
         .map(|(k, &(_, w))| (k, w))
         .collect();
+    check_size(path, width, height)?;
     let wanted = rows.rows(height);
     let mut acc = BandAccumulator::new(width, height, &wanted, band);
     let mut buf = Vec::with_capacity(width * weights.len() * 4);

@@ -376,3 +376,53 @@ fn tiff_8_and_16_bit_read_like_png() {
         }
     }
 }
+
+/// CRC-32 (ISO-HDLC) of a PNG chunk's type and data, bit by bit.
+fn png_crc(bytes: &[u8]) -> u32 {
+    let mut crc = 0xFFFF_FFFFu32;
+    for &b in bytes {
+        crc ^= u32::from(b);
+        for _ in 0..8 {
+            crc = if crc & 1 == 1 {
+                (crc >> 1) ^ 0xEDB8_8320
+            } else {
+                crc >> 1
+            };
+        }
+    }
+    !crc
+}
+
+#[test]
+fn a_header_claiming_a_huge_image_is_an_error_not_an_allocation() {
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    let mut ihdr = b"IHDR".to_vec();
+    ihdr.extend_from_slice(&1024u32.to_be_bytes());
+    ihdr.extend_from_slice(&0x7FFF_FFFFu32.to_be_bytes());
+    ihdr.extend_from_slice(&[8, 2, 0, 0, 0]);
+    png.extend_from_slice(&13u32.to_be_bytes());
+    png.extend_from_slice(&ihdr);
+    png.extend_from_slice(&png_crc(&ihdr).to_be_bytes());
+    png.extend_from_slice(&0u32.to_be_bytes());
+    png.extend_from_slice(b"IEND");
+    png.extend_from_slice(&png_crc(b"IEND").to_be_bytes());
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("huge.png");
+    std::fs::write(&path, png).unwrap();
+    for rows in [RowSpec::Centre, RowSpec::All] {
+        let records = detect_file(
+            &path,
+            &PeakOptions {
+                rows,
+                ..PeakOptions::default()
+            },
+        );
+        assert_eq!(records.len(), 1);
+        assert_eq!(records[0].status, RowStatus::Error);
+        assert!(
+            records[0].message.contains("huge.png"),
+            "{}",
+            records[0].message
+        );
+    }
+}
