@@ -53,7 +53,6 @@ pub mod camera;
 mod certify;
 mod error;
 pub mod jigset;
-mod lm;
 mod model;
 pub mod pinhole1d;
 pub mod report;

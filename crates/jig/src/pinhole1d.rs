@@ -20,7 +20,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use crate::JigError;
-use crate::lm::{LmSolution, levenberg_marquardt};
+use laserprof_stats::nls::{Evaluation, NlsOptions, NlsSolution, levenberg_marquardt};
 
 /// Parameters of a fitted 1-D pinhole model (see the module doc for the formula).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -164,7 +164,7 @@ impl Pinhole1d {
         distances: &[f64],
         n_terms: usize,
         centre_scale: Option<(f64, f64)>,
-    ) -> Result<(Self, LmSolution), JigError> {
+    ) -> Result<(Self, NlsSolution), JigError> {
         let name = format!("pinhole1d:{n_terms}");
         let n = pixels.len();
         if n < 3 + n_terms + 1 {
@@ -203,20 +203,44 @@ impl Pinhole1d {
             pixel_centre: centre_scale.map_or(0.5 * (lo + hi), |c| c.0),
             pixel_scale: centre_scale.map_or((0.5 * (hi - lo)).max(1.0), |c| c.1.max(1.0)),
         };
-        let eval = |p: &[f64]| -> Result<crate::lm::Evaluation, JigError> {
+        let eval = |p: &[f64]| -> Result<Evaluation, JigError> {
             let model = base.with_parameters(p);
-            let mut r = DVector::zeros(n);
-            let mut j = DMatrix::zeros(n, p.len());
+            let k = p.len();
+            let mut e = Evaluation::zeros(n, k);
             for (i, (&u, &d)) in pixels.iter().zip(distances).enumerate() {
                 let (dhat, grad) = model.distance_and_gradient(u)?;
-                r[i] = d - dhat;
+                e.residuals[i] = d - dhat;
                 for (c, g) in grad.iter().enumerate() {
-                    j[(i, c)] = -g;
+                    e.jacobian[i * k + c] = -g;
                 }
             }
-            Ok((r, j))
+            Ok(e)
         };
-        let sol = levenberg_marquardt(&name, &base.parameters(), eval)?;
+        // laserprof-stats' LM with its documented defaults (cost 1e-15, step 1e-12 relative:
+        // noise-free data must come back to about machine precision), 500 iterations because
+        // the distortion terms and `c` are strongly correlated and LM crawls along that valley.
+        let options = NlsOptions {
+            max_iterations: 500,
+            ..NlsOptions::default()
+        };
+        let sol = levenberg_marquardt(&base.parameters(), &options, eval)?;
+        if !sol.converged() {
+            return Err(JigError::Fit {
+                model: name,
+                message: format!("no convergence in {} iterations", sol.iterations),
+            });
+        }
+        if sol.rank() < sol.params.len() {
+            return Err(JigError::Fit {
+                model: name,
+                message: format!(
+                    "the parameters are not identifiable from these points (rank {} of {}, condition {:.1e})",
+                    sol.rank(),
+                    sol.params.len(),
+                    sol.condition()
+                ),
+            });
+        }
         Ok((base.with_parameters(&sol.params), sol))
     }
 }

@@ -158,6 +158,21 @@ fn auto_prefers_the_physical_model_and_says_why() {
     assert_eq!(cal.comparison.len(), 8);
 }
 
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(16))]
+    #[test]
+    fn batch_equals_sequential(pixels in proptest::collection::vec(-100.0f64..1200.0, 0..300)) {
+        let head = ideal_front();
+        let cal = calibrate(&input(points(&head, 3e-4, 9)), ModelSpec::Pinhole1d(1)).unwrap();
+        let batch = cal.model.distances_at(&pixels);
+        proptest::prop_assert_eq!(batch.len(), pixels.len());
+        for (b, &p) in batch.iter().zip(&pixels) {
+            let one = cal.model.distance_at(p);
+            proptest::prop_assert_eq!(b.as_ref().ok(), one.as_ref().ok());
+        }
+    }
+}
+
 #[test]
 fn compare_measures_drift() {
     let head = ideal_front();
