@@ -426,3 +426,38 @@ fn a_header_claiming_a_huge_image_is_an_error_not_an_allocation() {
         );
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    /// Truncated and bit-flipped files of every format give records, never a panic.
+    #[test]
+    fn damaged_files_never_panic(
+        format in 0usize..5,
+        cut in 0.0f64..1.0,
+        flips in proptest::collection::vec((0.0f64..1.0, 1u8..=255), 0..8),
+    ) {
+        let formats = [
+            ImageFormat::Png8,
+            ImageFormat::Png16,
+            ImageFormat::Bmp,
+            ImageFormat::Jpeg { quality: 80 },
+            ImageFormat::Exr,
+        ];
+        let raster = render_stripe(40, 12, &LINE.centres(12), &StripeStyle::default(), 2).unwrap();
+        let mut bytes = encode_raster(&raster, formats[format]).unwrap();
+        for (at, mask) in flips {
+            let i = ((at * bytes.len() as f64) as usize).min(bytes.len() - 1);
+            bytes[i] ^= mask;
+        }
+        bytes.truncate(((cut * bytes.len() as f64) as usize).max(1));
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(format!("damaged.{}", formats[format].extension()));
+        std::fs::write(&path, &bytes).unwrap();
+        let records = detect_file(&path, &PeakOptions { rows: RowSpec::All, ..PeakOptions::default() });
+        prop_assert!(!records.is_empty());
+        for r in &records {
+            prop_assert!(r.status != RowStatus::Error || r.message.contains("damaged"));
+        }
+    }
+}
