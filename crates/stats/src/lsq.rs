@@ -589,7 +589,8 @@ fn fit(basis: Basis, raw: Vec<f64>, y: &[f64]) -> Result<LinearFit, StatsError> 
             for (zk, d) in z.iter_mut().zip(&dz) {
                 *zk = *zk + *d;
             }
-            if size < 1e-20 {
+            // The covariance is kept in f64: a correction below 2^-56 no longer shows.
+            if size < 1.4e-17 {
                 break;
             }
         }
