@@ -156,7 +156,7 @@ pub enum ModelParams {
     Pinhole1d(Pinhole1d),
     /// `pinhole`: a full pinhole camera + laser plane + head frame, read on one row
     /// ([`crate::camera::head::PinholeRaster`]).
-    Pinhole(crate::camera::head::PinholeRaster),
+    Pinhole(Box<crate::camera::head::PinholeRaster>),
 }
 
 impl ModelParams {

@@ -512,7 +512,7 @@ pub fn pinhole_jig_model(
         head: head_name.to_string(),
         unit,
         parameter_names: raster.parameter_names(),
-        model: crate::ModelParams::Pinhole(raster),
+        model: crate::ModelParams::Pinhole(Box::new(raster)),
         covariance,
         valid_range: crate::ValidRange {
             pixel_min,
