@@ -8,6 +8,9 @@
 //!   robot's right. The *robot* frame has its origin at the rear point of measurement P, the
 //!   *centroid* frame at the rear ring's centroid C1 with the robot's axes, the *pipe* frame has
 //!   x'' along the pipe axis and z'' horizontal, the *gravity* frame has y''' up.
+//! - **Attitude** ([`Attitude`]): pitch nose up, roll counter-clockwise seen from behind, in
+//!   this crate's robot frame; [`accel`] converts laserprof-accel's tilt (x forward, y left,
+//!   z up; pitch nose down, roll left side up) to it.
 //! - **Rings**: a head's sample is an angle counter-clockwise from the robot's right (+z')
 //!   toward its top (+y') as seen from behind, and a radius from the head's point of measurement
 //!   (P at the rear, Q at the front, `|PQ|` apart). A radius of zero or NaN is "no measurement".
@@ -29,6 +32,7 @@
 //! assert!(pose.theta_h.abs() < 1e-12);
 //! ```
 
+pub mod accel;
 pub mod centroid;
 pub mod correct;
 pub mod encoder;

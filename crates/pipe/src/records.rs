@@ -497,6 +497,13 @@ pub struct StopInfo {
     pub roll_deg: f64,
     /// Accelerometer pitch, degrees.
     pub pitch_deg: f64,
+    /// Standard uncertainty of `roll_deg`, degrees, when the angles come from a calibrated
+    /// accelerometer ([`crate::accel`]); `None` for the raw file's logged angles.
+    #[serde(default)]
+    pub u_roll_deg: Option<f64>,
+    /// Standard uncertainty of `pitch_deg`, degrees (as `u_roll_deg`).
+    #[serde(default)]
+    pub u_pitch_deg: Option<f64>,
 }
 
 /// A raw scan checked and indexed: stops in order, each record at its (stop, head, angular
@@ -599,6 +606,8 @@ impl ScanLayout {
                         distance_in: distance,
                         roll_deg: r.roll_deg,
                         pitch_deg: r.pitch_deg,
+                        u_roll_deg: None,
+                        u_pitch_deg: None,
                     });
                     let n = per_rev as usize;
                     slots.push([vec![None; n], vec![None; n]]);

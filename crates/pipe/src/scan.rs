@@ -278,13 +278,13 @@ impl SeriesResult {
         if n == 0 {
             return None;
         }
-        let mean = q.iter().sum::<f64>() / n as f64;
-        let half_width = if n < 2 {
-            f64::NAN
-        } else {
-            let var = q.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
-            let t = student_t_975(n - 1);
-            t * (var / n as f64).sqrt()
+        // One ring has no spread; Summary needs two values and gives the t interval.
+        let (mean, half_width) = match laserprof_stats::Summary::of(&q) {
+            Ok(summary) => (
+                summary.mean,
+                summary.mean_ci_t(0.95).map_or(f64::NAN, |ci| ci.half_width),
+            ),
+            Err(_) => (q.iter().sum::<f64>() / n as f64, f64::NAN),
         };
         Some(MeanOvality {
             rings: n,
@@ -321,13 +321,6 @@ impl SeriesResult {
             })
             .collect()
     }
-}
-
-fn student_t_975(dof: usize) -> f64 {
-    use statrs::distribution::{ContinuousCDF, StudentsT};
-    StudentsT::new(0.0, 1.0, dof as f64)
-        .map(|t| t.inverse_cdf(0.975))
-        .unwrap_or(f64::NAN)
 }
 
 /// The attitude the accelerometer reported at a stop (degrees in the file, radians here).
@@ -593,6 +586,8 @@ mod tests {
                 distance_in: 0.5 * (i + 1) as f64,
                 roll_deg: 0.0,
                 pitch_deg: 0.0,
+                u_roll_deg: None,
+                u_pitch_deg: None,
             })
             .collect()
     }

@@ -121,6 +121,8 @@ mod tests {
                 distance_in: 0.5 * f64::from(i + 1),
                 roll_deg: 0.0,
                 pitch_deg: 0.0,
+                u_roll_deg: None,
+                u_pitch_deg: None,
             })
             .collect();
         process_series(&stops, &[Attitude::default(); 4], &readings, &config).unwrap()

@@ -1,11 +1,13 @@
 //! The ring table CSV: one row per ring (source, stop, head).
 //!
 //! Columns: `source, stop, head, distance_in, theta_h_deg, theta_v_deg, roll_deg,
-//! pipe_pitch_deg, ovality_uncorrected_pct, ovality_pct, ovality_min_based_pct,
+//! pipe_pitch_deg, u_roll_deg, u_pitch_deg, ovality_uncorrected_pct, ovality_pct, ovality_min_based_pct,
 //! ovality_uncertainty_pct, d_max_in, d_min_in, d_mean_in, flow_area_in2, repaired,
 //! unrepaired, status`. `ovality_pct` is the corrected max-based ASTM F1216 ovality and
 //! `ovality_uncertainty_pct` its Kline-McClintock uncertainty; `flow_area_in2` the area of the
-//! corrected section. Cells are empty where a value could not be computed, and `status` then
+//! corrected section. `u_roll_deg` and `u_pitch_deg` are the standard uncertainties of the
+//! stop's accelerometer roll and pitch when they come from a calibrated accelerometer
+//! ([`crate::accel`]); empty when the raw file's logged angles were used. Cells are empty where a value could not be computed, and `status` then
 //! says why (`ok` otherwise).
 
 use serde::{Deserialize, Serialize};
@@ -34,6 +36,10 @@ pub struct RingRow {
     pub roll_deg: Option<f64>,
     /// Pipe pitch relative to gravity, degrees.
     pub pipe_pitch_deg: Option<f64>,
+    /// Standard uncertainty of the accelerometer roll, degrees.
+    pub u_roll_deg: Option<f64>,
+    /// Standard uncertainty of the accelerometer pitch, degrees.
+    pub u_pitch_deg: Option<f64>,
     /// Max-based ovality as measured (no pose correction), percent.
     pub ovality_uncorrected_pct: Option<f64>,
     /// Max-based ovality after correction, percent.
@@ -81,6 +87,8 @@ pub fn ring_rows(series: &SeriesResult) -> Vec<RingRow> {
                 theta_v_deg: pose.map(|p| p.theta_v.to_degrees()),
                 roll_deg: stop.chain.map(|c| c.roll.to_degrees()),
                 pipe_pitch_deg: stop.chain.map(|c| c.pipe_pitch.to_degrees()),
+                u_roll_deg: stop.info.u_roll_deg,
+                u_pitch_deg: stop.info.u_pitch_deg,
                 ovality_uncorrected_pct: ring
                     .uncorrected
                     .as_ref()
