@@ -320,16 +320,12 @@ impl PinholeRaster {
     /// The parameter covariance (block-diagonal: plane, then frame).
     pub fn covariance(&self) -> Vec<Vec<f64>> {
         let mut c = vec![vec![0.0; 5]; 5];
-        for i in 0..3 {
-            for j in 0..3 {
-                c[i][j] = self.head.plane.covariance[i][j];
-            }
+        for (row, plane_row) in c.iter_mut().zip(&self.head.plane.covariance) {
+            row[..3].copy_from_slice(plane_row);
         }
         if let Some(f) = &self.head.frame {
-            for i in 0..2 {
-                for j in 0..2 {
-                    c[3 + i][3 + j] = f.covariance[i][j];
-                }
+            for (row, frame_row) in c[3..].iter_mut().zip(&f.covariance) {
+                row[3..].copy_from_slice(frame_row);
             }
         }
         c

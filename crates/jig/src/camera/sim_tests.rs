@@ -392,6 +392,42 @@ fn exact_plane_and_jig_samples_give_the_radius_on_every_row() {
             frame: Some(frame),
             pixel_sigma: 0.05,
         };
+        // The pinhole kind's gradient against central differences of its parameters.
+        let raster = head::PinholeRaster {
+            head: model.clone(),
+            row: 300.0,
+        };
+        let u = head.column_at_row(5.5, 300.0).unwrap();
+        let (r0, g) = raster.distance_and_gradient(u).unwrap();
+        assert!((r0 - 5.5).abs() < 1e-9);
+        let h = 1e-6;
+        let shifted = |f: &dyn Fn(&mut head::PinholeHead, f64)| {
+            let (mut a, mut b) = (raster.clone(), raster.clone());
+            f(&mut a.head, h);
+            f(&mut b.head, -h);
+            (a.distance_and_gradient(u).unwrap().0 - b.distance_and_gradient(u).unwrap().0)
+                / (2.0 * h)
+        };
+        let tilt_a =
+            shifted(&|m, e| m.plane.normal = (m.plane.normal + m.plane.e1 * e).normalize());
+        let plane_d = shifted(&|m, e| m.plane.distance += e);
+        let turn = shifted(&|m, e| {
+            let f = m.frame.as_mut().unwrap();
+            let t = m.plane.normal.cross(&f.radial);
+            f.radial = (f.radial + t * e).normalize();
+        });
+        let offset = shifted(&|m, e| m.frame.as_mut().unwrap().offset += e);
+        for (name, numeric, analytic) in [
+            ("a", tilt_a, g[0]),
+            ("d", plane_d, g[2]),
+            ("turn", turn, g[3]),
+            ("offset", offset, g[4]),
+        ] {
+            assert!(
+                (numeric - analytic).abs() < 1e-5,
+                "{name}: {numeric} vs {analytic}"
+            );
+        }
         // Any pixel on the line at a distance not in the samples, on rows not sampled.
         for v in [10.0, 333.3, 757.0] {
             let u = head.column_at_row(6.123, v).unwrap();
@@ -507,4 +543,23 @@ fn batch_corners_equal_sequential_and_mrgingham_files_read_back() {
     std::fs::write(&bad, "a.png 1 nan 0\n").unwrap();
     let e = corners::read_corners(&bad, board).unwrap_err();
     assert!(e.to_string().contains(":1:"), "{e}");
+}
+
+#[test]
+fn corners_on_16_bit_boards() {
+    let look = Look {
+        bit_depth: 16,
+        noise_counts: 2.0 * 257.0,
+        ..Look::default()
+    };
+    let views = render_views(1, 41, &look);
+    let (img, truth) = &views[0];
+    let found = find_corners(
+        img,
+        BoardSize { cols: 9, rows: 6 },
+        &CornerOptions::default(),
+    )
+    .unwrap();
+    let rms = corner_rms(&found, truth);
+    assert!(rms <= 0.05, "16-bit rms {rms}");
 }
