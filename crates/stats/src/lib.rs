@@ -80,7 +80,10 @@ pub mod table;
 pub use error::StatsError;
 pub use expr::{Expression, parse_equation};
 pub use lsq::{Basis, LinearFit, fit_linear, fit_polynomial};
-pub use nls::{Evaluation, JacobianSvd, NlsOptions, NlsSolution, Stop, levenberg_marquardt};
+pub use nls::{
+    Evaluation, JacobianSvd, NlsOptions, NlsSolution, Stop, levenberg_marquardt,
+    levenberg_marquardt_on,
+};
 pub use propagate::{
     Contribution, Input, InputSet, Model, MonteCarlo, OutputEstimate, Propagation,
     PropagationOptions, kline_mcclintock, propagate, propagate_sequential,

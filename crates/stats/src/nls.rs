@@ -4,6 +4,9 @@
 //! # Method
 //! Minimises `S(p) = sum_i r_i(p)^2` for a caller-supplied closure returning the residuals `r`
 //! and their Jacobian `J = dr/dp` (an [`Evaluation`]; `J` row-major, `n x k`).
+//! [`levenberg_marquardt`] works on a plain `Vec<f64>` (`p + delta`);
+//! [`levenberg_marquardt_on`] on any state with a caller-supplied step (a pose with a rotation
+//! stepped by composing a small rotation vector), with the same loop, rules and outputs.
 //!
 //! - **Marquardt scaling.** Every iteration scales the columns of `J` to unit norm,
 //!   `J_s = J D^-1` with `D = diag(|J_:,c|)` (1 for an all-zero or non-finite column), so the
@@ -323,10 +326,13 @@ fn decompose(
 }
 
 /// A converged (or budget-exhausted, see [`NlsSolution::stop`]) Levenberg–Marquardt fit.
+///
+/// `P` is the parameter state: `Vec<f64>` from [`levenberg_marquardt`], the caller's own type
+/// from [`levenberg_marquardt_on`].
 #[derive(Debug, Clone, PartialEq)]
-pub struct NlsSolution {
+pub struct NlsSolution<P = Vec<f64>> {
     /// Parameters at the solution.
-    pub params: Vec<f64>,
+    pub params: P,
     /// Residuals at the solution.
     pub residuals: Vec<f64>,
     /// Jacobian at the solution, row-major `n x k`.
@@ -339,7 +345,7 @@ pub struct NlsSolution {
     pub svd: JacobianSvd,
 }
 
-impl NlsSolution {
+impl<P> NlsSolution<P> {
     /// Whether a convergence test passed (anything but [`Stop::MaxIterations`]).
     #[must_use]
     pub fn converged(&self) -> bool {
@@ -390,7 +396,7 @@ impl NlsSolution {
     /// Standard errors, the square roots of the covariance diagonal.
     #[must_use]
     pub fn std_errors(&self) -> Vec<f64> {
-        let k = self.params.len();
+        let k = self.svd.columns();
         let cov = self.covariance();
         (0..k).map(|c| cov[c * k + c].sqrt()).collect()
     }
@@ -430,7 +436,74 @@ where
         }
         .into());
     }
-    let mut p = start.to_vec();
+    let scaled_norm = |p: &Vec<f64>, scale: &[f64]| {
+        p.iter()
+            .zip(scale)
+            .map(|(x, d)| (x * d) * (x * d))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let add = |p: &Vec<f64>, delta: &[f64]| {
+        let trial: Vec<f64> = p.iter().zip(delta).map(|(x, d)| x + d).collect();
+        trial.iter().all(|x| x.is_finite()).then_some(trial)
+    };
+    minimise(start.to_vec(), k, options, add, scaled_norm, |p| eval(p))
+}
+
+/// Levenberg–Marquardt over a parameter state `P` that is not a plain vector (poses with
+/// rotations, for example): `retract(p, delta)` applies a step `delta` of the `k` local
+/// coordinates the Jacobian is taken in (for a rotation, a small rotation vector composed with
+/// it), and `eval(p)` returns residuals and the `n x k` Jacobian in those coordinates.
+///
+/// Everything else is as in [`levenberg_marquardt`], except the step rule, which has no
+/// parameter vector to be relative to and is absolute: `|D delta| < step_tolerance`, where
+/// `D delta` is in residual units (it bounds the first-order change of the residuals).
+///
+/// # Errors
+/// As [`levenberg_marquardt`]; [`StatsError::InvalidArgument`] for `k = 0`.
+pub fn levenberg_marquardt_on<P, E, F, A>(
+    start: P,
+    k: usize,
+    options: &NlsOptions,
+    mut retract: A,
+    eval: F,
+) -> Result<NlsSolution<P>, E>
+where
+    E: From<StatsError>,
+    F: FnMut(&P) -> Result<Evaluation, E>,
+    A: FnMut(&P, &[f64]) -> P,
+{
+    check_options(options)?;
+    if k == 0 {
+        return Err(StatsError::InvalidArgument("no parameters to fit".into()).into());
+    }
+    minimise(
+        start,
+        k,
+        options,
+        |p: &P, delta: &[f64]| Some(retract(p, delta)),
+        |_: &P, _: &[f64]| 1.0 - options.step_tolerance,
+        eval,
+    )
+}
+
+/// The LM loop shared by both entry points. `step` returns the trial state (`None` when it is
+/// not finite); `scaled_size` gives `|D p|` for the step rule.
+fn minimise<P, E, F, S, N>(
+    start: P,
+    k: usize,
+    options: &NlsOptions,
+    mut step: S,
+    scaled_size: N,
+    mut eval: F,
+) -> Result<NlsSolution<P>, E>
+where
+    E: From<StatsError>,
+    F: FnMut(&P) -> Result<Evaluation, E>,
+    S: FnMut(&P, &[f64]) -> Option<P>,
+    N: Fn(&P, &[f64]) -> f64,
+{
+    let mut p = start;
     let mut at = eval(&p)?;
     let n = at.residuals.len();
     check_shape(&at, n, k)?;
@@ -456,12 +529,7 @@ where
         // Non-finite Jacobians are rejected here (at the start) and never accepted later.
         let (svd, utr) = decompose(&at.jacobian, k, options.rank_tolerance, &at.residuals)?;
         let m = svd.singular_values.len();
-        let scaled_p_norm = p
-            .iter()
-            .zip(&svd.scale)
-            .map(|(x, d)| (x * d) * (x * d))
-            .sum::<f64>()
-            .sqrt();
+        let scaled_p_norm = scaled_size(&p, &svd.scale);
         let mut accepted = None;
         let mut last_error = None;
         for _ in 0..options.max_trials_per_iteration {
@@ -474,13 +542,8 @@ where
             let z: Vec<f64> = (0..k)
                 .map(|a| (0..m).map(|i| svd.v[a * m + i] * coeff[i]).sum())
                 .collect();
-            let trial: Vec<f64> = p
-                .iter()
-                .zip(&z)
-                .zip(&svd.scale)
-                .map(|((x, zi), d)| x + zi / d)
-                .collect();
-            if trial.iter().all(|x| x.is_finite()) {
+            let delta: Vec<f64> = z.iter().zip(&svd.scale).map(|(zi, d)| zi / d).collect();
+            if let Some(trial) = step(&p, &delta) {
                 match eval(&trial) {
                     Ok(e) => {
                         check_shape(&e, n, k)?;
@@ -892,5 +955,58 @@ mod tests {
         for (a, b) in svd.unscaled_covariance().iter().zip(inv) {
             assert!((a - b).abs() <= 1e-12 * b.abs(), "{a} vs {b}");
         }
+    }
+
+    /// A 2-D rigid motion kept as a unit complex number and a translation, stepped by composing
+    /// a small rotation: the state never leaves the rotation group, and the motion comes back
+    /// exactly from a start 1.5 rad off.
+    #[test]
+    fn fits_over_a_non_vector_state() {
+        #[derive(Debug, Clone, PartialEq)]
+        struct Motion {
+            cos_sin: (f64, f64),
+            shift: (f64, f64),
+        }
+        let rotate = |(c, s): (f64, f64), (x, y): (f64, f64)| (c * x - s * y, s * x + c * y);
+        let (angle, shift) = (2.0_f64, (0.3, -1.2));
+        let pts: Vec<(f64, f64)> = (0..8)
+            .map(|i| (f64::from(i).cos() * 2.0, f64::from(i * i % 5) - 1.0))
+            .collect();
+        let obs: Vec<(f64, f64)> = pts
+            .iter()
+            .map(|&q| {
+                let (x, y) = rotate((angle.cos(), angle.sin()), q);
+                (x + shift.0, y + shift.1)
+            })
+            .collect();
+        let start = Motion {
+            cos_sin: (0.5_f64.cos(), 0.5_f64.sin()),
+            shift: (0.0, 0.0),
+        };
+        let retract = |m: &Motion, d: &[f64]| Motion {
+            cos_sin: rotate((d[0].cos(), d[0].sin()), m.cos_sin),
+            shift: (m.shift.0 + d[1], m.shift.1 + d[2]),
+        };
+        let sol = levenberg_marquardt_on(start, 3, &NlsOptions::default(), retract, |m| {
+            let mut e = Evaluation::zeros(2 * pts.len(), 3);
+            for (i, (&q, &o)) in pts.iter().zip(&obs).enumerate() {
+                let (x, y) = rotate(m.cos_sin, q);
+                e.residuals[2 * i] = x + m.shift.0 - o.0;
+                e.residuals[2 * i + 1] = y + m.shift.1 - o.1;
+                // d/d(delta) of R(delta) R q at delta = 0 is the perpendicular (-y, x).
+                e.jacobian[6 * i..6 * i + 3].copy_from_slice(&[-y, 1.0, 0.0]);
+                e.jacobian[6 * i + 3..6 * i + 6].copy_from_slice(&[x, 0.0, 1.0]);
+            }
+            Ok::<_, StatsError>(e)
+        })
+        .unwrap();
+        assert!(sol.converged());
+        let (c, s) = sol.params.cos_sin;
+        assert!((s.atan2(c) - angle).abs() < 1e-10, "{:?}", sol.params);
+        assert!((c.hypot(s) - 1.0).abs() < 1e-12);
+        assert!((sol.params.shift.0 - 0.3).abs() < 1e-10);
+        assert!((sol.params.shift.1 + 1.2).abs() < 1e-10);
+        assert_eq!(sol.rank(), 3);
+        assert_eq!(sol.std_errors().len(), 3);
     }
 }
