@@ -8,9 +8,11 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
+use laserprof_accel::{AlignmentFile, CalibrationFile, TiltPipeline};
 use laserprof_cli::{EXIT_OK, EXIT_SOME_FAILED, Length, PeakArgs};
 use laserprof_jig::JigModel;
 use laserprof_peak::{RowSpec, RowStatus, detect_batch};
+use laserprof_pipe::accel::{parse_stop_readings_csv, stop_attitudes};
 use laserprof_pipe::encoder::StepperConfig;
 use laserprof_pipe::output::{Frame, colour_scale, map, plot, ply, report, table};
 use laserprof_pipe::records::{
@@ -22,13 +24,16 @@ use laserprof_pipe::scan::{
     TactileZero, attitude_of, process_series, tactile_readings,
 };
 use laserprof_pipe::{ChainKind, Head};
+use nalgebra::Vector3;
 use serde::Serialize;
 
 /// Process a whole scan: raw records and images to corrected rings, ovality and a report.
 #[derive(Debug, clap::Args)]
 #[command(
     after_help = "Example:\n  laserprof-pipe process --raw scan_raw.csv --images scan/ \
-    --front front.json --rear rear.json --pq 32.358in --out results/\n\n\
+    --front front.json --rear rear.json --pq 32.358in --out results/\n  \
+    laserprof-pipe process --raw scan_raw.csv --accel accel.json --align align.json \
+    --accel-readings accel_readings.csv --pq 32.358in --out results/\n\n\
     Writes to DIR: rings.csv (one row per ring), scan_points.csv (every point, repaired ones \
     flagged), <source>_uncorrected.ply and <source>_corrected.ply, <source>_radius_map.exr \
     and .png, <source>_ovality.svg, summary.json and report.html. Exit status 1 when images \
@@ -77,6 +82,19 @@ pub struct Args {
     /// Transform chain: `exact`, or `seed` (Eq. 4.40 and 4.43 as printed).
     #[arg(long, default_value = "exact", value_parser = ["exact", "seed"])]
     pub chain: String,
+    /// Accelerometer calibration file (laserprof-accel): the per-stop pitch and roll then come
+    /// from `--accel-readings` through its normalisation, calibration and alignment instead of
+    /// the raw file's logged angles.
+    #[arg(long, requires = "accel_readings")]
+    pub accel: Option<PathBuf>,
+    /// Mounting alignment file (laserprof-accel) [default: the calibration file's alignment].
+    #[arg(long, requires = "accel")]
+    pub align: Option<PathBuf>,
+    /// Accelerometer readings per stop: CSV with header `stop,vx,vy,vz` (raw channels in the
+    /// calibration's unit; the rows of a stop are averaged). Every stop of the raw file needs
+    /// at least one row, and every row a stop of the raw file.
+    #[arg(long, requires = "accel")]
+    pub accel_readings: Option<PathBuf>,
     /// Bump scans to plot measured against predicted ovality (seed Fig. 7.4-7.5): a CSV with
     /// columns `bump_in,measured_pct,uncertainty_pct`; the prediction is Eq. 7.2 with l = |PQ|
     /// and this scan's mean corrected ovality as the pipe's own.
@@ -134,6 +152,8 @@ struct Summary {
     records: usize,
     missing_records: usize,
     pq_in: f64,
+    /// `raw file` or `accelerometer`.
+    attitude_source: &'static str,
     images: BTreeMap<&'static str, ImageCounts>,
     series: Vec<SeriesSummary>,
     peak_seconds: f64,
@@ -256,6 +276,51 @@ fn laser_readings(
     Ok(readings)
 }
 
+/// The stops with pitch and roll from the calibrated accelerometer (with their standard
+/// uncertainties), or as the raw file logged them without `--accel`.
+fn stops_with_attitude(args: &Args, stops: &[StopInfo]) -> anyhow::Result<Vec<StopInfo>> {
+    let (Some(cal_path), Some(readings_path)) = (&args.accel, &args.accel_readings) else {
+        return Ok(stops.to_vec());
+    };
+    let cal = CalibrationFile::load(cal_path).with_context(|| {
+        format!(
+            "reading the accelerometer calibration {}",
+            cal_path.display()
+        )
+    })?;
+    let alignment = match &args.align {
+        Some(p) => Some(
+            AlignmentFile::load(p)
+                .with_context(|| format!("reading the accelerometer alignment {}", p.display()))?
+                .alignment,
+        ),
+        None => cal.alignment.clone(),
+    };
+    let pipeline = TiltPipeline {
+        normalisation: cal.reading.normalisation,
+        noise_sd: Vector3::from(cal.calibration.reading_noise_sd),
+        calibration: Some(cal.calibration),
+        alignment,
+    };
+    let name = readings_path.display().to_string();
+    let text = std::fs::read_to_string(readings_path)
+        .with_context(|| format!("reading the accelerometer readings {name}"))?;
+    let readings = parse_stop_readings_csv(&text, &name)?;
+    let attitudes = stop_attitudes(&pipeline, stops, &readings, &name)?;
+    let failed: Vec<&str> = attitudes
+        .iter()
+        .filter_map(|a| a.as_ref().err().map(String::as_str))
+        .collect();
+    if !failed.is_empty() {
+        bail!("{name}: {}", failed.join("; "));
+    }
+    Ok(stops
+        .iter()
+        .zip(attitudes.iter().flatten())
+        .map(|(s, a)| a.apply_to(s))
+        .collect())
+}
+
 fn summary_of(series: &SeriesResult) -> SeriesSummary {
     let corrected = series.mean_ovality(true);
     SeriesSummary {
@@ -329,7 +394,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         }),
         ..RepairOptions::default()
     };
-    let stops: Vec<StopInfo> = layout.stops.clone();
+    let stops = stops_with_attitude(args, &layout.stops)?;
     let attitudes: Vec<_> = stops.iter().map(attitude_of).collect();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating the output directory {}", args.out.display()))?;
@@ -481,6 +546,11 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         records: scan.records.len(),
         missing_records: layout.missing_records(),
         pq_in,
+        attitude_source: if args.accel.is_some() {
+            "accelerometer"
+        } else {
+            "raw file"
+        },
         images,
         series: series_summaries,
         peak_seconds,
@@ -506,6 +576,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             format!("{} ({})", summary.records, summary.missing_records),
         ),
         ("|PQ|".into(), format!("{pq_in} in")),
+        ("pitch and roll from".into(), summary.attitude_source.into()),
     ];
     for (head, c) in &summary.images {
         lines.push((

@@ -317,3 +317,160 @@ fn bad_raw_files_give_clear_errors() {
     assert!(rear2["status"].contains("rejected"), "{rear2:?}");
     assert_eq!(rings.iter().filter(|r| r["status"] == "ok").count(), 4);
 }
+
+/// Writes a calibration file for a simulated sensor with datasheet-size errors (30 random
+/// static poses of 200 samples) and returns the sensor.
+fn calibrated_sensor(path: &Path) -> laserprof_sim::accel::AccelSensor {
+    use laserprof_accel::{
+        CalibrationFile, CalibrationModel, Normalisation, ReadingSetup, ReadingUnit, Sample,
+        average_window, calibrate_multi_position,
+    };
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let sensor = laserprof_sim::accel::AccelSensor::random(1e-3, &mut rng);
+    let dirs = laserprof_sim::accel::random_directions(30, &mut rng);
+    let sim = laserprof_sim::accel::static_set(&sensor, &dirs, 200, 100.0, 4).unwrap();
+    let norm = Normalisation::default();
+    let poses: Vec<_> = sim
+        .chunks(200)
+        .map(|c| {
+            let samples: Vec<Sample> = c
+                .iter()
+                .map(|s| Sample {
+                    t: s.t,
+                    v: nalgebra::Vector3::from(s.v),
+                    pose: None,
+                    line: 0,
+                })
+                .collect();
+            average_window(&samples, "pose", &norm).unwrap()
+        })
+        .collect();
+    let cal = calibrate_multi_position(&poses, CalibrationModel::Triangular9).unwrap();
+    let setup = ReadingSetup {
+        unit: ReadingUnit::Volts,
+        normalisation: norm,
+    };
+    let file = CalibrationFile::new("test", setup, cal);
+    std::fs::write(path, file.to_json().unwrap()).unwrap();
+    sensor
+}
+
+#[test]
+fn pitch_and_roll_come_from_the_calibrated_accelerometer() {
+    use rand::SeedableRng;
+    let dir = tempfile::tempdir().unwrap();
+    let (raw, cal, readings) = (
+        dir.path().join("raw.csv"),
+        dir.path().join("accel.json"),
+        dir.path().join("accel_readings.csv"),
+    );
+    let out = dir.path().join("out");
+    // The raw file logs zero roll and pitch; the accelerometer knows better.
+    std::fs::write(&raw, tactile_raw(3)).unwrap();
+    let sensor = calibrated_sensor(&cal);
+    // (pitch nose up, roll CCW seen from behind) in degrees, this crate's convention.
+    let truth = [(2.0, 5.0), (-3.0, 10.0), (1.0, -20.0)];
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let mut csv = String::from("stop,vx,vy,vz\n");
+    for (i, &(p, r)) in truth.iter().enumerate() {
+        let up = laserprof_pipe::Attitude {
+            pitch: f64::to_radians(p),
+            roll: f64::to_radians(r),
+        }
+        .up_in_robot();
+        // laserprof-accel's frame: x forward, y left, z up.
+        let g = nalgebra::Vector3::new(up.x, -up.z, up.y);
+        for _ in 0..20 {
+            let v = sensor.read(&g, &mut rng);
+            csv.push_str(&format!("{},{},{},{}\n", i + 1, v[0], v[1], v[2]));
+        }
+    }
+    let go = |readings_text: &str, cal: &Path| {
+        std::fs::write(&readings, readings_text).unwrap();
+        run(&[
+            "process",
+            "--raw",
+            s(&raw),
+            "--pq",
+            "32.358in",
+            "--tactile-zero-front",
+            "5in",
+            "--tactile-zero-rear",
+            "5in",
+            "--accel",
+            s(cal),
+            "--accel-readings",
+            s(&readings),
+            "--out",
+            s(&out),
+        ])
+    };
+    let (code, stdout, stderr) = go(&csv, &cal);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    assert!(
+        stdout.contains("pitch and roll from: accelerometer"),
+        "{stdout}"
+    );
+    let rings = read_csv(&out.join("rings.csv"));
+    assert_eq!(rings.len(), 6);
+    for row in &rings {
+        let (p, r) = truth[row["stop"].parse::<usize>().unwrap() - 1];
+        let num = |k: &str| row[k].parse::<f64>().unwrap();
+        // Heads on the pipe's axis line (no yaw, no pitch relative to the pipe): the chain's
+        // roll is the robot's and the pipe's pitch the robot's. 0.1 deg: the calibrated tilt
+        // of laserprof-accel's study is within 0.05 deg RMS; a sign or frame slip is degrees.
+        assert!((num("roll_deg") - r).abs() < 0.1, "{row:?}");
+        assert!((num("pipe_pitch_deg") - p).abs() < 0.1, "{row:?}");
+        assert!(
+            num("u_roll_deg") > 0.0 && num("u_roll_deg") < 0.05,
+            "{row:?}"
+        );
+        assert!(
+            num("u_pitch_deg") > 0.0 && num("u_pitch_deg") < 0.05,
+            "{row:?}"
+        );
+    }
+
+    // A reading of a stop the raw file does not have: exit 2 naming the line.
+    let (code, _, stderr) = go(&format!("{csv}7,1.6,1.6,2.3\n"), &cal);
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("accel_readings.csv:62") && stderr.contains("stop 7"),
+        "{stderr}"
+    );
+    // A stop without readings.
+    let no_stop_2: String = csv
+        .lines()
+        .filter(|l| !l.starts_with("2,"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let (code, _, stderr) = go(&no_stop_2, &cal);
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("stop 2: no accelerometer readings"),
+        "{stderr}"
+    );
+    // A JSON file that is not a calibration.
+    std::fs::write(
+        dir.path().join("not_cal.json"),
+        r#"{"format":"laserprof/jig-model","version":1}"#,
+    )
+    .unwrap();
+    let (code, _, stderr) = go(&csv, &dir.path().join("not_cal.json"));
+    assert_eq!(code, 2);
+    assert!(stderr.contains("laserprof/accel-calibration"), "{stderr}");
+    // --accel-readings without --accel is a usage error.
+    let (code, _, _) = run(&[
+        "process",
+        "--raw",
+        s(&raw),
+        "--pq",
+        "1in",
+        "--out",
+        s(&out),
+        "--accel-readings",
+        s(&readings),
+    ]);
+    assert_eq!(code, 2);
+}
