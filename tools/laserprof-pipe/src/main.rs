@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod bumps;
 mod pose;
 mod predict;
 mod process;
@@ -30,6 +31,8 @@ enum Command {
     Pose(pose::Args),
     /// Chapter-3 predictions: erroneous ovality, distance error, bump pitch, liner over-design.
     Predict(predict::Args),
+    /// Measured ovality of processed bump scans, for `process --bumps`.
+    Bumps(bumps::Args),
     /// Simulate rings or a whole scan of a known pipe along a robot path.
     Simulate(simulate::Args),
 }
@@ -45,5 +48,6 @@ fn run() -> anyhow::Result<ExitCode> {
         Command::Pose(args) => pose::run(&args),
         Command::Predict(args) => predict::run(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Bumps(args) => bumps::run(&args),
     }
 }

@@ -97,7 +97,8 @@ pub struct Args {
     pub accel_readings: Option<PathBuf>,
     /// Bump scans to plot measured against predicted ovality (seed Fig. 7.4-7.5): a CSV with
     /// columns `bump_in,measured_pct,uncertainty_pct`; the prediction is Eq. 7.2 with l = |PQ|
-    /// and this scan's mean corrected ovality as the pipe's own.
+    /// and this scan's mean corrected ovality as the pipe's own. `laserprof-pipe bumps` writes
+    /// this file from the bump scans' output directories.
     #[arg(long)]
     pub bumps: Option<PathBuf>,
     /// Worker threads for peak extraction (0: one per core).

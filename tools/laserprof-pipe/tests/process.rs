@@ -474,3 +474,84 @@ fn pitch_and_roll_come_from_the_calibrated_accelerometer() {
     ]);
     assert_eq!(code, 2);
 }
+
+#[test]
+fn bump_scans_become_the_bump_plot_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let raw = dir.path().join("raw.csv");
+    std::fs::write(&raw, tactile_raw(2)).unwrap();
+    let process = |out: &Path, extra: &[&str]| {
+        let mut a = vec![
+            "process",
+            "--raw",
+            s(&raw),
+            "--pq",
+            "32.358in",
+            "--tactile-zero-front",
+            "5in",
+            "--tactile-zero-rear",
+            "5in",
+            "--out",
+            s(out),
+        ];
+        a.extend_from_slice(extra);
+        let (code, stdout, stderr) = run(&a);
+        assert_eq!(code, 0, "{stdout}{stderr}");
+    };
+    let (run_a, run_b) = (dir.path().join("bump0"), dir.path().join("bump1"));
+    process(&run_a, &[]);
+    process(&run_b, &["--angle-offset-deg", "7"]);
+    let table = dir.path().join("bumps.csv");
+    let (code, _, stderr) = run(&[
+        "bumps",
+        &format!("{}=0in", s(&run_a)),
+        &format!("{}=12.7mm", s(&run_b)),
+        "--source",
+        "tactile",
+        "-o",
+        s(&table),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let points = read_csv(&table);
+    assert_eq!(points.len(), 2);
+    for (point, (run_dir, h)) in points.iter().zip([(&run_a, 0.0), (&run_b, 0.5)]) {
+        // Recomputed here from the run's own ring table.
+        let rings = read_csv(&run_dir.join("rings.csv"));
+        let q: Vec<f64> = rings
+            .iter()
+            .map(|r| r["ovality_uncorrected_pct"].parse().unwrap())
+            .collect();
+        let u: Vec<f64> = rings
+            .iter()
+            .map(|r| r["ovality_uncertainty_pct"].parse().unwrap())
+            .collect();
+        let mean = q.iter().sum::<f64>() / q.len() as f64;
+        let rms = (u.iter().map(|x| x * x).sum::<f64>() / u.len() as f64).sqrt();
+        let num = |k: &str| point[k].parse::<f64>().unwrap();
+        assert!((num("bump_in") - h).abs() < 1e-12, "{point:?}");
+        assert!((num("measured_pct") - mean).abs() < 1e-9, "{point:?}");
+        assert!(
+            (num("uncertainty_pct") - rms).abs() < 1e-9 && rms > 0.0,
+            "{point:?}"
+        );
+        assert_eq!(point["run"], s(run_dir));
+    }
+    // The table feeds the plot.
+    let plotted = dir.path().join("plotted");
+    process(&plotted, &["--bumps", s(&table)]);
+    let svg = std::fs::read_to_string(plotted.join("bump_ovality.svg")).unwrap();
+    assert!(svg.starts_with("<svg"), "{}", &svg[..svg.len().min(80)]);
+
+    // A run without a height, a directory without a ring table, no laser rings: exit 2.
+    for (arg, what) in [
+        (s(&run_a).to_string(), "expected DIR=HEIGHT"),
+        (format!("{}=1in", s(dir.path())), "rings.csv"),
+    ] {
+        let (code, _, stderr) = run(&["bumps", &arg, "--source", "tactile"]);
+        assert_eq!(code, 2);
+        assert!(stderr.contains(what), "{stderr}");
+    }
+    let (code, _, stderr) = run(&["bumps", &format!("{}=1in", s(&run_a))]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("no laser ring"), "{stderr}");
+}

@@ -13,6 +13,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::Error;
+use crate::output::plot::BumpPoint;
 use crate::records::Source;
 use crate::ring::Head;
 use crate::scan::SeriesResult;
@@ -144,4 +145,78 @@ pub fn read_ring_table(text: &str, file: &str) -> Result<Vec<RingRow>, Error> {
             })
         })
         .collect()
+}
+
+/// A bump scan's point of the measured-versus-predicted plot (seed 7.1.4, Fig. 7.4-7.5) from
+/// its ring table: the mean *uncorrected* max-based ovality of the `source` rings (the ovality
+/// a profiler without pose correction perceives on the bump), and as its uncertainty the
+/// root-mean-square of those rings' Kline-McClintock uncertainties (a single ring's, not
+/// divided by the ring count: the heads' calibration error is shared by every ring).
+/// `file` names the table in errors.
+///
+/// # Errors
+/// [`Error::InvalidValue`] for a negative or non-finite bump height, or a table with no
+/// `source` ring that has an uncorrected ovality and an uncertainty.
+pub fn bump_point(
+    rows: &[RingRow],
+    source: Source,
+    bump_in: f64,
+    file: &str,
+) -> Result<BumpPoint, Error> {
+    if !(bump_in.is_finite() && bump_in >= 0.0) {
+        return Err(Error::invalid(
+            format!("bump height of {file}"),
+            format!("{bump_in}: expected a finite height, zero or more"),
+        ));
+    }
+    let rings: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.source == source)
+        .filter_map(|r| Some((r.ovality_uncorrected_pct?, r.ovality_uncertainty_pct?)))
+        .filter(|(q, u)| q.is_finite() && u.is_finite())
+        .collect();
+    if rings.is_empty() {
+        return Err(Error::invalid(
+            file,
+            format!(
+                "no {} ring with an ovality and its uncertainty",
+                source.word()
+            ),
+        ));
+    }
+    let n = rings.len() as f64;
+    Ok(BumpPoint {
+        bump_in,
+        measured_pct: rings.iter().map(|r| r.0).sum::<f64>() / n,
+        uncertainty_pct: (rings.iter().map(|r| r.1 * r.1).sum::<f64>() / n).sqrt(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEADER: &str = "source,stop,head,distance_in,theta_h_deg,theta_v_deg,roll_deg,\
+        pipe_pitch_deg,u_roll_deg,u_pitch_deg,ovality_uncorrected_pct,ovality_pct,\
+        ovality_min_based_pct,ovality_uncertainty_pct,d_max_in,d_min_in,d_mean_in,\
+        flow_area_in2,repaired,unrepaired,status\n";
+
+    #[test]
+    fn a_bump_point_is_the_mean_uncorrected_ovality_of_the_source_rings() {
+        let text = format!(
+            "{HEADER}laser,1,F,0.5,0,2,0,0,,,0.30,0.1,0.1,0.017,12,11.9,12,113,0,0,ok\n\
+             laser,1,R,0.5,0,2,0,0,,,0.50,0.1,0.1,0.018,12,11.9,12,113,0,0,ok\n\
+             laser,2,F,1.0,,,,,,,,,,,,,,,0,0,rejected\n\
+             tactile,1,F,0.5,0,2,0,0,,,9.0,0.1,0.1,0.5,12,11.9,12,113,0,0,ok\n"
+        );
+        let rows = read_ring_table(&text, "rings.csv").unwrap();
+        let p = bump_point(&rows, Source::Laser, 0.25, "rings.csv").unwrap();
+        assert_eq!(p.bump_in, 0.25);
+        assert!((p.measured_pct - 0.40).abs() < 1e-12);
+        let rms = ((0.017f64.powi(2) + 0.018f64.powi(2)) / 2.0).sqrt();
+        assert!((p.uncertainty_pct - rms).abs() < 1e-15);
+        let e = bump_point(&rows[2..3], Source::Laser, 0.25, "rings.csv").unwrap_err();
+        assert!(e.to_string().contains("rings.csv: no laser ring"), "{e}");
+        assert!(bump_point(&rows, Source::Laser, -1.0, "rings.csv").is_err());
+    }
 }

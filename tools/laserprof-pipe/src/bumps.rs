@@ -1,0 +1,93 @@
+//! `laserprof-pipe bumps`: the measured points of the bump plot (seed Fig. 7.4-7.5) from a set
+//! of processed bump scans, for `laserprof-pipe process --bumps`.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, bail};
+use laserprof_cli::{EXIT_OK, Length, Output};
+use laserprof_pipe::output::table::{bump_point, read_ring_table};
+use laserprof_pipe::records::Source;
+use serde::Serialize;
+
+/// Measured ovality of each processed bump scan, as the CSV `process --bumps` reads.
+#[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Example:\n  laserprof-pipe bumps bump0/=0in bump1/=0.25in bump2/=0.5in -o bumps.csv\n  \
+    laserprof-pipe process --raw scan_raw.csv ... --bumps bumps.csv --out results/\n\n\
+    Each RUN is a `laserprof-pipe process` output directory and the bump height the robot \
+    stood on, `DIR=HEIGHT` (a bare height is inches). Output columns: \
+    bump_in,measured_pct,uncertainty_pct,run: the mean uncorrected max-based ovality of the \
+    run's rings of --source (what a profiler without pose correction perceives) and the RMS \
+    of their Kline-McClintock uncertainties."
+)]
+pub struct Args {
+    /// Processed bump scans, `DIR=HEIGHT` (e.g. `out_bump3=0.75in`).
+    #[arg(required = true)]
+    pub runs: Vec<String>,
+    /// Which rings: `laser` or `tactile`.
+    #[arg(long, default_value = "laser", value_parser = ["laser", "tactile"])]
+    pub source: String,
+    /// Output file (default stdout), written atomically.
+    #[arg(short = 'o', long)]
+    pub output: Option<PathBuf>,
+    /// Output format.
+    #[arg(long, default_value = "csv", value_parser = ["csv", "json"])]
+    pub format: String,
+}
+
+#[derive(Debug, Serialize)]
+struct Row {
+    bump_in: f64,
+    measured_pct: f64,
+    uncertainty_pct: f64,
+    run: String,
+}
+
+fn row_of(run: &str, source: Source) -> anyhow::Result<Row> {
+    let Some((dir, height)) = run.rsplit_once('=') else {
+        bail!("run '{run}': expected DIR=HEIGHT, e.g. out_bump3=0.75in");
+    };
+    let height: Length = height
+        .parse()
+        .map_err(|e| anyhow::anyhow!("run '{run}': bump height: {e}"))?;
+    let table = Path::new(dir).join("rings.csv");
+    let name = table.display().to_string();
+    let text = std::fs::read_to_string(&table)
+        .with_context(|| format!("run '{run}': reading the ring table {name}"))?;
+    let rows = read_ring_table(&text, &name)?;
+    let p = bump_point(&rows, source, height.to_inches(), &name)?;
+    Ok(Row {
+        bump_in: p.bump_in,
+        measured_pct: p.measured_pct,
+        uncertainty_pct: p.uncertainty_pct,
+        run: dir.to_string(),
+    })
+}
+
+/// Runs the subcommand.
+pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    let source = if args.source == "tactile" {
+        Source::Tactile
+    } else {
+        Source::Laser
+    };
+    let rows: Vec<Row> = args
+        .runs
+        .iter()
+        .map(|r| row_of(r, source))
+        .collect::<anyhow::Result<_>>()?;
+    let mut out = Output::open(args.output.as_deref()).context("opening the output")?;
+    if args.format == "json" {
+        writeln!(out, "{}", serde_json::to_string_pretty(&rows)?)?;
+    } else {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        for row in &rows {
+            w.serialize(row)?;
+        }
+        out.write_all(&w.into_inner().context("writing the bump table")?)?;
+    }
+    out.finish().context("writing the bump table")?;
+    Ok(ExitCode::from(EXIT_OK))
+}
