@@ -163,7 +163,9 @@ fn head_name(args: &Args, i: usize) -> String {
 }
 
 fn out_paths(args: &Args, heads: &[HeadSpec]) -> anyhow::Result<Vec<PathBuf>> {
-    if args.out.len() == heads.len() && !(heads.len() == 1 && args.out[0].is_dir()) {
+    // A path that exists as a folder or ends in a separator names a folder.
+    let is_dir = |p: &Path| p.is_dir() || p.as_os_str().to_string_lossy().ends_with(['/', '\\']);
+    if args.out.len() == heads.len() && !(heads.len() == 1 && is_dir(&args.out[0])) {
         return Ok(args.out.clone());
     }
     if args.out.len() == 1 {

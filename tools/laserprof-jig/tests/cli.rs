@@ -292,9 +292,11 @@ fn seed_style_base_name_sequence() {
         )
         .unwrap();
     }
-    let out = tmp.path().join("m.json");
+    // One head, `--out` a folder that does not exist yet: `<folder>/<head>.json`.
+    let out_dir = format!("{}/models/", tmp.path().display());
+    let out = tmp.path().join("models").join("front.json");
     let o = jig()
-        .args(["calibrate", "--images"])
+        .args(["calibrate", "--head", "front", "--images"])
         .arg(f.join("img*.png"))
         .args([
             "--base-name",
@@ -316,7 +318,7 @@ fn seed_style_base_name_sequence() {
             "--quiet",
             "--out",
         ])
-        .arg(&out)
+        .arg(&out_dir)
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
