@@ -364,6 +364,29 @@ pub fn random_poses(
     count: usize,
     rng: &mut ChaCha8Rng,
 ) -> Result<Vec<CameraPose>, SimError> {
+    let ok = |x: f64| x.is_finite();
+    if !(ok(range.depth.0)
+        && ok(range.depth.1)
+        && range.depth.0 > 0.0
+        && range.depth.0 < range.depth.1)
+    {
+        return Err(SimError::InvalidParameter(format!(
+            "depth range {:?}: expected 0 < near < far",
+            range.depth
+        )));
+    }
+    if !(ok(range.max_tilt_deg) && range.max_tilt_deg > 0.0 && range.max_tilt_deg < 80.0) {
+        return Err(SimError::InvalidParameter(format!(
+            "max tilt {} deg: expected 0 < tilt < 80 (a board needs some tilt)",
+            range.max_tilt_deg
+        )));
+    }
+    if !(ok(range.max_roll_deg) && range.max_roll_deg >= 0.0) || !ok(range.border_px) {
+        return Err(SimError::InvalidParameter(format!(
+            "max roll {} deg, border {} px: expected finite, roll >= 0",
+            range.max_roll_deg, range.border_px
+        )));
+    }
     let mut poses = Vec::with_capacity(count);
     let probe = Camera {
         intrinsics: *intrinsics,

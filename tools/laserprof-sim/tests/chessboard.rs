@@ -57,6 +57,7 @@ fn chessboard_set_with_truth_and_its_errors() {
         ],
         vec!["chessboard", "--camera", "test", "--board", "9by6"],
         vec!["chessboard", "--camera", "nikon"],
+        vec!["chessboard", "--camera", "test", "--max-tilt-deg", "0"],
     ] {
         let mut a = bad.clone();
         a.extend(["--out", out.to_str().unwrap()]);

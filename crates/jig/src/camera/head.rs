@@ -132,8 +132,14 @@ pub fn fit_head_frame(
         .svd(true, true)
         .solve(&rhs, 1e-14)
         .map_err(|e| JigError::Calibration(format!("head frame: {e}")))?;
+    let scale = lin[0].hypot(lin[1]);
+    if !(scale.is_finite() && scale > 1e-12) {
+        return Err(JigError::Calibration(
+            "head frame: the jig samples do not determine a radial direction".into(),
+        ));
+    }
     let mut phi = lin[1].atan2(lin[0]);
-    let mut c = lin[2] / lin[0].hypot(lin[1]);
+    let mut c = lin[2] / scale;
     let mut jac = DMatrix::zeros(n, 2);
     let mut res = DVector::zeros(n);
     for _ in 0..50 {
