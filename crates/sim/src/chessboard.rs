@@ -381,7 +381,8 @@ pub fn random_poses(
             range.max_tilt_deg
         )));
     }
-    if !(ok(range.max_roll_deg) && range.max_roll_deg >= 0.0) || !ok(range.border_px) {
+    let roll_ok = ok(range.max_roll_deg) && range.max_roll_deg >= 0.0;
+    if !roll_ok || !ok(range.border_px) {
         return Err(SimError::InvalidParameter(format!(
             "max roll {} deg, border {} px: expected finite, roll >= 0",
             range.max_roll_deg, range.border_px
