@@ -247,31 +247,10 @@ pub fn fit_ellipse_halir_flusser(what: &str, points: &[SectionPoint]) -> Result<
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::ellipse_arc as ellipse;
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
     use std::f64::consts::TAU;
-
-    fn ellipse(
-        a: f64,
-        b: f64,
-        tilt: f64,
-        cz: f64,
-        cy: f64,
-        n: usize,
-        arc: f64,
-    ) -> Vec<SectionPoint> {
-        (0..n)
-            .map(|i| {
-                let t = arc * i as f64 / n as f64;
-                let (u, v) = (a * t.cos(), b * t.sin());
-                let (s, c) = tilt.sin_cos();
-                SectionPoint {
-                    z: cz + c * u - s * v,
-                    y: cy + s * u + c * v,
-                }
-            })
-            .collect()
-    }
 
     #[test]
     fn exact_ellipse_is_recovered() {

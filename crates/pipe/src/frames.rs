@@ -216,16 +216,8 @@ impl FrameChain {
 mod tests {
     use super::*;
     use crate::pose::CentroidOffset;
+    use crate::test_support::seed_pose;
     use proptest::prelude::*;
-
-    fn seed_pose() -> PoseEstimate {
-        PoseEstimate::from_offsets(
-            CentroidOffset { z: 0.5, y: 2.0 },
-            CentroidOffset { z: 3.0, y: 3.5 },
-            32.358,
-        )
-        .unwrap()
-    }
 
     #[test]
     fn t2_matches_the_seeds_expanded_product() {

@@ -48,6 +48,8 @@ pub mod records;
 pub mod repair;
 pub mod ring;
 pub mod scan;
+#[cfg(test)]
+mod test_support;
 
 pub use centroid::{Centroid, CentroidMethod, polygon_centroid, ring_centroid};
 pub use correct::{

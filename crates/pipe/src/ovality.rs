@@ -291,21 +291,12 @@ impl SectionGeometry {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::f64::consts::TAU;
+    use crate::test_support::ellipse_arc;
 
     fn ellipse(a: f64, b: f64, tilt: f64, cz: f64, cy: f64, n: usize) -> Vec<SectionPoint> {
-        (0..n)
-            .map(|i| {
-                let t = TAU * i as f64 / n as f64;
-                let (u, v) = (a * t.cos(), b * t.sin());
-                let (s, c) = tilt.sin_cos();
-                SectionPoint {
-                    z: cz + c * u - s * v,
-                    y: cy + s * u + c * v,
-                }
-            })
-            .collect()
+        ellipse_arc(a, b, tilt, cz, cy, n, TAU)
     }
+    use std::f64::consts::TAU;
 
     #[test]
     fn circle_has_zero_ovality_and_its_diameter() {

@@ -175,19 +175,11 @@ pub fn pipe_pitch_seed(inclinometer_pitch: f64, theta_v: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn seed_example() -> PoseEstimate {
-        PoseEstimate::from_offsets(
-            CentroidOffset { z: 0.5, y: 2.0 },
-            CentroidOffset { z: 3.0, y: 3.5 },
-            32.358,
-        )
-        .unwrap()
-    }
+    use crate::test_support::seed_pose;
 
     #[test]
     fn seed_chapter_4_angles() {
-        let p = seed_example();
+        let p = seed_pose();
         assert!((p.theta_h.to_degrees() - 4.417932).abs() < 5e-7);
         assert!((p.theta_v.to_degrees() - 2.654125).abs() < 5e-7);
         assert!((p.phi.to_degrees() - 30.963757).abs() < 5e-7);

@@ -228,6 +228,25 @@ fn tactile_raw(stops: u32) -> String {
     t
 }
 
+/// Runs `process` on a tactile-only raw file (probes zeroed at 5 in) with `extra` arguments.
+fn process_tactile(raw: &Path, out: &Path, pq: &str, extra: &[&str]) -> (i32, String, String) {
+    let mut args = vec![
+        "process",
+        "--raw",
+        s(raw),
+        "--pq",
+        pq,
+        "--tactile-zero-front",
+        "5in",
+        "--tactile-zero-rear",
+        "5in",
+        "--out",
+        s(out),
+    ];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
 #[test]
 fn bad_raw_files_give_clear_errors() {
     let dir = tempfile::tempdir().unwrap();
@@ -235,19 +254,7 @@ fn bad_raw_files_give_clear_errors() {
     let out = dir.path().join("out");
     let go = |text: &str, pq: &str| {
         std::fs::write(&raw, text).unwrap();
-        run(&[
-            "process",
-            "--raw",
-            s(&raw),
-            "--pq",
-            pq,
-            "--tactile-zero-front",
-            "5in",
-            "--tactile-zero-rear",
-            "5in",
-            "--out",
-            s(&out),
-        ])
+        process_tactile(&raw, &out, pq, &[])
     };
     let good = tactile_raw(3);
     let (code, stdout, stderr) = go(&good, "32.358in");
@@ -388,23 +395,12 @@ fn pitch_and_roll_come_from_the_calibrated_accelerometer() {
     }
     let go = |readings_text: &str, cal: &Path| {
         std::fs::write(&readings, readings_text).unwrap();
-        run(&[
-            "process",
-            "--raw",
-            s(&raw),
-            "--pq",
+        process_tactile(
+            &raw,
+            &out,
             "32.358in",
-            "--tactile-zero-front",
-            "5in",
-            "--tactile-zero-rear",
-            "5in",
-            "--accel",
-            s(cal),
-            "--accel-readings",
-            s(&readings),
-            "--out",
-            s(&out),
-        ])
+            &["--accel", s(cal), "--accel-readings", s(&readings)],
+        )
     };
     let (code, stdout, stderr) = go(&csv, &cal);
     assert_eq!(code, 0, "{stdout}{stderr}");
@@ -481,21 +477,7 @@ fn bump_scans_become_the_bump_plot_table() {
     let raw = dir.path().join("raw.csv");
     std::fs::write(&raw, tactile_raw(2)).unwrap();
     let process = |out: &Path, extra: &[&str]| {
-        let mut a = vec![
-            "process",
-            "--raw",
-            s(&raw),
-            "--pq",
-            "32.358in",
-            "--tactile-zero-front",
-            "5in",
-            "--tactile-zero-rear",
-            "5in",
-            "--out",
-            s(out),
-        ];
-        a.extend_from_slice(extra);
-        let (code, stdout, stderr) = run(&a);
+        let (code, stdout, stderr) = process_tactile(&raw, out, "32.358in", extra);
         assert_eq!(code, 0, "{stdout}{stderr}");
     };
     let (run_a, run_b) = (dir.path().join("bump0"), dir.path().join("bump1"));
