@@ -9,8 +9,9 @@
 //! here ([`robot_vector_from_accel`]), and both angles change sign
 //! ([`attitude_from_accel_angles`]); the conversion is exact, not a small-angle one.
 //!
-//! **Readings file** (`stop,vx,vy,vz`, header required, extra columns ignored, `#` comments):
-//! raw accelerometer channels in the calibration's unit, any number of rows per stop. The rows
+//! **Readings file** (`stop,vx,vy,vz`, header required, columns in any order, extra columns
+//! ignored, `#` comments): raw accelerometer channels in the calibration's unit, any number of
+//! rows per stop. The rows
 //! of a stop are averaged before the tilt is computed (the tilt of the mean reading, which the
 //! calibration maps linearly), and the reading noise of the calibration file is divided by
 //! `sqrt(n)` for the uncertainty; the calibration's own parameter covariance is systematic and
@@ -18,7 +19,7 @@
 
 use std::collections::BTreeMap;
 
-use laserprof_accel::{Tilt, TiltForm, TiltPipeline};
+use laserprof_accel::{ReadingUnit, Tilt, TiltForm, TiltPipeline, parse_readings_csv};
 use nalgebra::Vector3;
 
 use crate::error::Error;
@@ -90,61 +91,72 @@ pub struct StopReading {
     pub line: usize,
 }
 
-/// Parses an accelerometer readings file (`stop,vx,vy,vz`; see the module doc).
+/// Parses an accelerometer readings file (`stop,vx,vy,vz`; see the module doc). The channels
+/// are read by laserprof-accel's reader (`vx,vy,vz` or `ai0,ai1,ai2`, checked against `unit`);
+/// the `stop` column is read here.
 ///
 /// # Errors
-/// [`Error::ScanFile`] naming the line for a missing column, a value that is not a number or
-/// not finite, or a file without readings.
-pub fn parse_stop_readings_csv(text: &str, file: &str) -> Result<Vec<StopReading>, Error> {
-    #[derive(serde::Deserialize)]
-    struct Row {
-        stop: u32,
-        vx: f64,
-        vy: f64,
-        vz: f64,
-    }
+/// [`Error::ScanFile`] naming the line for a missing `stop` column or a stop that is not a
+/// whole number; [`Error::Accel`] for a missing, non-numeric or non-finite channel, values
+/// that do not fit `unit`, or a file without readings.
+pub fn parse_stop_readings_csv(
+    text: &str,
+    file: &str,
+    unit: ReadingUnit,
+) -> Result<Vec<StopReading>, Error> {
     let err = |line: usize, message: String| Error::ScanFile {
         file: file.to_string(),
         line,
         message,
     };
     let mut reader = csv::ReaderBuilder::new()
+        .flexible(true)
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
         .from_reader(text.as_bytes());
-    let headers = reader
+    let column = reader
         .headers()
         .map_err(|e| err(1, format!("unreadable header: {e}")))?
-        .clone();
-    let mut out = Vec::new();
+        .iter()
+        .position(|h| h.eq_ignore_ascii_case("stop"))
+        .ok_or_else(|| {
+            err(
+                1,
+                "no 'stop' column: expected a header stop,vx,vy,vz".into(),
+            )
+        })?;
+    let mut stop_of_line = BTreeMap::new();
     for record in reader.records() {
         let record = record.map_err(|e| {
             let line = e.position().map_or(0, |p| p.line() as usize);
             err(line, format!("unreadable CSV record: {e}"))
         })?;
-        let line = record.position().map_or(0, |p| p.line() as usize);
-        let row: Row = record
-            .deserialize(Some(&headers))
-            .map_err(|e| err(line, format!("expected stop,vx,vy,vz: {e}")))?;
-        if let Some((name, value)) = [("vx", row.vx), ("vy", row.vy), ("vz", row.vz)]
-            .into_iter()
-            .find(|(_, v)| !v.is_finite())
-        {
-            return Err(err(
-                line,
-                format!("{name} = {value}: expected a finite reading"),
-            ));
+        let line = record.position().map_or(0, |p| p.line());
+        if record.iter().all(str::is_empty) {
+            continue;
         }
-        out.push(StopReading {
-            stop: row.stop,
-            v: Vector3::new(row.vx, row.vy, row.vz),
-            line,
-        });
+        let cell = record.get(column).unwrap_or("");
+        let stop: u32 = cell.parse().map_err(|_| {
+            err(
+                line as usize,
+                format!("stop '{cell}': expected a whole stop number"),
+            )
+        })?;
+        stop_of_line.insert(line, stop);
     }
-    if out.is_empty() {
-        return Err(err(0, "no readings: expected rows of stop,vx,vy,vz".into()));
-    }
-    Ok(out)
+    parse_readings_csv(text, file, unit)?
+        .into_iter()
+        .map(|s| {
+            let stop = *stop_of_line
+                .get(&s.line)
+                .ok_or_else(|| err(s.line as usize, "a reading without a stop number".into()))?;
+            Ok(StopReading {
+                stop,
+                v: s.v,
+                line: s.line as usize,
+            })
+        })
+        .collect()
 }
 
 /// The attitude of every stop from its readings: one entry per stop of `stops`, in order,
@@ -233,15 +245,25 @@ mod tests {
 
     #[test]
     fn readings_file_errors_name_the_line() {
-        let e = parse_stop_readings_csv("stop,vx,vy,vz\n1,0,0,1\n2,0,x,1\n", "a.csv").unwrap_err();
-        assert!(e.to_string().starts_with("a.csv:3:"), "{e}");
-        let e = parse_stop_readings_csv("stop,vx,vy\n1,0,0\n", "a.csv").unwrap_err();
+        let volts = ReadingUnit::Volts;
+        let parse = |text: &str| parse_stop_readings_csv(text, "a.csv", volts);
+        let e = parse("stop,vx,vy,vz\n1,0,0,1\n2,0,x,1\n").unwrap_err();
+        assert!(e.to_string().contains("a.csv: line 3, column 'vy'"), "{e}");
+        let e = parse("stop,vx,vy\n1,0,0\n").unwrap_err();
         assert!(e.to_string().contains("vz"), "{e}");
-        let e = parse_stop_readings_csv("stop,vx,vy,vz\n1,0,NaN,1\n", "a.csv").unwrap_err();
-        assert!(e.to_string().contains("a.csv:2: vy"), "{e}");
-        assert!(parse_stop_readings_csv("stop,vx,vy,vz\n", "a.csv").is_err());
-        let ok = parse_stop_readings_csv("# c\nstop,vz,vx,vy,t\n3, 1,0,0,5\n", "a.csv").unwrap();
-        assert_eq!(ok[0].stop, 3);
+        let e = parse("stop,vx,vy,vz\n1,0,NaN,1\n").unwrap_err();
+        assert!(e.to_string().contains("line 2, column 'vy'"), "{e}");
+        let e = parse("vx,vy,vz\n0,0,1\n").unwrap_err();
+        assert!(e.to_string().contains("a.csv:1: no 'stop' column"), "{e}");
+        let e = parse("stop,vx,vy,vz\n1.5,0,0,1\n").unwrap_err();
+        assert!(e.to_string().contains("a.csv:2: stop '1.5'"), "{e}");
+        // ADC counts handed over as volts.
+        let e = parse("stop,vx,vy,vz\n1,8192,8192,9000\n").unwrap_err();
+        assert!(e.to_string().contains("ADC counts"), "{e}");
+        assert!(parse("stop,vx,vy,vz\n").is_err());
+        let ok = parse("# c\nstop,vz,vx,vy,t\n3, 1,0,0,5\n\n4,1,0,0,6\n").unwrap();
+        assert_eq!(ok.len(), 2);
+        assert_eq!((ok[0].stop, ok[0].line, ok[1].stop), (3, 3, 4));
         assert_eq!(ok[0].v, Vector3::new(0.0, 0.0, 1.0));
     }
 }

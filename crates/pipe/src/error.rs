@@ -57,6 +57,10 @@ pub enum Error {
         /// What was wrong and what was expected.
         message: String,
     },
+    /// Accelerometer readings or files rejected by laserprof-accel (the message names the file
+    /// and line).
+    #[error(transparent)]
+    Accel(#[from] laserprof_accel::AccelError),
     /// Producing an output (PLY, CSV, EXR, PNG, SVG, HTML) failed.
     #[error("writing {what}: {message}")]
     Output {

@@ -306,7 +306,7 @@ fn stops_with_attitude(args: &Args, stops: &[StopInfo]) -> anyhow::Result<Vec<St
     let name = readings_path.display().to_string();
     let text = std::fs::read_to_string(readings_path)
         .with_context(|| format!("reading the accelerometer readings {name}"))?;
-    let readings = parse_stop_readings_csv(&text, &name)?;
+    let readings = parse_stop_readings_csv(&text, &name, cal.reading.unit)?;
     let attitudes = stop_attitudes(&pipeline, stops, &readings, &name)?;
     let failed: Vec<&str> = attitudes
         .iter()
