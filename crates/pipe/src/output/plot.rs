@@ -2,6 +2,8 @@
 //! measured versus predicted ovality for a set of bump scans with error bars (seed Fig.
 //! 7.4-7.5).
 
+use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use crate::error::Error;
@@ -31,6 +33,33 @@ fn axis_range(values: impl Iterator<Item = f64>) -> Option<std::ops::Range<f64>>
         lo.abs().max(1.0) * 0.05
     };
     Some(lo - pad..hi + pad)
+}
+
+/// The 2-D chart both plots draw on: white background, caption, labelled axes.
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+fn chart_on<'a, 'b>(
+    root: &'a DrawingArea<SVGBackend<'b>, Shift>,
+    what: &str,
+    caption: &str,
+    (x, y): (std::ops::Range<f64>, std::ops::Range<f64>),
+    x_desc: &str,
+) -> Result<Chart<'a, 'b>, Error> {
+    root.fill(&WHITE).map_err(|e| fail(what, e))?;
+    let mut chart = ChartBuilder::on(root)
+        .caption(caption, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x, y)
+        .map_err(|e| fail(what, e))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc("ovality (%)")
+        .draw()
+        .map_err(|e| fail(what, e))?;
+    Ok(chart)
 }
 
 /// Ovality along the pipe: max-based ASTM ovality of every ring against the stop's distance,
@@ -87,26 +116,17 @@ pub fn ovality_along_pipe_svg(series: &SeriesResult) -> Result<String, Error> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (900, 500)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| fail(WHAT, e))?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                format!(
-                    "ASTM F1216 ovality along the pipe ({})",
-                    series.source.word()
-                ),
-                ("sans-serif", 20),
-            )
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x, y)
-            .map_err(|e| fail(WHAT, e))?;
-        chart
-            .configure_mesh()
-            .x_desc("distance along the pipe (in)")
-            .y_desc("ovality (%)")
-            .draw()
-            .map_err(|e| fail(WHAT, e))?;
+        let caption = format!(
+            "ASTM F1216 ovality along the pipe ({})",
+            series.source.word()
+        );
+        let mut chart = chart_on(
+            &root,
+            WHAT,
+            &caption,
+            (x, y),
+            "distance along the pipe (in)",
+        )?;
         for (label, colour, pts) in &lines {
             let colour = *colour;
             chart
@@ -173,20 +193,13 @@ pub fn bump_ovality_svg(points: &[BumpPoint], predicted: &[(f64, f64)]) -> Resul
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (800, 500)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| fail(WHAT, e))?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption("Ovality perceived by a robot on a bump", ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x, y)
-            .map_err(|e| fail(WHAT, e))?;
-        chart
-            .configure_mesh()
-            .x_desc("bump height (in)")
-            .y_desc("ovality (%)")
-            .draw()
-            .map_err(|e| fail(WHAT, e))?;
+        let mut chart = chart_on(
+            &root,
+            WHAT,
+            "Ovality perceived by a robot on a bump",
+            (x, y),
+            "bump height (in)",
+        )?;
         chart
             .draw_series(LineSeries::new(predicted.iter().copied(), BLACK))
             .map_err(|e| fail(WHAT, e))?
