@@ -345,7 +345,7 @@ fn samples_of(series: &RepairedSeries, ring: usize, angles: &[f64]) -> Vec<Radia
 
 /// Processes one source's readings over a whole scan: repair, then every stop's pose, chain
 /// and ring geometry. `attitudes[s]` is the robot's attitude at stop `s` (from the raw file via
-/// [`attitude_of`], or from an accelerometer calibration).
+/// [`attitude_of`], or from the calibrated accelerometer through [`crate::accel`]).
 ///
 /// Failures of one stop (a rejected ring, a ring that does not go round its head) are kept in
 /// that stop's result as messages; the scan goes on.
