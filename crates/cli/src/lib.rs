@@ -52,11 +52,21 @@ pub fn run_main(run: impl FnOnce() -> anyhow::Result<ExitCode>) -> ExitCode {
 }
 
 /// True when any cause in the chain is an I/O error of kind [`io::ErrorKind::BrokenPipe`].
+///
+/// `csv::Error` and `serde_json::Error` do not hand their I/O error out through `source()`,
+/// so they are looked into here: every tool writes its tables through one or the other.
 pub fn is_broken_pipe(err: &anyhow::Error) -> bool {
+    let broken = |kind: io::ErrorKind| kind == io::ErrorKind::BrokenPipe;
     err.chain().any(|cause| {
-        cause
-            .downcast_ref::<io::Error>()
-            .is_some_and(|e| e.kind() == io::ErrorKind::BrokenPipe)
+        if let Some(e) = cause.downcast_ref::<io::Error>() {
+            broken(e.kind())
+        } else if let Some(e) = cause.downcast_ref::<csv::Error>() {
+            matches!(e.kind(), csv::ErrorKind::Io(io) if broken(io.kind()))
+        } else if let Some(e) = cause.downcast_ref::<serde_json::Error>() {
+            e.io_error_kind().is_some_and(broken)
+        } else {
+            false
+        }
     })
 }
 
@@ -323,5 +333,29 @@ mod tests {
             anyhow::Error::new(io::Error::from(io::ErrorKind::BrokenPipe)).context("writing csv");
         assert!(is_broken_pipe(&err));
         assert!(!is_broken_pipe(&anyhow::anyhow!("other")));
+    }
+
+    #[test]
+    fn broken_pipe_is_recognised_inside_csv_and_json_errors() {
+        struct ClosedPipe;
+        impl Write for ClosedPipe {
+            fn write(&mut self, _: &[u8]) -> io::Result<usize> {
+                Err(io::Error::from(io::ErrorKind::BrokenPipe))
+            }
+            fn flush(&mut self) -> io::Result<()> {
+                Err(io::Error::from(io::ErrorKind::BrokenPipe))
+            }
+        }
+        // A record longer than the writer's buffer makes it write through to the pipe.
+        let mut w = csv::Writer::from_writer(ClosedPipe);
+        let long_field = "x".repeat(64 * 1024);
+        let csv_err = w.write_record([long_field.as_str()]).unwrap_err();
+        assert!(matches!(csv_err.kind(), csv::ErrorKind::Io(_)));
+        let csv_err = anyhow::Error::new(csv_err).context("writing peaks.csv");
+        assert!(is_broken_pipe(&csv_err));
+        let json_err = serde_json::to_writer(ClosedPipe, &[1, 2, 3]).unwrap_err();
+        assert!(is_broken_pipe(&anyhow::Error::new(json_err)));
+        let parse_err = serde_json::from_str::<u32>("x").unwrap_err();
+        assert!(!is_broken_pipe(&anyhow::Error::new(parse_err)));
     }
 }

@@ -177,7 +177,7 @@ impl Table {
                     opt(record.width_used),
                     record.message.clone(),
                 ])
-                .map_err(crate::csv_error)?,
+                ?,
             Table::Jsonl(w) => {
                 let line = JsonRecord {
                     path: record.path.display().to_string(),
@@ -229,7 +229,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let mut table = match args.format {
         Format::Csv => {
             let mut w = csv::Writer::from_writer(out);
-            w.write_record(COLUMNS).map_err(crate::csv_error)?;
+            w.write_record(COLUMNS)?;
             Table::Csv(Box::new(w))
         }
         Format::Jsonl => Table::Jsonl(out),

@@ -25,15 +25,6 @@ enum Command {
     Series(series::Args),
 }
 
-/// `csv::Error` does not expose its I/O cause through `source()`; unwrap it so that a closed
-/// stdout (`laserprof-peak detect ... | head`) is recognised as a broken pipe.
-fn csv_error(err: csv::Error) -> anyhow::Error {
-    match err.into_kind() {
-        csv::ErrorKind::Io(io) => io.into(),
-        kind => anyhow::anyhow!("writing CSV: {kind:?}"),
-    }
-}
-
 fn main() -> ExitCode {
     laserprof_cli::run_main(run)
 }

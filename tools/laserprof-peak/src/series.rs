@@ -109,7 +109,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let found = detect(&samples, &options).with_context(|| name.clone())?;
     let mut w = csv::Writer::from_writer(Output::open(args.output.as_deref())?);
     w.write_record(["index", "location", "amplitude", "second_derivative"])
-        .map_err(crate::csv_error)?;
+        ?;
     for (i, p) in found.peaks.iter().enumerate() {
         w.write_record([
             i.to_string(),
@@ -117,7 +117,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             p.amplitude.to_string(),
             p.second_derivative.to_string(),
         ])
-        .map_err(crate::csv_error)?;
+        ?;
     }
     w.into_inner().map_err(|e| e.into_error())?.finish()?;
     if let (Method::Ni, Some(used)) = (args.detector.method.0, found.width_used)
