@@ -288,7 +288,10 @@ impl JigSet {
             style.reflection = None;
         }
         let k = &self.head.camera.intrinsics;
-        let seed = self.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(index as u64);
+        let seed = self
+            .seed
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add(index as u64);
         let raster = render_stripe(k.width as usize, k.height as usize, &centres, &style, seed)?;
         Ok(JigImage {
             index,
@@ -355,7 +358,9 @@ mod tests {
         let u = img.centres[384].unwrap();
         assert_eq!(u, front.column_at_row(7.25, 384.0).unwrap());
         let row = img.raster.channel_row(0, 384);
-        let brightest = (0..row.len()).max_by(|&a, &b| row[a].total_cmp(&row[b])).unwrap();
+        let brightest = (0..row.len())
+            .max_by(|&a, &b| row[a].total_cmp(&row[b]))
+            .unwrap();
         assert!((brightest as f64 - u).abs() <= 1.0);
         assert!(set.render(4).is_err());
     }

@@ -165,19 +165,17 @@ impl Table {
     fn write(&mut self, record: &RowRecord, all: bool) -> anyhow::Result<()> {
         let opt = |v: Option<usize>| v.map(|v| v.to_string()).unwrap_or_default();
         match self {
-            Table::Csv(w) => w
-                .write_record([
-                    record.path.display().to_string(),
-                    opt(record.row),
-                    record.status.as_str().to_string(),
-                    record.peaks_found.to_string(),
-                    joined(record, |p| p.location),
-                    joined(record, |p| p.amplitude),
-                    joined(record, |p| p.second_derivative),
-                    opt(record.width_used),
-                    record.message.clone(),
-                ])
-                ?,
+            Table::Csv(w) => w.write_record([
+                record.path.display().to_string(),
+                opt(record.row),
+                record.status.as_str().to_string(),
+                record.peaks_found.to_string(),
+                joined(record, |p| p.location),
+                joined(record, |p| p.amplitude),
+                joined(record, |p| p.second_derivative),
+                opt(record.width_used),
+                record.message.clone(),
+            ])?,
             Table::Jsonl(w) => {
                 let line = JsonRecord {
                     path: record.path.display().to_string(),

@@ -108,16 +108,14 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let options = args.detector.to_options(args.selection.0);
     let found = detect(&samples, &options).with_context(|| name.clone())?;
     let mut w = csv::Writer::from_writer(Output::open(args.output.as_deref())?);
-    w.write_record(["index", "location", "amplitude", "second_derivative"])
-        ?;
+    w.write_record(["index", "location", "amplitude", "second_derivative"])?;
     for (i, p) in found.peaks.iter().enumerate() {
         w.write_record([
             i.to_string(),
             p.location.to_string(),
             p.amplitude.to_string(),
             p.second_derivative.to_string(),
-        ])
-        ?;
+        ])?;
     }
     w.into_inner().map_err(|e| e.into_error())?.finish()?;
     if let (Method::Ni, Some(used)) = (args.detector.method.0, found.width_used)
