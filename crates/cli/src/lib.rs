@@ -116,10 +116,29 @@ impl AtomicFile {
             .temp
             .into_inner()
             .map_err(io::IntoInnerError::into_error)?;
+        // The temporary file is created private (0600); the result is an ordinary file that
+        // keeps the mode of the file it replaces, or gets rw-r--r-- when it is new.
+        let permissions = match std::fs::metadata(&self.target) {
+            Ok(meta) => meta.permissions(),
+            Err(_) => default_permissions(temp.as_file().metadata()?.permissions()),
+        };
+        temp.as_file().set_permissions(permissions)?;
         temp.as_file().sync_all()?;
         temp.persist(&self.target).map_err(|e| e.error)?;
         Ok(())
     }
+}
+
+#[cfg(unix)]
+fn default_permissions(mut permissions: std::fs::Permissions) -> std::fs::Permissions {
+    use std::os::unix::fs::PermissionsExt;
+    permissions.set_mode(0o644);
+    permissions
+}
+
+#[cfg(not(unix))]
+fn default_permissions(permissions: std::fs::Permissions) -> std::fs::Permissions {
+    permissions
 }
 
 impl Write for AtomicFile {
@@ -318,6 +337,12 @@ mod tests {
         write_atomic(&path, b"first").unwrap();
         write_atomic(&path, b"second").unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), b"second");
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(&path).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode, 0o644, "a new file is readable by others, not private");
+        }
         // An uncommitted file leaves nothing behind.
         drop(AtomicFile::create(&dir.path().join("never.json")).unwrap());
         let names: Vec<_> = std::fs::read_dir(dir.path())
