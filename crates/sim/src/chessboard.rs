@@ -18,7 +18,7 @@ use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
 use crate::SimError;
-use crate::camera::{Camera, CameraPose, Intrinsics};
+use crate::camera::{BrownConrady, Camera, CameraPose, Intrinsics};
 
 /// A printed chessboard.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -170,6 +170,46 @@ fn ray_board_hit(
     let p = ray * s;
     let b = pose.to_world(&p);
     Ok(Some((b.x, b.y, p)))
+}
+
+/// The simulator's standard test rig: a VGA camera (640x480, fx 620, fy 615, moderate barrel
+/// distortion) as a reference for tests, benchmarks and `laserprof-sim chessboard --camera test`.
+pub fn vga_test_camera() -> Intrinsics {
+    Intrinsics {
+        fx: 620.0,
+        fy: 615.0,
+        cx: 325.5,
+        cy: 236.0,
+        distortion: BrownConrady {
+            k1: -0.18,
+            k2: 0.06,
+            p1: 0.0008,
+            p2: -0.0006,
+            k3: 0.0,
+        },
+        width: 640,
+        height: 480,
+    }
+}
+
+/// The test rig's board: 9x6 inner corners, 20 mm squares, a 12 mm white margin.
+pub fn test_board_9x6() -> Board {
+    Board {
+        cols: 9,
+        rows: 6,
+        square: 20.0,
+        margin: 12.0,
+    }
+}
+
+/// The test rig's poses: the board 330-480 mm from the camera, tilted up to 40 deg.
+pub fn vga_test_poses() -> PoseRange {
+    PoseRange {
+        depth: (330.0, 480.0),
+        max_tilt_deg: 40.0,
+        max_roll_deg: 25.0,
+        border_px: 8.0,
+    }
 }
 
 /// Renders a view of `board` through `camera` (whose pose is board -> camera).

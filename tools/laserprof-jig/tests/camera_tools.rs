@@ -7,8 +7,9 @@
 use std::path::Path;
 use std::process::Command;
 
-use laserprof_sim::camera::{BrownConrady, Intrinsics};
-use laserprof_sim::chessboard::{Board, Look, PoseRange, ViewEncoding, render_set};
+use laserprof_sim::chessboard::{
+    Look, ViewEncoding, render_set, test_board_9x6, vga_test_camera, vga_test_poses,
+};
 
 fn tool(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_laserprof-jig"))
@@ -18,33 +19,9 @@ fn tool(args: &[&str]) -> std::process::Output {
 }
 
 fn write_views(dir: &Path, n: usize) -> Vec<String> {
-    let k = Intrinsics {
-        fx: 620.0,
-        fy: 615.0,
-        cx: 325.5,
-        cy: 236.0,
-        distortion: BrownConrady {
-            k1: -0.18,
-            k2: 0.06,
-            p1: 0.0008,
-            p2: -0.0006,
-            k3: 0.0,
-        },
-        width: 640,
-        height: 480,
-    };
-    let board = Board {
-        cols: 9,
-        rows: 6,
-        square: 20.0,
-        margin: 12.0,
-    };
-    let range = PoseRange {
-        depth: (330.0, 480.0),
-        max_tilt_deg: 40.0,
-        max_roll_deg: 25.0,
-        border_px: 8.0,
-    };
+    let k = vga_test_camera();
+    let board = test_board_9x6();
+    let range = vga_test_poses();
     let (files, _) = render_set(
         &k,
         &board,

@@ -4,8 +4,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
-use laserprof_sim::camera::{BrownConrady, Intrinsics};
-use laserprof_sim::chessboard::{Board, LaserSheet, Look, PoseRange, ViewEncoding, render_set};
+use laserprof_sim::chessboard::{
+    Board, LaserSheet, Look, PoseRange, ViewEncoding, render_set, vga_test_camera,
+};
 use laserprof_sim::jig::seed_like_heads;
 
 /// Chessboard images through a known camera, with the laser line on the board.
@@ -94,21 +95,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             )
         }
         "test" => (
-            Intrinsics {
-                fx: 620.0,
-                fy: 615.0,
-                cx: 325.5,
-                cy: 236.0,
-                distortion: BrownConrady {
-                    k1: -0.18,
-                    k2: 0.06,
-                    p1: 0.0008,
-                    p2: -0.0006,
-                    k3: 0.0,
-                },
-                width: 640,
-                height: 480,
-            },
+            vga_test_camera(),
             None,
             "mm",
             args.square.unwrap_or(20.0),

@@ -1,6 +1,6 @@
 //! Tests of the camera module against `laserprof-sim` chessboards (ground truth by simulation).
 
-use laserprof_sim::camera::{BrownConrady, Camera, Intrinsics};
+use laserprof_sim::camera::{Camera, Intrinsics};
 use laserprof_sim::chessboard::{self, Board, Look, PoseRange};
 use nalgebra::Vector2;
 use rand::SeedableRng;
@@ -9,39 +9,15 @@ use rand_chacha::ChaCha8Rng;
 use super::*;
 
 pub(crate) fn sim_intrinsics() -> Intrinsics {
-    Intrinsics {
-        fx: 620.0,
-        fy: 615.0,
-        cx: 325.5,
-        cy: 236.0,
-        distortion: BrownConrady {
-            k1: -0.18,
-            k2: 0.06,
-            p1: 0.0008,
-            p2: -0.0006,
-            k3: 0.0,
-        },
-        width: 640,
-        height: 480,
-    }
+    chessboard::vga_test_camera()
 }
 
 pub(crate) fn sim_board() -> Board {
-    Board {
-        cols: 9,
-        rows: 6,
-        square: 20.0,
-        margin: 12.0,
-    }
+    chessboard::test_board_9x6()
 }
 
 pub(crate) fn sim_range() -> PoseRange {
-    PoseRange {
-        depth: (330.0, 480.0),
-        max_tilt_deg: 40.0,
-        max_roll_deg: 25.0,
-        border_px: 8.0,
-    }
+    chessboard::vga_test_poses()
 }
 
 /// Renders `n` views; returns (image, true corners) per view.
