@@ -113,16 +113,7 @@ impl GrayImage {
     /// [`JigError::Io`] when the file cannot be read, [`JigError::CameraFile`] when it cannot
     /// be decoded.
     pub fn open(path: &Path, channel: Channel) -> Result<Self, JigError> {
-        let bytes = std::fs::read(path).map_err(|source| JigError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let img = image::load_from_memory(&bytes).map_err(|e| JigError::CameraFile {
-            path: path.to_path_buf(),
-            line: 0,
-            message: format!("cannot decode image: {e}"),
-        })?;
-        Ok(Self::from_dynamic(&img, channel))
+        Ok(Self::from_dynamic(&decode_image_file(path)?, channel))
     }
 
     fn at(&self, u: isize, v: isize) -> f32 {
@@ -826,4 +817,21 @@ pub fn find_corners_batch(
             (p.clone(), r)
         })
         .collect()
+}
+
+/// Reads and decodes an image file of any format `image` knows.
+///
+/// # Errors
+/// [`JigError::Io`] when the file cannot be read, [`JigError::CameraFile`] when it cannot be
+/// decoded.
+pub(crate) fn decode_image_file(path: &Path) -> Result<image::DynamicImage, JigError> {
+    let bytes = std::fs::read(path).map_err(|source| JigError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    image::load_from_memory(&bytes).map_err(|e| JigError::CameraFile {
+        path: path.to_path_buf(),
+        line: 0,
+        message: format!("cannot decode image: {e}"),
+    })
 }

@@ -260,15 +260,7 @@ pub fn jig_samples_from_image(
     threshold: f64,
 ) -> Result<Vec<(Vector2<f64>, f64)>, JigError> {
     use super::corners::{Channel, GrayImage};
-    let bytes = std::fs::read(path).map_err(|source| JigError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let img = image::load_from_memory(&bytes).map_err(|e| JigError::CameraFile {
-        path: path.to_path_buf(),
-        line: 0,
-        message: format!("cannot decode image: {e}"),
-    })?;
+    let img = super::corners::decode_image_file(path)?;
     let red = GrayImage::from_dynamic(&img, Channel::Red);
     let green = GrayImage::from_dynamic(&img, Channel::Green);
     let px = super::plane::laser_pixels(&red, &green, threshold);

@@ -330,15 +330,7 @@ pub fn laser_points_from_image(
     opts: &super::corners::CornerOptions,
 ) -> Result<Vec<Vector3<f64>>, JigError> {
     use super::corners::{Channel, find_corners};
-    let bytes = std::fs::read(path).map_err(|source| JigError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let img = image::load_from_memory(&bytes).map_err(|e| JigError::CameraFile {
-        path: path.to_path_buf(),
-        line: 0,
-        message: format!("cannot decode image: {e}"),
-    })?;
+    let img = super::corners::decode_image_file(path)?;
     let green = GrayImage::from_dynamic(&img, Channel::Green);
     let red = GrayImage::from_dynamic(&img, Channel::Red);
     let corners = find_corners(&green, board.size, opts)?;
