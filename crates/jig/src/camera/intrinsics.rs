@@ -12,7 +12,7 @@
 //! of freedom, whose tail is `exp(-t/2)`, so a round wrongly drops any corner with chance 1 %.
 
 use faer::Mat;
-use faer::linalg::solvers::SolveLstsq;
+use laserprof_stats::nls::{Evaluation, JacobianSvd, NlsOptions, levenberg_marquardt_on};
 use nalgebra::{DMatrix, Matrix3, Rotation3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -435,21 +435,27 @@ impl Problem<'_> {
     }
 }
 
-fn column_scale(j: &Mat<f64>) -> Vec<f64> {
-    (0..j.ncols())
-        .map(|c| {
-            let n = (0..j.nrows())
-                .map(|r| j[(r, c)] * j[(r, c)])
-                .sum::<f64>()
-                .sqrt();
-            if n > 0.0 { n } else { 1.0 }
-        })
-        .collect()
+/// The problem's residuals and row-major Jacobian at `state`, as the shared solver takes them.
+fn evaluation(
+    problem: &Problem<'_>,
+    state: &(PinholeCamera, Vec<Pose>),
+) -> Result<Evaluation, JigError> {
+    let (n, k) = (problem.n_rows(), problem.n_cols());
+    let mut jac = Mat::<f64>::zeros(n, k);
+    let residuals = problem.evaluate(&state.0, &state.1, Some(&mut jac))?;
+    let jacobian = (0..n)
+        .flat_map(|row| (0..k).map(move |c| (row, c)))
+        .map(|(row, c)| jac[(row, c)])
+        .collect();
+    Ok(Evaluation {
+        residuals,
+        jacobian,
+    })
 }
 
-/// Levenberg–Marquardt on the problem; stops when the cost falls by less than 1e-16
-/// relatively or below 1e-28 px^2 (noise-free data must be recovered to ~1e-9 px), or the
-/// scaled step is below 1e-14; at most 200 iterations.
+/// Levenberg–Marquardt on the problem through `laserprof_stats::nls`, the poses stepped by a
+/// small rotation (`Problem::apply`); at most 200 iterations, and a scaled step below 1e-14
+/// counts as converged (noise-free data must be recovered to ~1e-9 px).
 fn solve(
     problem: &Problem<'_>,
     cam: &mut PinholeCamera,
@@ -458,62 +464,22 @@ fn solve(
     let (n, k) = (problem.n_rows(), problem.n_cols());
     if n <= k {
         return Err(JigError::Calibration(format!(
-            "{} residuals cannot determine {k} parameters",
-            n
+            "{n} residuals cannot determine {k} parameters"
         )));
     }
-    let mut lambda: f64 = 1e-3;
-    let mut jac = Mat::<f64>::zeros(n, k);
-    let mut r = problem.evaluate(cam, poses, Some(&mut jac))?;
-    let mut cost: f64 = r.iter().map(|x| x * x).sum();
-    for _ in 0..200 {
-        if cost < 1e-28 {
-            break;
-        }
-        let scale = column_scale(&jac);
-        let mut accepted = None;
-        for _ in 0..20 {
-            let mut a = Mat::<f64>::zeros(n + k, k);
-            for c in 0..k {
-                for row in 0..n {
-                    a[(row, c)] = jac[(row, c)] / scale[c];
-                }
-                a[(n + c, c)] = lambda.sqrt();
-            }
-            let mut b = Mat::<f64>::zeros(n + k, 1);
-            for row in 0..n {
-                b[(row, 0)] = -r[row];
-            }
-            let z = a.qr().solve_lstsq(&b);
-            let step: Vec<f64> = (0..k).map(|c| z[(c, 0)] / scale[c]).collect();
-            let zn = (0..k).map(|c| z[(c, 0)] * z[(c, 0)]).sum::<f64>().sqrt();
-            let (tc, tp) = problem.apply(cam, poses, &step);
-            let trial = problem.evaluate(&tc, &tp, None);
-            match trial {
-                Ok(rt) => {
-                    let tcost: f64 = rt.iter().map(|x| x * x).sum();
-                    if tcost.is_finite() && tcost <= cost {
-                        accepted = Some((tc, tp, tcost, zn));
-                        break;
-                    }
-                    lambda *= 10.0;
-                }
-                Err(_) => lambda *= 10.0,
-            }
-        }
-        let Some((tc, tp, tcost, zn)) = accepted else {
-            break;
-        };
-        let drop = cost - tcost;
-        *cam = tc;
-        *poses = tp;
-        lambda = (lambda * 0.3).max(1e-12);
-        r = problem.evaluate(cam, poses, Some(&mut jac))?;
-        cost = r.iter().map(|x| x * x).sum();
-        if drop <= 1e-16 * cost || zn < 1e-14 {
-            break;
-        }
-    }
+    let options = NlsOptions {
+        max_iterations: 200,
+        step_tolerance: 1e-14,
+        ..NlsOptions::default()
+    };
+    let solution = levenberg_marquardt_on(
+        (cam.clone(), poses.clone()),
+        k,
+        &options,
+        |state: &(PinholeCamera, Vec<Pose>), step: &[f64]| problem.apply(&state.0, &state.1, step),
+        |state: &(PinholeCamera, Vec<Pose>)| evaluation(problem, state),
+    )?;
+    (*cam, *poses) = solution.params;
     if !cam.params.iter().all(|p| p.is_finite()) {
         return Err(JigError::Calibration("the fit diverged".into()));
     }
@@ -605,38 +571,25 @@ pub fn calibrate(
         free: free.clone(),
         poses_free: true,
     };
+    let at_solution = evaluation(&problem, &(cam.clone(), poses.clone()))?;
     let (n, k) = (problem.n_rows(), problem.n_cols());
-    let mut jac = Mat::<f64>::zeros(n, k);
-    let r_in = problem.evaluate(&cam, &poses, Some(&mut jac))?;
-    let ss: f64 = r_in.iter().map(|x| x * x).sum();
-    let sigma2 = ss / (n - k) as f64;
-    let scale = column_scale(&jac);
-    let mut js = jac.clone();
-    for c in 0..k {
-        for row in 0..n {
-            js[(row, c)] /= scale[c];
-        }
-    }
-    let svd = js
-        .thin_svd()
-        .map_err(|e| JigError::Calibration(format!("SVD of the Jacobian failed: {e:?}")))?;
-    let s = svd.S().column_vector();
-    let smax = (0..k).map(|i| s[i]).fold(0.0, f64::max);
-    let smin = (0..k).map(|i| s[i]).fold(f64::MAX, f64::min);
-    if smin <= 1e-12 * smax {
+    let ss: f64 = at_solution.residuals.iter().map(|x| x * x).sum();
+    let svd = JacobianSvd::new(&at_solution.jacobian, k, 1e-12)?;
+    if svd.rank() < k {
         return Err(JigError::Calibration(format!(
             "the views do not determine all parameters (Jacobian condition {:.1e}); add views \
              with more tilt, or fix some distortion terms",
-            smax / smin.max(f64::MIN_POSITIVE)
+            svd.condition()
         )));
     }
-    let v = svd.V();
+    // s^2 = SS / (n - k) at full rank: the n - k degrees-of-freedom correction.
+    let sigma2 = ss / (n - k) as f64;
+    let free_covariance = svd.covariance(ss);
     let np = opts.lens.n_params();
     let mut covariance = vec![vec![0.0; np]; np];
     for (a, &pa) in free.iter().enumerate() {
         for (b, &pb) in free.iter().enumerate() {
-            let sum: f64 = (0..k).map(|m| v[(a, m)] * v[(b, m)] / (s[m] * s[m])).sum();
-            covariance[pa][pb] = sigma2 * sum / (scale[a] * scale[b]);
+            covariance[pa][pb] = free_covariance[a * k + b];
         }
     }
     let std = (0..np).map(|i| covariance[i][i].max(0.0).sqrt()).collect();
