@@ -158,7 +158,11 @@ fn homography(obj: &[Vector3<f64>], img: &[Vector2<f64>]) -> Result<Matrix3<f64>
     Ok(hm / hm[(2, 2)])
 }
 
-fn smallest_right_singular_vector(a: DMatrix<f64>) -> Result<nalgebra::DVector<f64>, JigError> {
+/// The unit right singular vector of `a` for its smallest singular value: the least-squares
+/// null vector of a homogeneous system, or the normal of a plane through centred points.
+pub(crate) fn smallest_right_singular_vector(
+    a: DMatrix<f64>,
+) -> Result<nalgebra::DVector<f64>, JigError> {
     // Pad to at least as many rows as columns so the SVD gives the full right basis.
     let a = if a.nrows() < a.ncols() {
         let mut p = DMatrix::zeros(a.ncols(), a.ncols());

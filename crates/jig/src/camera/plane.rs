@@ -213,17 +213,8 @@ fn plane_svd(points: &[Vector3<f64>], keep: &[bool]) -> Result<(Vector3<f64>, f6
     }
     let c = used.iter().copied().sum::<Vector3<f64>>() / used.len() as f64;
     let m = DMatrix::from_fn(used.len(), 3, |i, j| used[i][j] - c[j]);
-    let svd = m.svd(false, true);
-    let vt = svd
-        .v_t
-        .ok_or_else(|| JigError::Calibration("SVD failed".into()))?;
-    let (imin, _) = svd
-        .singular_values
-        .iter()
-        .enumerate()
-        .min_by(|a, b| a.1.total_cmp(b.1))
-        .ok_or_else(|| JigError::Calibration("empty point set".into()))?;
-    let mut n = Vector3::new(vt[(imin, 0)], vt[(imin, 1)], vt[(imin, 2)]);
+    let normal = super::intrinsics::smallest_right_singular_vector(m)?;
+    let mut n = Vector3::new(normal[0], normal[1], normal[2]);
     n.normalize_mut();
     let mut d = n.dot(&c);
     if d < 0.0 {
