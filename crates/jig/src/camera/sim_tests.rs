@@ -20,6 +20,11 @@ pub(crate) fn sim_range() -> PoseRange {
     chessboard::vga_test_poses()
 }
 
+/// `n` random board poses of the test rig, drawn from `rng`.
+fn sim_poses(n: usize, rng: &mut ChaCha8Rng) -> Vec<laserprof_sim::camera::CameraPose> {
+    chessboard::random_poses(&sim_intrinsics(), &sim_board(), &sim_range(), None, n, rng).unwrap()
+}
+
 /// Renders `n` views; returns (image, true corners) per view.
 pub(crate) fn render_views(
     n: usize,
@@ -27,15 +32,7 @@ pub(crate) fn render_views(
     look: &Look,
 ) -> Vec<(GrayImage, Vec<Vector2<f64>>)> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let poses = chessboard::random_poses(
-        &sim_intrinsics(),
-        &sim_board(),
-        &sim_range(),
-        None,
-        n,
-        &mut rng,
-    )
-    .unwrap();
+    let poses = sim_poses(n, &mut rng);
     poses
         .into_iter()
         .map(|pose| {
@@ -149,15 +146,7 @@ fn wrong_board_size_and_partial_board_are_clear_errors() {
 
 fn exact_views(n: usize, seed: u64) -> (Vec<View>, Vec<laserprof_sim::camera::CameraPose>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let poses = chessboard::random_poses(
-        &sim_intrinsics(),
-        &sim_board(),
-        &sim_range(),
-        None,
-        n,
-        &mut rng,
-    )
-    .unwrap();
+    let poses = sim_poses(n, &mut rng);
     let views = poses
         .iter()
         .enumerate()
