@@ -1,9 +1,10 @@
 //! NIST StRD linear regression: the log relative error (LRE) of every certified value.
 //!
-//! Data: `../../../shared/data/nist-strd` relative to this crate (the shared folder beside the
-//! checkout). Each test prints its LRE table (`cargo test -p laserprof-stats --test nist_strd
-//! -- --nocapture`) and asserts the floor: 9 digits on Norris, Pontius, NoInt1, NoInt2
-//! and Longley, 7 on Filip and Wampler1-5.
+//! Data: `tests/data/nist-strd` in this crate (public domain; source in its README). Each test
+//! prints its LRE table (`cargo test -p laserprof-stats --test nist_strd -- --nocapture`) and
+//! asserts the floor the README states: at least 13 correct digits on every certified value of
+//! all eleven data sets (the smallest measured is 13.2, Wampler2's coefficients, so the floor
+//! leaves 0.2 digit for a different libm or FMA contraction).
 
 #![allow(clippy::unwrap_used)]
 
@@ -12,14 +13,15 @@ use std::path::{Path, PathBuf};
 use laserprof_stats::{LinearFit, fit_linear, fit_polynomial};
 use serde_json::Value;
 
-fn data_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/nist-strd");
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!("SKIPPED: NIST StRD folder {} is absent", dir.display());
-        None
-    }
+/// The data folder; its absence fails the test (a check that silently skips checks nothing).
+fn data_dir() -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/nist-strd");
+    assert!(
+        dir.join("certified_values.json").is_file(),
+        "NIST StRD data missing from {}",
+        dir.display()
+    );
+    dir
 }
 
 /// Data rows (y first, then the x columns) of a `.dat` file, from its certified line range.
@@ -110,8 +112,11 @@ fn score(name: &str, fit: &LinearFit, certified: &Value) -> f64 {
     min
 }
 
-fn run(name: &str, floor: f64) {
-    let Some(dir) = data_dir() else { return };
+/// Every certified value to at least this many digits (LRE), on every data set.
+const LRE_FLOOR: f64 = 13.0;
+
+fn run(name: &str) {
+    let dir = data_dir();
     let all: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("certified_values.json")).unwrap())
             .unwrap();
@@ -139,52 +144,55 @@ fn run(name: &str, floor: f64) {
         fit_polynomial(&x, &y, degree, intercept).unwrap()
     };
     let min = score(name, &fit, certified);
-    assert!(min >= floor, "{name}: min LRE {min:.2} below {floor}");
+    assert!(
+        min >= LRE_FLOOR,
+        "{name}: min LRE {min:.2} below {LRE_FLOOR}"
+    );
 }
 
 #[test]
 fn norris() {
-    run("Norris", 9.0);
+    run("Norris");
 }
 #[test]
 fn pontius() {
-    run("Pontius", 9.0);
+    run("Pontius");
 }
 #[test]
 fn noint1() {
-    run("NoInt1", 9.0);
+    run("NoInt1");
 }
 #[test]
 fn noint2() {
-    run("NoInt2", 9.0);
+    run("NoInt2");
 }
 #[test]
 fn longley() {
-    run("Longley", 9.0);
+    run("Longley");
 }
 #[test]
 fn filip() {
-    run("Filip", 7.0);
+    run("Filip");
 }
 #[test]
 fn wampler1() {
-    run("Wampler1", 7.0);
+    run("Wampler1");
 }
 #[test]
 fn wampler2() {
-    run("Wampler2", 7.0);
+    run("Wampler2");
 }
 #[test]
 fn wampler3() {
-    run("Wampler3", 7.0);
+    run("Wampler3");
 }
 #[test]
 fn wampler4() {
-    run("Wampler4", 7.0);
+    run("Wampler4");
 }
 #[test]
 fn wampler5() {
-    run("Wampler5", 7.0);
+    run("Wampler5");
 }
 
 /// The design choice measured: Filip and Wampler4 with the centred-x working basis (the
@@ -195,7 +203,7 @@ fn wampler5() {
 fn filip_and_wampler4_routes_compared() {
     use faer::Mat;
     use faer::linalg::solvers::SolveLstsq;
-    let Some(dir) = data_dir() else { return };
+    let dir = data_dir();
     let all: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("certified_values.json")).unwrap())
             .unwrap();
