@@ -4,10 +4,10 @@
 #![allow(missing_docs, clippy::unwrap_used)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use laserprof_jig::camera::corners::{
-    BoardSize, Channel, CornerOptions, GrayImage, Refinement, find_corners,
+use laserprof_camera::{
+    BoardGeometry, BoardSize, CalibrationOptions, ChannelImage, ColourChannel, CornerOptions,
+    Refinement, View, calibrate_intrinsics, find_corners,
 };
-use laserprof_jig::camera::intrinsics::{BoardGeometry, CalibrationOptions, View, calibrate};
 use laserprof_sim::chessboard::{
     Look, ViewEncoding, render_set, test_board_9x6, vga_test_camera, vga_test_poses,
 };
@@ -34,7 +34,8 @@ fn bench(c: &mut Criterion) {
     c.bench_function("decode one 640x480 PNG (baseline)", |b| {
         b.iter(|| image::load_from_memory(png).unwrap())
     });
-    let img = GrayImage::from_dynamic(&image::load_from_memory(png).unwrap(), Channel::Luma);
+    let img =
+        ChannelImage::from_dynamic(&image::load_from_memory(png).unwrap(), ColourChannel::Luma);
     for method in [Refinement::Saddle, Refinement::Gradient] {
         let opts = CornerOptions {
             refinement: method,
@@ -54,7 +55,9 @@ fn bench(c: &mut Criterion) {
         .collect();
     let geom = BoardGeometry { size, square: 20.0 };
     c.bench_function("calibrate 20 views (opencv5)", |b| {
-        b.iter(|| calibrate(&views, &geom, 640, 480, &CalibrationOptions::default()).unwrap())
+        b.iter(|| {
+            calibrate_intrinsics(&views, &geom, 640, 480, &CalibrationOptions::default()).unwrap()
+        })
     });
 }
 

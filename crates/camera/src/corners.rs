@@ -1,4 +1,4 @@
-//! Chessboard inner corners: detection, sub-pixel refinement, ordering, and corner files.
+//! Chessboard inner corners: detection, ordering and sub-pixel refinement of a whole board.
 //!
 //! Detection: the image (8- or 16-bit, scaled to 0..1) is smoothed (Gaussian, sigma 1.5 px);
 //! the saddle response `Ixy^2 - Ixx Iyy` of its Hessian marks X-junctions; local maxima that pass
@@ -11,155 +11,14 @@
 
 use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 
-use image::{DynamicImage, ImageBuffer, Luma};
-use nalgebra::{Matrix2, Vector2};
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use crate::JigError;
-
-/// A board's inner-corner count: `cols` along its x axis, `rows` along y (`9x6`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct BoardSize {
-    /// Inner corners along x.
-    pub cols: usize,
-    /// Inner corners along y.
-    pub rows: usize,
-}
-
-impl BoardSize {
-    /// Number of inner corners.
-    pub fn count(self) -> usize {
-        self.cols * self.rows
-    }
-}
-
-impl std::fmt::Display for BoardSize {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}x{}", self.cols, self.rows)
-    }
-}
-
-impl FromStr for BoardSize {
-    type Err = JigError;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let bad = || {
-            JigError::InvalidArgument(format!(
-                "board size '{s}': expected COLSxROWS inner corners, both at least 2, e.g. 9x6"
-            ))
-        };
-        let (a, b) = s.trim().split_once(['x', 'X']).ok_or_else(bad)?;
-        let cols: usize = a.trim().parse().map_err(|_| bad())?;
-        let rows: usize = b.trim().parse().map_err(|_| bad())?;
-        if cols < 2 || rows < 2 {
-            return Err(bad());
-        }
-        Ok(Self { cols, rows })
-    }
-}
-
-/// Which channel of a colour image the corners are found in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Channel {
-    /// Luma (Rec. 601 weights), the default.
-    #[default]
-    Luma,
-    /// Red.
-    Red,
-    /// Green: the one to use when a red laser line crosses the board.
-    Green,
-    /// Blue.
-    Blue,
-}
-
-/// A single-channel image scaled to 0..1, row-major.
-#[derive(Debug, Clone)]
-pub struct GrayImage {
-    /// Width in pixels.
-    pub width: usize,
-    /// Height in pixels.
-    pub height: usize,
-    /// Samples, `data[v * width + u]`.
-    pub data: Vec<f32>,
-}
-
-impl GrayImage {
-    /// One channel of a decoded image (8- or 16-bit, grey or colour), scaled to 0..1.
-    pub fn from_dynamic(img: &DynamicImage, channel: Channel) -> Self {
-        let (width, height) = (img.width() as usize, img.height() as usize);
-        let data = match channel {
-            Channel::Luma => img.to_luma32f().into_raw(),
-            c => {
-                let idx = match c {
-                    Channel::Red => 0,
-                    Channel::Green => 1,
-                    _ => 2,
-                };
-                img.to_rgb32f().pixels().map(|p| p.0[idx]).collect()
-            }
-        };
-        Self {
-            width,
-            height,
-            data,
-        }
-    }
-
-    /// Reads and decodes an image file.
-    ///
-    /// # Errors
-    /// [`JigError::Io`] when the file cannot be read, [`JigError::CameraFile`] when it cannot
-    /// be decoded.
-    pub fn open(path: &Path, channel: Channel) -> Result<Self, JigError> {
-        Ok(Self::from_dynamic(&decode_image_file(path)?, channel))
-    }
-
-    fn at(&self, u: isize, v: isize) -> f32 {
-        let u = u.clamp(0, self.width as isize - 1) as usize;
-        let v = v.clamp(0, self.height as isize - 1) as usize;
-        self.data[v * self.width + u]
-    }
-
-    /// Bilinear sample at a sub-pixel position (clamped at the border).
-    pub fn sample(&self, u: f64, v: f64) -> f64 {
-        let (u0, v0) = (u.floor(), v.floor());
-        let (fu, fv) = (u - u0, v - v0);
-        let (i, j) = (u0 as isize, v0 as isize);
-        let a = f64::from(self.at(i, j));
-        let b = f64::from(self.at(i + 1, j));
-        let c = f64::from(self.at(i, j + 1));
-        let d = f64::from(self.at(i + 1, j + 1));
-        (a * (1.0 - fu) + b * fu) * (1.0 - fv) + (c * (1.0 - fu) + d * fu) * fv
-    }
-
-    fn blurred(&self, sigma: f64) -> Result<Self, JigError> {
-        let buf: ImageBuffer<Luma<f32>, Vec<f32>> =
-            ImageBuffer::from_raw(self.width as u32, self.height as u32, self.data.clone())
-                .ok_or_else(|| JigError::InvalidArgument("image buffer size mismatch".into()))?;
-        Ok(Self {
-            width: self.width,
-            height: self.height,
-            data: image::imageops::blur(&buf, sigma as f32).into_raw(),
-        })
-    }
-}
-
-/// How a corner is refined to sub-pixel.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Refinement {
-    /// Gradient orthogonality (as OpenCV's `cornerSubPix`): the corner is the point to which
-    /// every image gradient in a Gaussian-weighted window is orthogonal, iterated.
-    Gradient,
-    /// Saddle point of a quadratic surface fitted (QR least squares) to the lightly smoothed
-    /// image in a Gaussian-weighted window, iterated. The default: on 8 sim boards (noise
-    /// 2/255, blur 0.8 px) it measured 0.016 px RMS against 0.027 px for
-    /// [`Refinement::Gradient`] (each at its best window; `corner_refinement_study`).
-    #[default]
-    Saddle,
-}
+use crate::CameraError;
+use crate::board::BoardSize;
+use crate::channel_image::{ChannelImage, ColourChannel};
+use crate::corner_refinement::{Refinement, refine_corner};
 
 /// Options of [`find_corners`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -194,7 +53,7 @@ struct Candidate {
     p: Vector2<f64>,
 }
 
-fn saddle_candidates(smooth: &GrayImage) -> Vec<Candidate> {
+fn saddle_candidates(smooth: &ChannelImage) -> Vec<Candidate> {
     let (w, h) = (smooth.width, smooth.height);
     let mut resp = vec![0f64; w * h];
     for v in 1..h.saturating_sub(1) {
@@ -246,7 +105,7 @@ fn saddle_candidates(smooth: &GrayImage) -> Vec<Candidate> {
 
 /// An X-junction seen on a circle around it alternates dark-light-dark-light, and opposite
 /// points of the circle match (point symmetry).
-fn ring_test(img: &GrayImage, u: f64, v: f64) -> bool {
+fn ring_test(img: &ChannelImage, u: f64, v: f64) -> bool {
     const N: usize = 32;
     for radius in [4.0, 6.0] {
         let s: Vec<f64> = (0..N)
@@ -373,15 +232,15 @@ fn grow_grid(cands: &[Candidate], seed: usize) -> Option<Grid> {
 /// ordered row-major (see the module documentation).
 ///
 /// # Errors
-/// [`JigError::BoardNotFound`] with the reason: no corner-like points, a grid of another size
+/// [`CameraError::BoardNotFound`] with the reason: no corner-like points, a grid of another size
 /// (a wrong `--board` or a partly visible board), or a grid that is not complete.
 pub fn find_corners(
-    img: &GrayImage,
+    img: &ChannelImage,
     board: BoardSize,
     opts: &CornerOptions,
-) -> Result<Vec<Vector2<f64>>, JigError> {
+) -> Result<Vec<Vector2<f64>>, CameraError> {
     if img.width < 16 || img.height < 16 {
-        return Err(JigError::BoardNotFound(format!(
+        return Err(CameraError::BoardNotFound(format!(
             "image of {}x{} px is too small",
             img.width, img.height
         )));
@@ -389,7 +248,7 @@ pub fn find_corners(
     let smooth = img.blurred(opts.detect_sigma)?;
     let cands = saddle_candidates(&smooth);
     if cands.len() < board.count() {
-        return Err(JigError::BoardNotFound(format!(
+        return Err(CameraError::BoardNotFound(format!(
             "{} corner-like points found, the {board} board needs {}",
             cands.len(),
             board.count()
@@ -414,7 +273,7 @@ pub fn find_corners(
             }
         }
     }
-    let grid = best.ok_or_else(|| JigError::BoardNotFound("no grid of corners found".into()))?;
+    let grid = best.ok_or_else(|| CameraError::BoardNotFound("no grid of corners found".into()))?;
     let (imin, imax) = (
         grid.keys().map(|k| k.0).min().unwrap_or(0),
         grid.keys().map(|k| k.0).max().unwrap_or(0),
@@ -442,7 +301,7 @@ pub fn find_corners(
         } else {
             " (is the board size right?)"
         };
-        return Err(JigError::BoardNotFound(format!(
+        return Err(CameraError::BoardNotFound(format!(
             "found {found}, expected {board} inner corners{hint}"
         )));
     }
@@ -488,7 +347,7 @@ pub fn find_corners(
         }
     }
     let (_, coarse) =
-        best_order.ok_or_else(|| JigError::BoardNotFound("grid cannot be ordered".into()))?;
+        best_order.ok_or_else(|| CameraError::BoardNotFound("grid cannot be ordered".into()))?;
     let refine_src = if opts.saddle_sigma > 0.0 {
         img.blurred(opts.saddle_sigma)?
     } else {
@@ -521,7 +380,7 @@ pub fn find_corners(
                 Refinement::Saddle => &refine_src,
             };
             refine_corner(src, *p, half, opts.refinement).ok_or_else(|| {
-                JigError::BoardNotFound(format!(
+                CameraError::BoardNotFound(format!(
                     "corner {k} near ({:.1}, {:.1}) could not be refined to sub-pixel",
                     p.x, p.y
                 ))
@@ -530,271 +389,20 @@ pub fn find_corners(
         .collect()
 }
 
-/// Refines one corner from a start within about a pixel of it; `None` if it leaves the window.
-pub fn refine_corner(
-    img: &GrayImage,
-    start: Vector2<f64>,
-    half: f64,
-    method: Refinement,
-) -> Option<Vector2<f64>> {
-    let mut q = start;
-    let sigma = half / 2.0;
-    let r = half.ceil() as isize;
-    for _ in 0..50 {
-        let (cu, cv) = (q.x.round() as isize, q.y.round() as isize);
-        let next = match method {
-            Refinement::Gradient => {
-                let mut a = Matrix2::zeros();
-                let mut b = Vector2::zeros();
-                for dv in -r..=r {
-                    for du in -r..=r {
-                        let (u, v) = (cu + du, cv + dv);
-                        let p = Vector2::new(u as f64, v as f64);
-                        let d2 = (p - q).norm_squared();
-                        if d2 > half * half {
-                            continue;
-                        }
-                        let wgt = (-d2 / (2.0 * sigma * sigma)).exp();
-                        let gx = f64::from(img.at(u + 1, v) - img.at(u - 1, v)) / 2.0;
-                        let gy = f64::from(img.at(u, v + 1) - img.at(u, v - 1)) / 2.0;
-                        let g = Vector2::new(gx, gy);
-                        let ggt = g * g.transpose() * wgt;
-                        a += ggt;
-                        b += ggt * p;
-                    }
-                }
-                a.try_inverse().map(|inv| inv * b)?
-            }
-            Refinement::Saddle => {
-                let mut rows: Vec<[f64; 6]> = Vec::new();
-                let mut rhs = Vec::new();
-                for dv in -r..=r {
-                    for du in -r..=r {
-                        let (u, v) = (cu + du, cv + dv);
-                        let (x, y) = (u as f64 - q.x, v as f64 - q.y);
-                        let d2 = x * x + y * y;
-                        if d2 > half * half {
-                            continue;
-                        }
-                        let s = (-d2 / (2.0 * sigma * sigma)).exp().sqrt();
-                        rows.push([x * x * s, x * y * s, y * y * s, x * s, y * s, s]);
-                        rhs.push(f64::from(img.at(u, v)) * s);
-                    }
-                }
-                let m = nalgebra::DMatrix::from_fn(rows.len(), 6, |i, j| rows[i][j]);
-                let c = m
-                    .svd(true, true)
-                    .solve(&nalgebra::DVector::from_vec(rhs), 1e-12)
-                    .ok()?;
-                let hess = Matrix2::new(2.0 * c[0], c[1], c[1], 2.0 * c[2]);
-                if hess.determinant() >= 0.0 {
-                    return None;
-                }
-                q + hess.try_inverse()? * -Vector2::new(c[3], c[4])
-            }
-        };
-        if !next.iter().all(|x| x.is_finite()) || (next - start).norm() > half {
-            return None;
-        }
-        let moved = (next - q).norm();
-        q = next;
-        if moved < 1e-4 {
-            break;
-        }
-    }
-    Some(q)
-}
-
-/// The corners of one image as read from a file or found by [`find_corners`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ImageCorners {
-    /// The image file name as given.
-    pub image: String,
-    /// Row-major inner corners `[u, v]`; `None` when the board was not found.
-    pub corners: Option<Vec<[f64; 2]>>,
-    /// Why the board was not found.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub error: Option<String>,
-}
-
-/// A corners file: `{"format": "laserprof/corners", "version": 1, "board": "9x6", ...}`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CornersFile {
-    /// `"laserprof/corners"`.
-    pub format: String,
-    /// 1.
-    pub version: u32,
-    /// Board size, `COLSxROWS`.
-    pub board: String,
-    /// Image width and height in pixels, when known.
-    #[serde(default)]
-    pub image_size: Option<[u32; 2]>,
-    /// One record per image, in input order.
-    pub images: Vec<ImageCorners>,
-}
-
-fn corner_file_error(path: &Path, line: usize, message: impl Into<String>) -> JigError {
-    JigError::CameraFile {
-        path: path.to_path_buf(),
-        line,
-        message: message.into(),
-    }
-}
-
-/// Reads corners: mrgingham's `filename x y level` lines (a `filename - - -` line for an image
-/// without a board; `#` comments), a laserprof corners file, or a bare JSON list of
-/// `{"image": ..., "corners": [[u, v], ...]}`.
-///
-/// # Errors
-/// [`JigError::Io`] or [`JigError::CameraFile`] naming the line and what was expected,
-/// including a count of corners that does not match `board`.
-pub fn read_corners(path: &Path, board: BoardSize) -> Result<Vec<ImageCorners>, JigError> {
-    let text = std::fs::read_to_string(path).map_err(|source| JigError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let trimmed = text.trim_start();
-    let records = if trimmed.starts_with('{') || trimmed.starts_with('[') {
-        let value: serde_json::Value = serde_json::from_str(&text)
-            .map_err(|e| corner_file_error(path, e.line(), format!("invalid JSON: {e}")))?;
-        if value.is_object() {
-            let f: CornersFile = serde_json::from_value(value).map_err(|e| {
-                corner_file_error(path, 0, format!("not a laserprof corners file: {e}"))
-            })?;
-            if f.format != "laserprof/corners" {
-                return Err(corner_file_error(
-                    path,
-                    0,
-                    format!("format '{}', expected laserprof/corners", f.format),
-                ));
-            }
-            f.images
-        } else {
-            serde_json::from_value(value).map_err(|e| {
-                corner_file_error(
-                    path,
-                    0,
-                    format!("expected a list of {{\"image\", \"corners\"}}: {e}"),
-                )
-            })?
-        }
-    } else {
-        parse_mrgingham(path, &text)?
-    };
-    for (k, r) in records.iter().enumerate() {
-        if let Some(c) = &r.corners {
-            if c.len() != board.count() {
-                return Err(corner_file_error(
-                    path,
-                    0,
-                    format!(
-                        "image {} ('{}') has {} corners, the {board} board has {}",
-                        k + 1,
-                        r.image,
-                        c.len(),
-                        board.count()
-                    ),
-                ));
-            }
-            if c.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(corner_file_error(
-                    path,
-                    0,
-                    format!("image '{}' has a non-finite corner", r.image),
-                ));
-            }
-        }
-    }
-    Ok(records)
-}
-
-fn parse_mrgingham(path: &Path, text: &str) -> Result<Vec<ImageCorners>, JigError> {
-    let mut out: Vec<ImageCorners> = Vec::new();
-    for (n, line) in text.lines().enumerate() {
-        let line_no = n + 1;
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let f: Vec<&str> = line.split_whitespace().collect();
-        if f.len() < 3 || f.len() > 4 {
-            return Err(corner_file_error(
-                path,
-                line_no,
-                format!("expected 'filename x y [level]', got '{line}'"),
-            ));
-        }
-        let same = out.last().is_some_and(|r| r.image == f[0]);
-        if f[1] == "-" {
-            if same {
-                return Err(corner_file_error(
-                    path,
-                    line_no,
-                    format!("'{}' has both corners and a no-board line", f[0]),
-                ));
-            }
-            out.push(ImageCorners {
-                image: f[0].to_string(),
-                corners: None,
-                error: Some("no board (mrgingham)".into()),
-            });
-            continue;
-        }
-        let num = |s: &str, what: &str| -> Result<f64, JigError> {
-            s.parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    corner_file_error(
-                        path,
-                        line_no,
-                        format!("{what} '{s}' is not a finite number"),
-                    )
-                })
-        };
-        let (u, v) = (num(f[1], "x")?, num(f[2], "y")?);
-        if !same {
-            if out.iter().any(|r| r.image == f[0]) {
-                return Err(corner_file_error(
-                    path,
-                    line_no,
-                    format!("the lines of '{}' are not contiguous", f[0]),
-                ));
-            }
-            out.push(ImageCorners {
-                image: f[0].to_string(),
-                corners: Some(Vec::new()),
-                error: None,
-            });
-        }
-        match out.last_mut().and_then(|r| r.corners.as_mut()) {
-            Some(c) => c.push([u, v]),
-            None => {
-                return Err(corner_file_error(
-                    path,
-                    line_no,
-                    format!("'{}' has both corners and a no-board line", f[0]),
-                ));
-            }
-        }
-    }
-    Ok(out)
-}
-
 /// The corners of an image and its size `[width, height]`.
 pub type FoundCorners = (Vec<Vector2<f64>>, [u32; 2]);
 
 /// Reads one image and finds its corners; also returns the image size.
 ///
 /// # Errors
-/// As [`GrayImage::open`] and [`find_corners`].
+/// As [`ChannelImage::open`] and [`find_corners`].
 pub fn find_corners_in_file(
     path: &Path,
     board: BoardSize,
-    channel: Channel,
+    channel: ColourChannel,
     opts: &CornerOptions,
-) -> Result<FoundCorners, JigError> {
-    let img = GrayImage::open(path, channel)?;
+) -> Result<FoundCorners, CameraError> {
+    let img = ChannelImage::open(path, channel)?;
     let c = find_corners(&img, board, opts)?;
     Ok((c, [img.width as u32, img.height as u32]))
 }
@@ -804,10 +412,10 @@ pub fn find_corners_in_file(
 pub fn find_corners_batch(
     paths: &[PathBuf],
     board: BoardSize,
-    channel: Channel,
+    channel: ColourChannel,
     opts: &CornerOptions,
     done: &(dyn Fn() + Sync),
-) -> Vec<(PathBuf, Result<FoundCorners, JigError>)> {
+) -> Vec<(PathBuf, Result<FoundCorners, CameraError>)> {
     use rayon::prelude::*;
     paths
         .par_iter()
@@ -817,21 +425,4 @@ pub fn find_corners_batch(
             (p.clone(), r)
         })
         .collect()
-}
-
-/// Reads and decodes an image file of any format `image` knows.
-///
-/// # Errors
-/// [`JigError::Io`] when the file cannot be read, [`JigError::CameraFile`] when it cannot be
-/// decoded.
-pub(crate) fn decode_image_file(path: &Path) -> Result<image::DynamicImage, JigError> {
-    let bytes = std::fs::read(path).map_err(|source| JigError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    image::load_from_memory(&bytes).map_err(|e| JigError::CameraFile {
-        path: path.to_path_buf(),
-        line: 0,
-        message: format!("cannot decode image: {e}"),
-    })
 }

@@ -2,11 +2,12 @@
 
 use std::fmt::Write;
 
-use super::intrinsics::{Calibration, CrossValidation};
+use crate::cross_validation::CrossValidation;
+use crate::intrinsics::CameraCalibration;
 
 /// The report: parameters with standard deviations, per-view RMS, a residual scatter (rejected
 /// corners in red) and the cross-validation when given.
-pub fn intrinsics_report(cal: &Calibration, cv: Option<&CrossValidation>) -> String {
+pub fn intrinsics_report(cal: &CameraCalibration, cv: Option<&CrossValidation>) -> String {
     let mut h = String::new();
     let names = cal.camera.lens.param_names();
     let _ = write!(

@@ -4,10 +4,10 @@
 //! for [`LensModel::Opencv5`] and `[..., k4, k5, k6]` for [`LensModel::Opencv8`], so that a
 //! calibration's Jacobian, fixed-parameter mask and standard deviations share one layout.
 
-use nalgebra::{Matrix2, Matrix3, Rotation3, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::JigError;
+use crate::CameraError;
 
 /// The lens (distortion) model, named as mrcal names it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -83,7 +83,7 @@ impl PinholeCamera {
     /// A camera from focal lengths, principal point and distortion coefficients in OpenCV order.
     ///
     /// # Errors
-    /// [`JigError::InvalidArgument`] when the number of coefficients does not match the lens model,
+    /// [`CameraError::InvalidArgument`] when the number of coefficients does not match the lens model,
     /// a value is not finite, or a focal length is not positive.
     pub fn new(
         width: u32,
@@ -91,7 +91,7 @@ impl PinholeCamera {
         lens: LensModel,
         [fx, fy, cx, cy]: [f64; 4],
         distortion: &[f64],
-    ) -> Result<Self, JigError> {
+    ) -> Result<Self, CameraError> {
         let mut params = vec![fx, fy, cx, cy];
         params.extend_from_slice(distortion);
         let camera = Self {
@@ -107,10 +107,10 @@ impl PinholeCamera {
     /// Checks the parameter count, finiteness and positive focal lengths.
     ///
     /// # Errors
-    /// [`JigError::InvalidArgument`] naming what is wrong.
-    pub fn validate(&self) -> Result<(), JigError> {
+    /// [`CameraError::InvalidArgument`] naming what is wrong.
+    pub fn validate(&self) -> Result<(), CameraError> {
         if self.params.len() != self.lens.n_params() {
-            return Err(JigError::InvalidArgument(format!(
+            return Err(CameraError::InvalidArgument(format!(
                 "lens model {:?} needs {} distortion coefficients, got {}",
                 self.lens,
                 self.lens.n_distortion(),
@@ -118,19 +118,19 @@ impl PinholeCamera {
             )));
         }
         if let Some((i, v)) = self.params.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(JigError::InvalidArgument(format!(
+            return Err(CameraError::InvalidArgument(format!(
                 "camera parameter {} is {v}",
                 self.lens.param_names()[i]
             )));
         }
         if self.params[0] <= 0.0 || self.params[1] <= 0.0 {
-            return Err(JigError::InvalidArgument(format!(
+            return Err(CameraError::InvalidArgument(format!(
                 "focal lengths must be positive, got fx = {}, fy = {}",
                 self.params[0], self.params[1]
             )));
         }
         if self.width == 0 || self.height == 0 {
-            return Err(JigError::InvalidArgument(
+            return Err(CameraError::InvalidArgument(
                 "image size must be positive".into(),
             ));
         }
@@ -275,9 +275,9 @@ impl PinholeCamera {
     /// iterations.
     ///
     /// # Errors
-    /// [`JigError::Calibration`] when the iteration does not converge (the distortion folds over
+    /// [`CameraError::Calibration`] when the iteration does not converge (the distortion folds over
     /// at this pixel, far outside the calibrated field).
-    pub fn undistort(&self, pixel: &Vector2<f64>) -> Result<Vector2<f64>, JigError> {
+    pub fn undistort(&self, pixel: &Vector2<f64>) -> Result<Vector2<f64>, CameraError> {
         let target = Vector2::new(
             (pixel.x - self.cx()) / self.fx(),
             (pixel.y - self.cy()) / self.fy(),
@@ -300,7 +300,7 @@ impl PinholeCamera {
         if (d - target).amax() < 1e-12 {
             return Ok(p);
         }
-        Err(JigError::Calibration(format!(
+        Err(CameraError::Calibration(format!(
             "lens distortion cannot be inverted at pixel ({:.3}, {:.3})",
             pixel.x, pixel.y
         )))
@@ -310,39 +310,9 @@ impl PinholeCamera {
     ///
     /// # Errors
     /// As [`PinholeCamera::undistort`].
-    pub fn ray(&self, pixel: &Vector2<f64>) -> Result<Vector3<f64>, JigError> {
+    pub fn ray(&self, pixel: &Vector2<f64>) -> Result<Vector3<f64>, CameraError> {
         let p = self.undistort(pixel)?;
         Ok(Vector3::new(p.x, p.y, 1.0).normalize())
-    }
-}
-
-/// A rigid transform from a board (or world) frame to the camera frame, `X_c = R X_b + t`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Pose {
-    /// Rotation board -> camera.
-    pub rotation: Rotation3<f64>,
-    /// Translation: the board origin in the camera frame.
-    pub translation: Vector3<f64>,
-}
-
-impl Pose {
-    /// Maps a board point into the camera frame.
-    pub fn apply(&self, p: &Vector3<f64>) -> Vector3<f64> {
-        self.rotation * p + self.translation
-    }
-
-    /// The pose after a small update: rotation `exp([w]x) R`, translation `t + dt`. This is the
-    /// parameterisation the Jacobians in this module use (`dX_c/dw = -[R X_b]x`).
-    pub fn perturbed(&self, w: &Vector3<f64>, dt: &Vector3<f64>) -> Self {
-        Self {
-            rotation: Rotation3::new(*w) * self.rotation,
-            translation: self.translation + dt,
-        }
-    }
-
-    /// The board's unit normal (its z axis) in the camera frame.
-    pub fn normal(&self) -> Vector3<f64> {
-        self.rotation * Vector3::z()
     }
 }
 

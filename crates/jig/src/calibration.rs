@@ -3,10 +3,13 @@
 use serde::{Deserialize, Serialize};
 
 use crate::JigError;
+use crate::fit::{FittedModel, fit_model};
 use crate::model::{
-    CalibrationPoint, CandidateSummary, FittedModel, JigModel, MODEL_FORMAT, MODEL_VERSION,
-    ModelSelection, ModelSpec, Unit, ValidRange, fit_model,
+    CalibrationPoint, CandidateSummary, JigModel, MODEL_FORMAT, MODEL_VERSION, ModelSelection,
+    ValidRange,
 };
+use crate::model_spec::ModelSpec;
+use crate::unit::Unit;
 
 /// One jig observation: the peak pixel of an image and the jig's distance for it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -43,7 +46,7 @@ pub struct CalibrationInput {
 /// A finished calibration: the model, the comparison of every candidate model on the same
 /// points, and warnings about the data (repeats, ...).
 #[derive(Debug, Clone)]
-pub struct Calibration {
+pub struct JigCalibration {
     /// The model file's content.
     pub model: JigModel,
     /// Every candidate of `auto` fitted to the same points (for the report), chosen or not.
@@ -145,7 +148,7 @@ pub fn check_points(points: &[JigPoint]) -> Result<Vec<String>, JigError> {
 /// # Errors
 /// [`JigError::Data`] from [`check_points`]; the fit's errors for a named model;
 /// [`JigError::Fit`] when no `auto` candidate can be fitted.
-pub fn calibrate(input: &CalibrationInput, spec: ModelSpec) -> Result<Calibration, JigError> {
+pub fn calibrate(input: &CalibrationInput, spec: ModelSpec) -> Result<JigCalibration, JigError> {
     let warnings = check_points(&input.points)?;
     let pixels: Vec<f64> = input.points.iter().map(|p| p.pixel).collect();
     let distances: Vec<f64> = input.points.iter().map(|p| p.distance).collect();
@@ -210,7 +213,7 @@ pub fn calibrate(input: &CalibrationInput, spec: ModelSpec) -> Result<Calibratio
         created: input.created.clone(),
         tool_version: input.tool_version.clone(),
     };
-    Ok(Calibration {
+    Ok(JigCalibration {
         model,
         comparison,
         warnings,

@@ -1,8 +1,8 @@
-//! The calibration report: one self-contained HTML page (inline SVG drawn with plotters) for one
-//! or more heads — calibration curve with the data, residuals against distance with the
-//! tolerance band and the prediction band, a normal Q-Q plot of the residuals, the regression
-//! table, the model comparison and the verdict. This module only builds strings; the tool writes
-//! the file.
+//! The certification report of jig-calibrated heads: one self-contained HTML page (inline SVG
+//! drawn with plotters) for one or more heads — calibration curve with the data, residuals
+//! against distance with the tolerance band and the prediction band, a normal Q-Q plot of the
+//! residuals, the regression table, the model comparison and the verdict. This module only
+//! builds strings; the tool writes the file.
 
 use std::fmt::Write as _;
 

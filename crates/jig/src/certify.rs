@@ -3,7 +3,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::JigError;
-use crate::model::{JigModel, Unit};
+use crate::model::JigModel;
+use crate::unit::Unit;
 
 /// Points on which the prediction interval is evaluated across the valid pixel range (the
 /// calibration pixels are added to them): fine enough that the interval, smooth in the pixel,

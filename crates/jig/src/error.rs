@@ -76,22 +76,11 @@ pub enum JigError {
     /// A report could not be drawn.
     #[error("report: {0}")]
     Report(String),
-    /// No complete chessboard of the requested size in an image, and why.
-    #[error("chessboard not found: {0}")]
-    BoardNotFound(String),
-    /// A camera calibration, pose or triangulation that cannot be computed (too few views,
-    /// degenerate geometry, a ray that misses the laser plane, ...).
-    #[error("camera calibration: {0}")]
-    Calibration(String),
-    /// A camera, corners or image file that cannot be parsed; `line` is 1-based, 0 when the
-    /// problem is the file as a whole.
-    #[error("{}:{line}: {message}", path.display())]
-    CameraFile {
-        /// The file.
-        path: PathBuf,
-        /// The offending line (1-based), 0 for the whole file.
-        line: usize,
-        /// What was wrong and what was expected.
-        message: String,
-    },
+    /// An error from the camera library: corners, intrinsics, laser plane, head frame, camera
+    /// and image files.
+    #[error(transparent)]
+    Camera(#[from] laserprof_camera::CameraError),
+    /// An error from peak detection (the worker threads could not start, ...).
+    #[error(transparent)]
+    Peak(#[from] laserprof_peak::PeakError),
 }

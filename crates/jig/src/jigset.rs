@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use crate::JigError;
-use crate::model::Unit;
+use crate::unit::Unit;
 
 /// File extensions taken as images when a folder is listed (case-insensitive).
 pub const IMAGE_EXTENSIONS: [&str; 7] = ["png", "jpg", "jpeg", "bmp", "tif", "tiff", "exr"];
@@ -303,6 +303,19 @@ pub fn list_images(spec: &Path) -> Result<Vec<PathBuf>, JigError> {
     Ok(out)
 }
 
+/// The name of a head whose images are `images` (a folder, a glob or a file): the folder's
+/// name, or `head<index + 1>` when it has none.
+pub fn default_head_name(images: &Path, index: usize) -> String {
+    let dir = if images.is_dir() {
+        Some(images)
+    } else {
+        images.parent()
+    };
+    dir.and_then(|d| d.file_name())
+        .and_then(|n| n.to_str())
+        .map_or_else(|| format!("head{}", index + 1), str::to_string)
+}
+
 /// `*` and `?` wildcard match of a whole file name.
 fn glob_match(pattern: &[u8], name: &[u8]) -> bool {
     let (mut p, mut n) = (0, 0);
@@ -404,6 +417,16 @@ mod tests {
 
     fn parse(text: &str, unit: Option<Unit>) -> Result<DistanceTable, JigError> {
         DistanceTable::from_csv_str(text, Path::new("d.csv"), unit)
+    }
+
+    #[test]
+    fn a_head_is_named_after_its_images_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let front = dir.path().join("front");
+        std::fs::create_dir(&front).unwrap();
+        assert_eq!(default_head_name(&front, 0), "front");
+        assert_eq!(default_head_name(&front.join("img*.png"), 1), "front");
+        assert_eq!(default_head_name(Path::new("img.png"), 1), "head2");
     }
 
     #[test]

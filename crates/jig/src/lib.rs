@@ -1,5 +1,6 @@
-//! laserprof-jig: camera–laser head models — polynomial, 1-D pinhole (and, in [`camera`], the
-//! full pinhole camera + laser plane) — their model files, certification and reports.
+//! laserprof-jig: camera–laser head models — polynomial, 1-D pinhole, and the full pinhole head
+//! of laserprof-camera read on one row — calibrated on a one-axis jig; their model files,
+//! certification and reports.
 //!
 //! # Conventions
 //! - A *pixel* is the sub-pixel column of the laser peak on the calibrated image row (pixel
@@ -17,6 +18,14 @@
 //!   terms, fitted by Levenberg–Marquardt with an analytic Jacobian ([`pinhole1d`]).
 //! - `auto` — the lowest BIC among the models whose leave-one-out RMSE is within 10 % of the
 //!   best ([`calibrate`]).
+//! - `pinhole` — a full pinhole camera + laser plane + head frame (laserprof-camera's
+//!   [`laserprof_camera::PinholeRaster`]) read on one image row, built by
+//!   [`pinhole_model::pinhole_jig_model`] from the head and its jig images.
+//!
+//! # Pipeline
+//! [`jigset`] (images + distances table, matched by name) -> [`detect_jig_peaks`] (one
+//! [`JigPoint`] per image) -> [`calibrate`] ([`JigCalibration`]: the [`JigModel`] file and the
+//! model comparison) -> [`certify`] -> [`certification_report::html_report`].
 //!
 //! # Adding a model kind
 //! Add a variant to [`ModelParams`] (serialised as `{"kind": "<snake_case>", "parameters":
@@ -49,19 +58,26 @@
 //! ```
 
 mod calibration;
-pub mod camera;
+pub mod certification_report;
 mod certify;
 mod error;
+mod fit;
+mod jig_peaks;
 pub mod jigset;
 mod model;
+mod model_spec;
 pub mod pinhole1d;
-pub mod report;
+pub mod pinhole_model;
+mod unit;
 
-pub use calibration::{Calibration, CalibrationInput, JigPoint, calibrate, check_points};
+pub use calibration::{CalibrationInput, JigCalibration, JigPoint, calibrate, check_points};
 pub use certify::{Certification, Comparison, Worst, certify, compare};
 pub use error::JigError;
+pub use fit::{FittedModel, fit_model};
+pub use jig_peaks::{JigPeaks, detect_jig_peaks};
 pub use model::{
-    CalibrationPoint, CandidateSummary, CoefficientRow, DistanceEstimate, FittedModel, JigModel,
-    MODEL_FORMAT, MODEL_VERSION, ModelParams, ModelSelection, ModelSpec, Polynomial, ResidualStats,
-    Unit, ValidRange, fit_model,
+    CalibrationPoint, CandidateSummary, DistanceEstimate, JigModel, MODEL_FORMAT, MODEL_VERSION,
+    ModelParams, ModelSelection, ParameterEstimate, Polynomial, ResidualStats, ValidRange,
 };
+pub use model_spec::ModelSpec;
+pub use unit::Unit;

@@ -1,109 +1,20 @@
-//! Head models (pixel -> distance with a standard uncertainty), their fitting, and the model
-//! file.
+//! Head models (pixel -> distance with a standard uncertainty) and the model file that holds
+//! one with its calibration data, statistics and provenance.
 
-use std::fmt;
 use std::path::Path;
-use std::str::FromStr;
 
+use laserprof_camera::PinholeRaster;
 use serde::{Deserialize, Serialize};
 
 use crate::JigError;
+use crate::model_spec::ModelSpec;
 use crate::pinhole1d::Pinhole1d;
+use crate::unit::Unit;
 
 /// The `"format"` field of a model file.
 pub const MODEL_FORMAT: &str = "laserprof/jig-model";
 /// The `"version"` field of a model file this crate writes and reads.
 pub const MODEL_VERSION: u32 = 1;
-
-/// The length unit of a model's distances.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-pub enum Unit {
-    /// Inches (the default, as in the dissertation).
-    #[default]
-    #[serde(rename = "in")]
-    In,
-    /// Millimetres.
-    #[serde(rename = "mm")]
-    Mm,
-}
-
-impl Unit {
-    /// The unit as written in files (`in`, `mm`).
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::In => "in",
-            Self::Mm => "mm",
-        }
-    }
-
-    /// How many of this unit make one inch.
-    pub fn per_inch(self) -> f64 {
-        match self {
-            Self::In => 1.0,
-            Self::Mm => 25.4,
-        }
-    }
-}
-
-impl fmt::Display for Unit {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-/// Which model to fit, as given on a command line: `poly:N`, `pinhole1d`, `pinhole1d:N`, `auto`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ModelSpec {
-    /// Polynomial of this degree in the pixel (1..=9); the seed used 3.
-    Poly(usize),
-    /// The 1-D pinhole model with this many distortion terms (0..=3).
-    Pinhole1d(usize),
-    /// Choose among `poly:1..=5` and `pinhole1d:0..=2` by leave-one-out RMSE and BIC.
-    Auto,
-}
-
-impl ModelSpec {
-    /// The candidates [`ModelSpec::Auto`] chooses among.
-    pub fn auto_candidates() -> Vec<ModelSpec> {
-        let mut v: Vec<ModelSpec> = (1..=5).map(ModelSpec::Poly).collect();
-        v.extend((0..=2).map(ModelSpec::Pinhole1d));
-        v
-    }
-}
-
-impl fmt::Display for ModelSpec {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::Poly(n) => write!(f, "poly:{n}"),
-            Self::Pinhole1d(0) => write!(f, "pinhole1d"),
-            Self::Pinhole1d(n) => write!(f, "pinhole1d:{n}"),
-            Self::Auto => write!(f, "auto"),
-        }
-    }
-}
-
-impl FromStr for ModelSpec {
-    type Err = JigError;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let t = s.trim().to_ascii_lowercase();
-        let bad = || JigError::ModelSpec(s.to_string());
-        match t.as_str() {
-            "auto" => Ok(Self::Auto),
-            "pinhole1d" => Ok(Self::Pinhole1d(0)),
-            "poly" | "cubic" => Ok(Self::Poly(3)),
-            _ => {
-                let (kind, n) = t.split_once(':').ok_or_else(bad)?;
-                let n: usize = n.parse().map_err(|_| bad())?;
-                match kind {
-                    "poly" if (1..=9).contains(&n) => Ok(Self::Poly(n)),
-                    "pinhole1d" if n <= 3 => Ok(Self::Pinhole1d(n)),
-                    _ => Err(bad()),
-                }
-            }
-        }
-    }
-}
 
 /// A polynomial in the scaled pixel `t = (pixel - pixel_offset) / pixel_scale`:
 /// `distance = sum_k coefficients[k] t^k`. Scaling keeps the covariance well conditioned at
@@ -155,8 +66,8 @@ pub enum ModelParams {
     /// `pinhole1d` / `pinhole1d:N`.
     Pinhole1d(Pinhole1d),
     /// `pinhole`: a full pinhole camera + laser plane + head frame, read on one row
-    /// ([`crate::camera::head::PinholeRaster`]).
-    Pinhole(Box<crate::camera::head::PinholeRaster>),
+    /// ([`PinholeRaster`]).
+    Pinhole(Box<PinholeRaster>),
 }
 
 impl ModelParams {
@@ -201,9 +112,23 @@ impl ModelParams {
         match self {
             Self::Poly(p) => Ok(p.distance_and_gradient(pixel)),
             Self::Pinhole1d(p) => p.distance_and_gradient(pixel),
-            Self::Pinhole(p) => p.distance_and_gradient(pixel),
+            Self::Pinhole(p) => pinhole_distance_and_gradient(p, pixel),
         }
     }
+}
+
+/// [`PinholeRaster::distance_and_gradient`] with the camera's reason (no head frame, a ray that
+/// misses the plane) as the [`JigError::Pixel`] every other kind gives.
+pub(crate) fn pinhole_distance_and_gradient(
+    raster: &PinholeRaster,
+    pixel: f64,
+) -> Result<(f64, Vec<f64>), JigError> {
+    raster
+        .distance_and_gradient(pixel)
+        .map_err(|e| JigError::Pixel {
+            pixel,
+            message: e.to_string(),
+        })
 }
 
 /// A distance read through a model.
@@ -289,9 +214,11 @@ pub struct ResidualStats {
     pub max_abs_loo: f64,
 }
 
-/// One row of a regression table.
+/// One parameter's row of a model file's regression table (`name`, `estimate`, `std_error`,
+/// `t_value`, `p_value`). Not `laserprof_stats::CoefficientRow`: that one has confidence limits
+/// and other JSON keys.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CoefficientRow {
+pub struct ParameterEstimate {
     /// Parameter name.
     pub name: String,
     /// Estimate.
@@ -361,7 +288,7 @@ pub struct JigModel {
     /// Residual statistics.
     pub statistics: ResidualStats,
     /// Regression table of the parameters; for polynomials, in the pixel itself (seed form).
-    pub regression_table: Vec<CoefficientRow>,
+    pub regression_table: Vec<ParameterEstimate>,
     /// Set when `auto` chose the model.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub selection: Option<ModelSelection>,
@@ -475,226 +402,4 @@ fn quadratic_form(c: &[Vec<f64>], g: &[f64]) -> f64 {
         .zip(g)
         .map(|(row, gi)| gi * row.iter().zip(g).map(|(cij, gj)| cij * gj).sum::<f64>())
         .sum()
-}
-
-/// A model fitted to calibration data, before it is dressed as a [`JigModel`].
-#[derive(Debug, Clone)]
-pub struct FittedModel {
-    /// Kind and parameters.
-    pub params: ModelParams,
-    /// Parameter covariance `s^2 (J^T J)^-1`.
-    pub covariance: Vec<Vec<f64>>,
-    /// Residuals `distance - model(pixel)`, in input order.
-    pub residuals: Vec<f64>,
-    /// Leave-one-out errors, in input order.
-    pub loo_errors: Vec<f64>,
-    /// Residual statistics.
-    pub statistics: ResidualStats,
-    /// Regression table.
-    pub regression_table: Vec<CoefficientRow>,
-}
-
-/// Fits one model (not `auto`) to `(pixel, distance)` points. `image_width`, when known, fixes
-/// the `pinhole1d` distortion centre at the image centre and its scale at the width.
-///
-/// # Errors
-/// [`JigError::TooFewPoints`] when there are not more points than parameters;
-/// [`JigError::Fit`] / [`JigError::Stats`] when the fit fails; [`JigError::InvalidArgument`] for
-/// [`ModelSpec::Auto`] (use [`crate::calibrate`]).
-pub fn fit_model(
-    spec: ModelSpec,
-    pixels: &[f64],
-    distances: &[f64],
-    image_width: Option<u32>,
-) -> Result<FittedModel, JigError> {
-    let centre_scale = image_width.map(|w| (0.5 * (f64::from(w) - 1.0), f64::from(w)));
-    if pixels.len() != distances.len() {
-        return Err(JigError::InvalidArgument(format!(
-            "{} pixels but {} distances",
-            pixels.len(),
-            distances.len()
-        )));
-    }
-    let (params, covariance_unscaled, residuals) =
-        fit_params(spec, pixels, distances, centre_scale)?;
-    let n = pixels.len();
-    let k = params.n_params();
-    // Leave-one-out by refitting without each point: exact for every kind (the polynomial's
-    // PRESS identity gives the same numbers; one code path keeps the kinds comparable).
-    let mut loo_errors = Vec::with_capacity(n);
-    for i in 0..n {
-        let px: Vec<f64> = pixels
-            .iter()
-            .enumerate()
-            .filter(|(j, _)| *j != i)
-            .map(|(_, v)| *v)
-            .collect();
-        let ds: Vec<f64> = distances
-            .iter()
-            .enumerate()
-            .filter(|(j, _)| *j != i)
-            .map(|(_, v)| *v)
-            .collect();
-        let err = match fit_params(spec, &px, &ds, centre_scale) {
-            Ok((p, _, _)) => p
-                .distance_and_gradient(pixels[i])
-                .map(|(d, _)| distances[i] - d)
-                .unwrap_or(f64::INFINITY),
-            Err(_) => f64::INFINITY,
-        };
-        loo_errors.push(err);
-    }
-    let ss_residual: f64 = residuals.iter().map(|r| r * r).sum();
-    let dof = n - k;
-    let residual_var = ss_residual / dof as f64;
-    let mean = distances.iter().sum::<f64>() / n as f64;
-    let ss_total: f64 = distances.iter().map(|d| (d - mean).powi(2)).sum();
-    let nf = n as f64;
-    // Gaussian log-likelihood at the ML variance, as laserprof-stats' LinearFit::aic/bic.
-    let log_lik = -0.5 * nf * ((2.0 * std::f64::consts::PI).ln() + (ss_residual / nf).ln() + 1.0);
-    let statistics = ResidualStats {
-        n,
-        n_params: k,
-        dof,
-        ss_residual,
-        residual_sd: residual_var.sqrt(),
-        seed_average_error: ss_residual.sqrt() / nf,
-        rms: (ss_residual / nf).sqrt(),
-        max_abs_residual: residuals.iter().fold(0.0, |m, r| m.max(r.abs())),
-        r_squared: if ss_total > 0.0 {
-            1.0 - ss_residual / ss_total
-        } else {
-            f64::NAN
-        },
-        aic: -2.0 * log_lik + 2.0 * k as f64,
-        bic: -2.0 * log_lik + k as f64 * nf.ln(),
-        loo_rmse: (loo_errors.iter().map(|e| e * e).sum::<f64>() / nf).sqrt(),
-        max_abs_loo: loo_errors.iter().fold(0.0, |m, e| m.max(e.abs())),
-    };
-    let covariance: Vec<Vec<f64>> = covariance_unscaled
-        .iter()
-        .map(|row| row.iter().map(|c| c * residual_var).collect())
-        .collect();
-    let regression_table = regression_table(&params, &covariance, pixels, distances, dof)?;
-    Ok(FittedModel {
-        params,
-        covariance,
-        residuals,
-        loo_errors,
-        statistics,
-        regression_table,
-    })
-}
-
-/// Parameters, unscaled covariance `(J^T J)^-1` and residuals of one fit.
-type ParamsFit = (ModelParams, Vec<Vec<f64>>, Vec<f64>);
-
-fn fit_params(
-    spec: ModelSpec,
-    pixels: &[f64],
-    distances: &[f64],
-    centre_scale: Option<(f64, f64)>,
-) -> Result<ParamsFit, JigError> {
-    match spec {
-        ModelSpec::Auto => Err(JigError::InvalidArgument(
-            "auto is a choice among models, not a model to fit".into(),
-        )),
-        ModelSpec::Pinhole1d(terms) => {
-            let (model, sol) = Pinhole1d::fit(pixels, distances, terms, centre_scale)?;
-            if pixels.len() <= model.n_params() {
-                return Err(JigError::TooFewPoints {
-                    model: spec.to_string(),
-                    needed: model.n_params() + 1,
-                    got: pixels.len(),
-                });
-            }
-            let unscaled = sol.unscaled_covariance();
-            let k = sol.params.len();
-            let cov = (0..k)
-                .map(|a| (0..k).map(|b| unscaled[a * k + b]).collect())
-                .collect();
-            Ok((ModelParams::Pinhole1d(model), cov, sol.residuals))
-        }
-        ModelSpec::Poly(degree) => {
-            if pixels.len() <= degree + 1 {
-                return Err(JigError::TooFewPoints {
-                    model: spec.to_string(),
-                    needed: degree + 2,
-                    got: pixels.len(),
-                });
-            }
-            let (lo, hi) = pixels
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &u| {
-                    (l.min(u), h.max(u))
-                });
-            let offset = 0.5 * (lo + hi);
-            let scale = (0.5 * (hi - lo)).max(1.0);
-            let t: Vec<f64> = pixels.iter().map(|u| (u - offset) / scale).collect();
-            let fit = laserprof_stats::fit_polynomial(&t, distances, degree, true)?;
-            let raw = laserprof_stats::fit_polynomial(pixels, distances, degree, true)?;
-            let k = degree + 1;
-            let unscaled = fit.unscaled_covariance();
-            let cov = (0..k)
-                .map(|a| (0..k).map(|b| unscaled[a * k + b]).collect())
-                .collect();
-            Ok((
-                ModelParams::Poly(Polynomial {
-                    degree,
-                    pixel_offset: offset,
-                    pixel_scale: scale,
-                    coefficients: fit.coefficients().to_vec(),
-                    raw_coefficients: raw.coefficients().to_vec(),
-                }),
-                cov,
-                fit.residuals().to_vec(),
-            ))
-        }
-    }
-}
-
-fn regression_table(
-    params: &ModelParams,
-    covariance: &[Vec<f64>],
-    pixels: &[f64],
-    distances: &[f64],
-    dof: usize,
-) -> Result<Vec<CoefficientRow>, JigError> {
-    let row = |name: String, estimate: f64, se: f64| -> Result<CoefficientRow, JigError> {
-        let t_value = estimate / se;
-        Ok(CoefficientRow {
-            name,
-            estimate,
-            std_error: se,
-            t_value,
-            p_value: laserprof_stats::dist::t_two_sided_p(t_value, dof as f64)?,
-        })
-    };
-    match params {
-        // The seed's table (Table 7.2) is in the raw pixel: a0 + a1 x + a2 x^2 + a3 x^3.
-        ModelParams::Poly(p) => {
-            let raw = laserprof_stats::fit_polynomial(pixels, distances, p.degree, true)?;
-            raw.coefficients()
-                .iter()
-                .zip(raw.std_errors())
-                .enumerate()
-                .map(|(k, (c, se))| row(format!("a{k}"), *c, se))
-                .collect()
-        }
-        _ => params
-            .parameter_names()
-            .into_iter()
-            .zip(params_vector(params))
-            .enumerate()
-            .map(|(i, (name, v))| row(name, v, covariance[i][i].max(0.0).sqrt()))
-            .collect(),
-    }
-}
-
-fn params_vector(params: &ModelParams) -> Vec<f64> {
-    match params {
-        ModelParams::Poly(p) => p.coefficients.clone(),
-        ModelParams::Pinhole1d(p) => p.parameters(),
-        ModelParams::Pinhole(p) => p.parameters(),
-    }
 }

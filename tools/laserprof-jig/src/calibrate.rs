@@ -5,10 +5,12 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use laserprof_cli::{Length, PeakArgs, progress_bar, write_atomic};
-use laserprof_jig::jigset::{DistanceTable, list_images, match_images};
-use laserprof_jig::report::{HeadReport, html_report};
-use laserprof_jig::{Calibration, CalibrationInput, JigPoint, ModelSpec, Unit, calibrate, certify};
-use laserprof_peak::{RowSpec, RowStatus, detect_batch};
+use laserprof_jig::certification_report::{HeadReport, html_report};
+use laserprof_jig::jigset::{DistanceTable, default_head_name, list_images, match_images};
+use laserprof_jig::{
+    CalibrationInput, JigCalibration, ModelSpec, Unit, calibrate, certify, detect_jig_peaks,
+};
+use laserprof_peak::RowSpec;
 
 use crate::common::{jig_unit, parse_unit, utc_now_rfc3339};
 
@@ -148,18 +150,10 @@ fn head_specs(args: &Args) -> anyhow::Result<Vec<HeadSpec>> {
 }
 
 fn head_name(args: &Args, i: usize) -> String {
-    if let Some(h) = args.head.get(i) {
-        return h.clone();
-    }
-    let p = &args.images[i];
-    let dir = if p.is_dir() {
-        Some(p.as_path())
-    } else {
-        p.parent()
-    };
-    dir.and_then(|d| d.file_name())
-        .and_then(|n| n.to_str())
-        .map_or_else(|| format!("head{}", i + 1), str::to_string)
+    args.head
+        .get(i)
+        .cloned()
+        .unwrap_or_else(|| default_head_name(&args.images[i], i))
 }
 
 fn out_paths(args: &Args, heads: &[HeadSpec]) -> anyhow::Result<Vec<PathBuf>> {
@@ -263,14 +257,14 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
 }
 
 /// Detects the peaks of one head's images and fits its model; returns the calibration, the
-/// number of images skipped, and the row used.
+/// number of images skipped, the row used and every warning.
 fn calibrate_head(
     args: &Args,
     spec: &HeadSpec,
     options: &laserprof_peak::PeakOptions,
     fixed_row: Option<usize>,
     created: &str,
-) -> anyhow::Result<(Calibration, usize, Option<usize>, Vec<String>)> {
+) -> anyhow::Result<(JigCalibration, usize, Option<usize>, Vec<String>)> {
     let head = &spec.name;
     let mut warnings: Vec<String> = spec.table.warnings.clone();
     let images = list_images(&spec.images)?;
@@ -285,83 +279,19 @@ fn calibrate_head(
                 .map_or("the sequence".into(), |p: &Path| p.display().to_string())
         );
     }
-    let paths: Vec<&Path> = matched.iter().map(|m| m.path.as_path()).collect();
-    let bar = progress_bar(paths.len() as u64, head, args.quiet);
-    let mut points = Vec::new();
-    let mut skipped = 0;
-    let mut row_used = fixed_row;
-    detect_batch(&paths, options, args.jobs, |i, records| {
-        bar.inc(1);
-        let m = &matched[i];
-        let Some(rec) = records.first() else {
-            warnings.push(format!("{}: no record; skipped", m.path.display()));
-            skipped += 1;
-            return Ok::<(), anyhow::Error>(());
-        };
-        match rec.status {
-            RowStatus::Ok => {
-                if row_used.is_none() {
-                    row_used = rec.row;
-                }
-                if rec.row.is_some() && rec.row != row_used {
-                    warnings.push(format!(
-                        "{}: centre row {:?} differs from {:?} (image size differs); skipped",
-                        m.path.display(),
-                        rec.row,
-                        row_used
-                    ));
-                    skipped += 1;
-                    return Ok(());
-                }
-                if rec.peaks.len() > 1 {
-                    warnings.push(format!(
-                        "{}: {} peaks kept by --select; using the first",
-                        m.path.display(),
-                        rec.peaks.len()
-                    ));
-                }
-                points.push(JigPoint {
-                    image: Some(m.name.clone()),
-                    pixel: rec.peaks[0].location,
-                    distance: m.distance,
-                });
-            }
-            RowStatus::NoPeak => {
-                warnings.push(format!(
-                    "{}: no peak on row {} ({} found before selection); skipped",
-                    m.path.display(),
-                    rec.row.map_or("?".into(), |r| r.to_string()),
-                    rec.peaks_found
-                ));
-                skipped += 1;
-            }
-            RowStatus::Error => {
-                warnings.push(format!("{}; skipped", rec.message.trim()));
-                skipped += 1;
-            }
-        }
-        Ok(())
-    })?;
+    let bar = progress_bar(matched.len() as u64, head, args.quiet);
+    let peaks = detect_jig_peaks(&matched, options, args.jobs, fixed_row, || bar.inc(1))?;
     bar.finish_and_clear();
-    // The image size fixes the pinhole1d distortion centre; the header alone is read.
-    let image_width = points
-        .iter()
-        .filter_map(|p| {
-            matched
-                .iter()
-                .find(|m| p.image.as_deref() == Some(m.name.as_str()))
-        })
-        .find_map(|m| image::image_dimensions(&m.path).ok())
-        .map(|(w, _)| w);
+    warnings.extend(peaks.warnings.iter().cloned());
     let input = CalibrationInput {
         head: head.clone(),
         unit: spec.table.unit,
-        points,
-        row: row_used.map(|r| r as f64),
-        image_width,
-        peak_settings: peak_settings(args, row_used),
+        row: peaks.row.map(|r| r as f64),
+        image_width: peaks.image_width(&matched),
+        peak_settings: peak_settings(args, peaks.row),
         created: created.to_string(),
         tool_version: format!("laserprof-jig {}", env!("CARGO_PKG_VERSION")),
+        points: peaks.points,
     };
     for w in &warnings {
         eprintln!("warning: {head}: {w}");
@@ -372,5 +302,5 @@ fn calibrate_head(
         eprintln!("warning: {head}: {w}");
     }
     warnings.extend(cal.warnings.iter().cloned());
-    Ok((cal, skipped, row_used, warnings))
+    Ok((cal, peaks.skipped, peaks.row, warnings))
 }

@@ -4,9 +4,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use laserprof_jig::camera::corners::{
-    BoardSize, Channel, CornerOptions, CornersFile, ImageCorners, Refinement, find_corners_batch,
-};
+use laserprof_camera::corner_file::{CORNERS_FORMAT, CornersFile, ImageCorners};
+use laserprof_camera::corners::find_corners_batch;
+use laserprof_camera::{BoardSize, ColourChannel, CornerOptions, Refinement};
 
 /// Find chessboard corners to sub-pixel accuracy.
 #[derive(Debug, clap::Args)]
@@ -46,13 +46,13 @@ pub enum ChannelArg {
     Blue,
 }
 
-impl From<ChannelArg> for Channel {
+impl From<ChannelArg> for ColourChannel {
     fn from(c: ChannelArg) -> Self {
         match c {
-            ChannelArg::Luma => Channel::Luma,
-            ChannelArg::Red => Channel::Red,
-            ChannelArg::Green => Channel::Green,
-            ChannelArg::Blue => Channel::Blue,
+            ChannelArg::Luma => ColourChannel::Luma,
+            ChannelArg::Red => ColourChannel::Red,
+            ChannelArg::Green => ColourChannel::Green,
+            ChannelArg::Blue => ColourChannel::Blue,
         }
     }
 }
@@ -115,7 +115,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         })
         .collect();
     let file = CornersFile {
-        format: "laserprof/corners".into(),
+        format: CORNERS_FORMAT.into(),
         version: 1,
         board: args.board.to_string(),
         image_size: size,

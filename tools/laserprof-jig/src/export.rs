@@ -4,8 +4,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use laserprof_jig::camera::export::{ExportFormat, export, import};
-use laserprof_jig::camera::head::HeadFile;
+use laserprof_camera::export::{ExportFormat, export};
+use laserprof_camera::head_file::HeadFile;
+use laserprof_camera::import::import;
 
 /// Export a camera model to OpenCV, ROS or mrcal.
 #[derive(Debug, clap::Args)]

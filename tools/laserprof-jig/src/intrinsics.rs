@@ -4,16 +4,16 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
+use laserprof_camera::camera_file::CameraFile;
+use laserprof_camera::corner_file::{CornersFile, read_corners};
+use laserprof_camera::corners::find_corners_batch;
+use laserprof_camera::cross_validation::cross_validate;
+use laserprof_camera::intrinsics_report::intrinsics_report;
+use laserprof_camera::{
+    BoardGeometry, BoardSize, CalibrationOptions, ChannelImage, ColourChannel, CornerOptions,
+    LensModel, View, calibrate_intrinsics,
+};
 use laserprof_cli::Length;
-use laserprof_jig::camera::LensModel;
-use laserprof_jig::camera::corners::{
-    BoardSize, Channel, CornerOptions, find_corners_batch, read_corners,
-};
-use laserprof_jig::camera::export::CameraFile;
-use laserprof_jig::camera::intrinsics::{
-    BoardGeometry, CalibrationOptions, View, calibrate, cross_validate,
-};
-use laserprof_jig::camera::report::intrinsics_report;
 use nalgebra::Vector2;
 
 /// Calibrate a camera's intrinsics and distortion from chessboard views.
@@ -88,7 +88,7 @@ fn views_from_corners(
     let mut size = None;
     // A laserprof corners file records the size.
     if let Ok(text) = std::fs::read_to_string(path)
-        && let Ok(f) = serde_json::from_str::<laserprof_jig::camera::corners::CornersFile>(&text)
+        && let Ok(f) = serde_json::from_str::<CornersFile>(&text)
     {
         size = f.image_size;
     }
@@ -113,7 +113,7 @@ fn views_from_corners(
 }
 
 fn image_size_of(path: &Path) -> Option<[u32; 2]> {
-    laserprof_jig::camera::corners::GrayImage::open(path, Channel::Luma)
+    ChannelImage::open(path, ColourChannel::Luma)
         .ok()
         .map(|g| [g.width as u32, g.height as u32])
 }
@@ -127,7 +127,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             let found = find_corners_batch(
                 &args.images,
                 args.board,
-                Channel::Luma,
+                ColourChannel::Luma,
                 &CornerOptions::default(),
                 &|| bar.inc(1),
             );
@@ -178,7 +178,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         fixed: args.fix.clone(),
         reject_outliers: !args.keep_outliers,
     };
-    let cal = calibrate(&views, &board, width, height, &opts)?;
+    let cal = calibrate_intrinsics(&views, &board, width, height, &opts)?;
     let cv = if args.cross_validate {
         Some(cross_validate(&views, &board, width, height, &opts)?)
     } else {

@@ -4,15 +4,14 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
+use laserprof_camera::head::fit_head_frame;
+use laserprof_camera::head_file::{HEAD_FORMAT, HeadFile, ImageRecord};
+use laserprof_camera::import::import;
+use laserprof_camera::laser_points::{jig_samples_from_image, laser_points_batch};
+use laserprof_camera::plane::fit_plane;
+use laserprof_camera::{BoardGeometry, BoardSize, CornerOptions, PinholeHead};
 use laserprof_cli::{Length, LengthUnit};
-use laserprof_jig::camera::corners::{BoardSize, CornerOptions};
-use laserprof_jig::camera::export::import;
-use laserprof_jig::camera::head::{
-    HEAD_FORMAT, HeadFile, ImageRecord, JigImageSamples, PinholeHead, fit_head_frame,
-    jig_samples_from_image, pinhole_jig_model,
-};
-use laserprof_jig::camera::intrinsics::BoardGeometry;
-use laserprof_jig::camera::plane::{fit_plane, laser_points_batch};
+use laserprof_jig::pinhole_model::{JigImageSamples, pinhole_jig_model};
 
 /// Fit the laser plane from images of the laser line on a chessboard.
 #[derive(Debug, clap::Args)]

@@ -1,6 +1,7 @@
 //! `laserprof-jig`: calibrate and certify camera-laser heads on a one-axis jig.
 //!
-//! A thin tool: arguments are parsed here, every computation is in the `laserprof-jig` library.
+//! A thin tool: arguments are parsed here, every computation is in the `laserprof-jig` and
+//! `laserprof-camera` libraries.
 
 use std::process::ExitCode;
 

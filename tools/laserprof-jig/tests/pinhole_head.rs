@@ -10,7 +10,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use laserprof_jig::camera::head::HeadFile;
+use laserprof_camera::head_file::HeadFile;
 use nalgebra::Vector2;
 
 fn calib_data() -> PathBuf {
@@ -171,9 +171,11 @@ fn full_pinhole_head_gives_the_jig_distance_on_any_row() {
             (0.0, 0usize, 0.0, 0usize);
         let mut worst_band = [0.0f64; 3];
         for (image, d) in true_distances(&jig_dir.join("truth.csv")) {
-            if let Ok(samples) =
-                laserprof_jig::camera::head::jig_samples_from_image(&jig_dir.join(&image), d, 0.05)
-            {
+            if let Ok(samples) = laserprof_camera::laser_points::jig_samples_from_image(
+                &jig_dir.join(&image),
+                d,
+                0.05,
+            ) {
                 for (p, _) in samples {
                     let r = model.radius_at(&p).unwrap();
                     ss_detected += (r.radius - d).powi(2);
