@@ -18,13 +18,14 @@
 //! is not divided.
 
 use std::collections::BTreeMap;
+use std::path::Path;
 
 use laserprof_accel::{ReadingUnit, Tilt, TiltForm, TiltPipeline, parse_readings_csv};
 use nalgebra::Vector3;
 
 use crate::error::Error;
 use crate::pose::Attitude;
-use crate::records::StopInfo;
+use crate::scan_layout::StopInfo;
 
 /// A vector of laserprof-accel's robot frame (x forward, y left, z up) in this crate's robot
 /// frame (x forward, y up, z right).
@@ -101,11 +102,11 @@ pub struct StopReading {
 /// that do not fit `unit`, or a file without readings.
 pub fn parse_stop_readings_csv(
     text: &str,
-    file: &str,
+    file: &Path,
     unit: ReadingUnit,
 ) -> Result<Vec<StopReading>, Error> {
     let err = |line: usize, message: String| Error::ScanFile {
-        file: file.to_string(),
+        file: file.to_path_buf(),
         line,
         message,
     };
@@ -144,7 +145,7 @@ pub fn parse_stop_readings_csv(
         })?;
         stop_of_line.insert(line, stop);
     }
-    parse_readings_csv(text, file, unit)?
+    parse_readings_csv(text, &file.display().to_string(), unit)?
         .into_iter()
         .map(|s| {
             let stop = *stop_of_line
@@ -169,13 +170,13 @@ pub fn stop_attitudes(
     pipeline: &TiltPipeline,
     stops: &[StopInfo],
     readings: &[StopReading],
-    file: &str,
+    file: &Path,
 ) -> Result<Vec<Result<MeasuredAttitude, String>>, Error> {
     let index: BTreeMap<u32, usize> = stops.iter().enumerate().map(|(i, s)| (s.stop, i)).collect();
     let mut sums = vec![(Vector3::zeros(), 0usize); stops.len()];
     for r in readings {
         let i = *index.get(&r.stop).ok_or_else(|| Error::ScanFile {
-            file: file.to_string(),
+            file: file.to_path_buf(),
             line: r.line,
             message: format!("stop {}: not a stop of the raw data file", r.stop),
         })?;
@@ -246,7 +247,7 @@ mod tests {
     #[test]
     fn readings_file_errors_name_the_line() {
         let volts = ReadingUnit::Volts;
-        let parse = |text: &str| parse_stop_readings_csv(text, "a.csv", volts);
+        let parse = |text: &str| parse_stop_readings_csv(text, Path::new("a.csv"), volts);
         let e = parse("stop,vx,vy,vz\n1,0,0,1\n2,0,x,1\n").unwrap_err();
         assert!(e.to_string().contains("a.csv: line 3, column 'vy'"), "{e}");
         let e = parse("stop,vx,vy\n1,0,0\n").unwrap_err();

@@ -1,5 +1,7 @@
 //! The one error type of laserprof-pipe.
 
+use std::path::PathBuf;
+
 /// Everything that can go wrong in laserprof-pipe. Each variant names what it was given (`what`:
 /// a ring, a file and line, a parameter) and what was expected.
 #[derive(Debug, thiserror::Error)]
@@ -40,10 +42,10 @@ pub enum Error {
         message: String,
     },
     /// A line of a scan file (raw data file, scan-point CSV) could not be read.
-    #[error("{file}:{line}: {message}")]
+    #[error("{file}:{line}: {message}", file = file.display())]
     ScanFile {
         /// The file.
-        file: String,
+        file: PathBuf,
         /// 1-based line number (0 when the file ended early).
         line: usize,
         /// What was wrong and what was expected.

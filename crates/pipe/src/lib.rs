@@ -39,15 +39,20 @@ pub mod encoder;
 mod error;
 pub mod fit;
 pub mod frames;
+pub mod image_name;
 pub mod liner;
 pub mod misalignment;
 pub mod output;
 pub mod ovality;
 pub mod pose;
-pub mod records;
+pub mod raw_file;
+pub mod readings;
 pub mod repair;
 pub mod ring;
 pub mod scan;
+pub mod scan_layout;
+pub mod scan_points;
+pub mod stepper;
 #[cfg(test)]
 mod test_support;
 
@@ -60,4 +65,4 @@ pub use error::Error;
 pub use frames::{ChainKind, FrameChain};
 pub use ovality::{Diameters, Ovality, SectionGeometry};
 pub use pose::{Attitude, CentroidOffset, PoseEstimate};
-pub use ring::{Head, RadialSample, SectionPoint, ValidRing, parse_ring_csv, ring_csv};
+pub use ring::{Head, RadialSample, SectionPoint, Source, ValidRing, parse_ring_csv, ring_csv};

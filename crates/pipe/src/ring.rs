@@ -20,12 +20,63 @@ pub enum Head {
 }
 
 impl Head {
+    /// Both heads, front first (the order of the seed's records).
+    pub const BOTH: [Head; 2] = [Head::Front, Head::Rear];
+
     /// The head's point of measurement on the robot's x axis, given `|PQ|`: 0 for the rear
     /// head, `pq` for the front head.
     pub fn axial_position(self, pq: f64) -> f64 {
         match self {
             Self::Rear => 0.0,
             Self::Front => pq,
+        }
+    }
+}
+
+/// The seed's letters for the heads (`F` front, `R` rear).
+impl Head {
+    /// The seed's letter: `F` or `R`.
+    pub fn letter(self) -> char {
+        match self {
+            Self::Front => 'F',
+            Self::Rear => 'R',
+        }
+    }
+
+    /// The head of a letter (`F`/`R`, either case).
+    pub fn from_letter(c: char) -> Option<Self> {
+        match c.to_ascii_uppercase() {
+            'F' => Some(Self::Front),
+            'R' => Some(Self::Rear),
+            _ => None,
+        }
+    }
+
+    /// A lowercase word for file names and reports.
+    pub fn word(self) -> &'static str {
+        match self {
+            Self::Front => "front",
+            Self::Rear => "rear",
+        }
+    }
+}
+
+/// Where a radius came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Source {
+    /// The camera-laser head (images, peaks, a head model).
+    Laser,
+    /// The tactile probe.
+    Tactile,
+}
+
+impl Source {
+    /// The word used in files.
+    pub fn word(self) -> &'static str {
+        match self {
+            Self::Laser => "laser",
+            Self::Tactile => "tactile",
         }
     }
 }

@@ -3,9 +3,9 @@
 //! chapter-4 transforms), one stop at a time.
 //!
 //! Inputs are per-stop [`StopInfo`] (distance, accelerometer roll and pitch) and, for each head,
-//! one [`Reading`] per angular stop: tactile readings come from the raw file through
-//! [`tactile_readings`]; laser readings from images through a head model (the tool does that
-//! and hands the radii over). Each series is repaired ([`crate::repair`]), then every stop's
+//! one [`crate::repair::Reading`] per angular stop: tactile readings come from the raw file through
+//! [`crate::readings::tactile_readings`]; laser readings from images through a head model
+//! (laserprof-scan does that and hands the radii over). Each series is repaired ([`crate::repair`]), then every stop's
 //! front and rear rings give the pose ([`PoseEstimate`]), the frame chain ([`FrameChain`]) and
 //! each ring's geometry before (as measured, about the head) and after correction (projected
 //! onto the pipe's cross-section).
@@ -20,17 +20,16 @@ use serde::{Deserialize, Serialize};
 
 use crate::centroid::CentroidMethod;
 use crate::correct::{CorrectionOptions, correct_stop};
-use crate::encoder::StepperConfig;
 use crate::error::Error;
 use crate::frames::{ChainKind, FrameChain, head_point};
 use crate::ovality::{DEFAULT_DIAMETER_DIRECTIONS, SectionGeometry};
 use crate::pose::{Attitude, PoseEstimate};
-use crate::records::{RawScan, ScanLayout, ScanPoint, Source, StopInfo};
-use crate::repair::{
-    PointStatus, Reading, RepairOptions, RepairSummary, RepairedSeries, reading_of_logged,
-    repair_series,
-};
-use crate::ring::{Head, RadialSample, ValidRing};
+use crate::readings::HeadReadings;
+use crate::repair::{PointStatus, RepairOptions, RepairSummary, RepairedSeries, repair_series};
+use crate::ring::{Head, RadialSample, Source, ValidRing};
+use crate::scan_layout::StopInfo;
+use crate::scan_points::ScanPoint;
+use crate::stepper::StepperConfig;
 
 /// The seed's camera-laser radius uncertainty, `sqrt(SS_res)/n` of its cubic calibration,
 /// inches (Eq. 7.4-7.5).
@@ -83,70 +82,6 @@ impl ScanConfig {
     /// The stepper's configuration errors.
     pub fn angle_of(&self, k: u32) -> Result<f64, Error> {
         Ok(self.angle_offset_rad + self.stepper.angle_of_stop(k)?)
-    }
-}
-
-/// Where each tactile probe's rack travel starts: radius = `zero_radius + reading`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct TactileZero {
-    /// Front probe radius at zero rack travel, inches.
-    pub front_in: f64,
-    /// Rear probe radius at zero rack travel, inches.
-    pub rear_in: f64,
-}
-
-impl TactileZero {
-    fn of(&self, head: Head) -> f64 {
-        match head {
-            Head::Front => self.front_in,
-            Head::Rear => self.rear_in,
-        }
-    }
-}
-
-/// The readings of both heads of one source: `front[stop][angular stop]`, `rear[..][..]`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct HeadReadings {
-    /// Laser or tactile.
-    pub source: Source,
-    /// Front head readings per stop.
-    pub front: Vec<Vec<Reading>>,
-    /// Rear head readings per stop.
-    pub rear: Vec<Vec<Reading>>,
-}
-
-impl HeadReadings {
-    /// The readings of one head.
-    pub fn of(&self, head: Head) -> &[Vec<Reading>] {
-        match head {
-            Head::Front => &self.front,
-            Head::Rear => &self.rear,
-        }
-    }
-}
-
-/// The tactile readings of a raw scan as radii: a missing record or an empty cell is
-/// [`crate::repair::Defect::Missing`], a logged zero [`crate::repair::Defect::Zero`].
-pub fn tactile_readings(scan: &RawScan, layout: &ScanLayout, zero: &TactileZero) -> HeadReadings {
-    let per_head = |head: Head| -> Vec<Vec<Reading>> {
-        (0..layout.stops.len())
-            .map(|s| {
-                (0..layout.stops_per_rev as usize)
-                    .map(|k| {
-                        let logged = layout
-                            .record(s, head, k)
-                            .and_then(|i| scan.records.get(i))
-                            .and_then(|r| r.tactile_in);
-                        reading_of_logged(logged).map(|v| zero.of(head) + v)
-                    })
-                    .collect()
-            })
-            .collect()
-    };
-    HeadReadings {
-        source: Source::Tactile,
-        front: per_head(Head::Front),
-        rear: per_head(Head::Rear),
     }
 }
 
@@ -561,7 +496,7 @@ fn process_stop(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::repair::Defect;
+    use crate::repair::{Defect, Reading};
 
     /// Distance along angle t from a head at (dz, dy) off the centre of an ellipse with
     /// semi-axes `az` (horizontal) and `ay` (vertical): the section of a round pipe by the
@@ -596,7 +531,7 @@ mod tests {
         ScanConfig {
             stepper: StepperConfig {
                 full_steps_per_rev: per_rev,
-                mode: crate::encoder::StepMode::Full,
+                mode: crate::stepper::StepMode::Full,
                 stops_per_rev: per_rev,
             },
             ..ScanConfig::seed_laser(32.358)

@@ -4,13 +4,15 @@
 
 #![allow(clippy::unwrap_used)] // a failure is the test's verdict
 
+use std::path::Path;
+
 use laserprof_accel::{
     CalibrationModel, Normalisation, Reference, TiltPipeline, align_references, average_window,
     calibrate_multi_position,
 };
 use laserprof_pipe::Attitude;
 use laserprof_pipe::accel::{StopReading, robot_vector_from_accel, stop_attitudes};
-use laserprof_pipe::records::StopInfo;
+use laserprof_pipe::scan_layout::StopInfo;
 use laserprof_sim::accel::{AccelSensor, random_directions, specific_force, static_set};
 use nalgebra::{Rotation3, Vector3};
 use rand::SeedableRng;
@@ -115,7 +117,7 @@ fn calibrated_aligned_readings_give_the_true_pitch_and_roll() {
             });
         }
     }
-    let got = stop_attitudes(&pipeline, &stops, &readings, "sim").unwrap();
+    let got = stop_attitudes(&pipeline, &stops, &readings, Path::new("sim")).unwrap();
     let mut worst: f64 = 0.0;
     for (g, a) in got.iter().zip(&truth) {
         let g = g.as_ref().unwrap();
@@ -147,9 +149,21 @@ fn unknown_stops_and_stops_without_readings() {
         v: Vector3::new(0.0, 0.0, 1.0),
         line,
     };
-    let e = stop_attitudes(&pipeline, &stops, &[level(1, 2), level(5, 3)], "r.csv").unwrap_err();
+    let e = stop_attitudes(
+        &pipeline,
+        &stops,
+        &[level(1, 2), level(5, 3)],
+        Path::new("r.csv"),
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("r.csv:3: stop 5"), "{e}");
-    let got = stop_attitudes(&pipeline, &stops, &[level(1, 2), level(1, 3)], "r.csv").unwrap();
+    let got = stop_attitudes(
+        &pipeline,
+        &stops,
+        &[level(1, 2), level(1, 3)],
+        Path::new("r.csv"),
+    )
+    .unwrap();
     let first = got[0].as_ref().unwrap();
     assert_eq!(first.attitude, Attitude::default());
     // Two readings halve the noise variance.

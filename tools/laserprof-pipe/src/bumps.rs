@@ -7,9 +7,8 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use laserprof_cli::{EXIT_OK, Length, Output};
-use laserprof_pipe::output::table::{bump_point, read_ring_table};
-use laserprof_pipe::records::Source;
-use serde::Serialize;
+use laserprof_pipe::Source;
+use laserprof_scan::bumps::{BumpRun, bump_table_csv};
 
 /// Measured ovality of each processed bump scan, as the CSV `process --bumps` reads.
 #[derive(Debug, clap::Args)]
@@ -37,15 +36,8 @@ pub struct Args {
     pub format: String,
 }
 
-#[derive(Debug, Serialize)]
-struct Row {
-    bump_in: f64,
-    measured_pct: f64,
-    uncertainty_pct: f64,
-    run: String,
-}
-
-fn row_of(run: &str, source: Source) -> anyhow::Result<Row> {
+/// The row of one `DIR=HEIGHT` run.
+fn row_of(run: &str, source: Source) -> anyhow::Result<BumpRun> {
     let Some((dir, height)) = run.rsplit_once('=') else {
         bail!("run '{run}': expected DIR=HEIGHT, e.g. out_bump3=0.75in");
     };
@@ -53,17 +45,15 @@ fn row_of(run: &str, source: Source) -> anyhow::Result<Row> {
         .parse()
         .map_err(|e| anyhow::anyhow!("run '{run}': bump height: {e}"))?;
     let table = Path::new(dir).join("rings.csv");
-    let name = table.display().to_string();
     let text = std::fs::read_to_string(&table)
-        .with_context(|| format!("run '{run}': reading the ring table {name}"))?;
-    let rows = read_ring_table(&text, &name)?;
-    let p = bump_point(&rows, source, height.to_inches(), &name)?;
-    Ok(Row {
-        bump_in: p.bump_in,
-        measured_pct: p.measured_pct,
-        uncertainty_pct: p.uncertainty_pct,
-        run: dir.to_string(),
-    })
+        .with_context(|| format!("run '{run}': reading the ring table {}", table.display()))?;
+    Ok(BumpRun::from_ring_table(
+        &text,
+        &table,
+        source,
+        height.to_inches(),
+        dir.to_string(),
+    )?)
 }
 
 /// Runs the subcommand.
@@ -73,7 +63,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     } else {
         Source::Laser
     };
-    let rows: Vec<Row> = args
+    let rows: Vec<BumpRun> = args
         .runs
         .iter()
         .map(|r| row_of(r, source))
@@ -82,11 +72,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     if args.format == "json" {
         writeln!(out, "{}", serde_json::to_string_pretty(&rows)?)?;
     } else {
-        let mut w = csv::Writer::from_writer(Vec::new());
-        for row in &rows {
-            w.serialize(row)?;
-        }
-        out.write_all(&w.into_inner().context("writing the bump table")?)?;
+        out.write_all(&bump_table_csv(&rows)?)?;
     }
     out.finish().context("writing the bump table")?;
     Ok(ExitCode::from(EXIT_OK))

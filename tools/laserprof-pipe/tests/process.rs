@@ -9,10 +9,10 @@
 use std::path::Path;
 use std::process::Command;
 
-mod support {
-    pub mod scan_gen;
-}
-use support::scan_gen::{GenSpec, TACTILE_ZERO_IN, generate};
+// The scan generator of laserprof-scan's own tests, shared rather than copied.
+#[path = "../../../crates/scan/tests/support/scan_gen.rs"]
+mod scan_gen;
+use scan_gen::{GenSpec, TACTILE_ZERO_IN, generate};
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_laserprof-pipe"))

@@ -78,12 +78,16 @@ pub fn colour_scale(series: &SeriesResult, frame: Frame) -> (f64, f64) {
 
 #[cfg(test)]
 mod tests {
+    use std::path::Path;
+
     use super::*;
-    use crate::encoder::{StepMode, StepperConfig};
     use crate::pose::Attitude;
-    use crate::records::{Source, StopInfo};
+    use crate::readings::HeadReadings;
     use crate::repair::{Defect, Reading};
-    use crate::scan::{HeadReadings, ScanConfig, process_series};
+    use crate::ring::Source;
+    use crate::scan::{ScanConfig, process_series};
+    use crate::scan_layout::StopInfo;
+    use crate::stepper::{StepMode, StepperConfig};
 
     /// Four stops of a round 6 in pipe seen by heads 1 in and 1.5 in above its axis (a slightly
     /// pitched robot, rings treated as circles), 36 angular stops, a hole on one ring and one
@@ -161,7 +165,7 @@ mod tests {
     fn ring_table_round_trips_and_says_why_a_ring_failed() {
         let series = small_series();
         let text = table::ring_table_csv(&[&series]).unwrap();
-        let rows = table::read_ring_table(&text, "rings.csv").unwrap();
+        let rows = table::read_ring_table(&text, Path::new("rings.csv")).unwrap();
         assert_eq!(rows, table::ring_rows(&series));
         assert_eq!(rows.len(), 8);
         assert_eq!(rows[2].repaired, 1);

@@ -10,12 +10,13 @@
 //! ([`crate::accel`]); empty when the raw file's logged angles were used. Cells are empty where a value could not be computed, and `status` then
 //! says why (`ok` otherwise).
 
+use std::path::Path;
+
 use serde::{Deserialize, Serialize};
 
 use crate::error::Error;
 use crate::output::plot::BumpPoint;
-use crate::records::Source;
-use crate::ring::Head;
+use crate::ring::{Head, Source};
 use crate::scan::SeriesResult;
 
 /// One row of the ring table.
@@ -134,12 +135,12 @@ pub fn ring_table_csv(series: &[&SeriesResult]) -> Result<String, Error> {
 ///
 /// # Errors
 /// [`Error::ScanFile`] naming the line of a row that does not parse.
-pub fn read_ring_table(text: &str, file: &str) -> Result<Vec<RingRow>, Error> {
+pub fn read_ring_table(text: &str, file: &Path) -> Result<Vec<RingRow>, Error> {
     csv::Reader::from_reader(text.as_bytes())
         .deserialize()
         .map(|r| {
             r.map_err(|e: csv::Error| Error::ScanFile {
-                file: file.to_string(),
+                file: file.to_path_buf(),
                 line: e.position().map_or(0, |p| p.line() as usize),
                 message: e.to_string(),
             })
@@ -161,11 +162,11 @@ pub fn bump_point(
     rows: &[RingRow],
     source: Source,
     bump_in: f64,
-    file: &str,
+    file: &Path,
 ) -> Result<BumpPoint, Error> {
     if !(bump_in.is_finite() && bump_in >= 0.0) {
         return Err(Error::invalid(
-            format!("bump height of {file}"),
+            format!("bump height of {}", file.display()),
             format!("{bump_in}: expected a finite height, zero or more"),
         ));
     }
@@ -177,7 +178,7 @@ pub fn bump_point(
         .collect();
     if rings.is_empty() {
         return Err(Error::invalid(
-            file,
+            file.display().to_string(),
             format!(
                 "no {} ring with an ovality and its uncertainty",
                 source.word()
@@ -209,14 +210,14 @@ mod tests {
              laser,2,F,1.0,,,,,,,,,,,,,,,0,0,rejected\n\
              tactile,1,F,0.5,0,2,0,0,,,9.0,0.1,0.1,0.5,12,11.9,12,113,0,0,ok\n"
         );
-        let rows = read_ring_table(&text, "rings.csv").unwrap();
-        let p = bump_point(&rows, Source::Laser, 0.25, "rings.csv").unwrap();
+        let rows = read_ring_table(&text, Path::new("rings.csv")).unwrap();
+        let p = bump_point(&rows, Source::Laser, 0.25, Path::new("rings.csv")).unwrap();
         assert_eq!(p.bump_in, 0.25);
         assert!((p.measured_pct - 0.40).abs() < 1e-12);
         let rms = ((0.017f64.powi(2) + 0.018f64.powi(2)) / 2.0).sqrt();
         assert!((p.uncertainty_pct - rms).abs() < 1e-15);
-        let e = bump_point(&rows[2..3], Source::Laser, 0.25, "rings.csv").unwrap_err();
+        let e = bump_point(&rows[2..3], Source::Laser, 0.25, Path::new("rings.csv")).unwrap_err();
         assert!(e.to_string().contains("rings.csv: no laser ring"), "{e}");
-        assert!(bump_point(&rows, Source::Laser, -1.0, "rings.csv").is_err());
+        assert!(bump_point(&rows, Source::Laser, -1.0, Path::new("rings.csv")).is_err());
     }
 }

@@ -2,8 +2,8 @@
 //! one laser image per (stop, head, angular stop) named as the seed names them, and a head
 //! model per head calibrated from rendered jig images through the same peak detector.
 //!
-//! Shared by the end-to-end tests (`tests/process.rs`) and the benchmark generator
-//! (`examples/scan_images.rs`). Ground truth: laserprof-sim's chapter-4 scan simulator
+//! Shared by laserprof-scan's tests (`tests/process_scan.rs`), its scan generator
+//! (`examples/scan_images.rs`) and the end-to-end tests of `laserprof-pipe process`. Ground truth: laserprof-sim's chapter-4 scan simulator
 //! (`pipe::simulate_scan`) for the rings, its seed-like camera-laser heads
 //! (`jig::seed_like_heads`) for where each radius falls in the image, and its stripe renderer
 //! (`stripes::render_stripe`) for the pixels.
@@ -14,9 +14,8 @@ use anyhow::Context;
 use laserprof_jig::{CalibrationInput, JigPoint, ModelSpec, Unit, calibrate};
 use laserprof_peak::{PeakOptions, RowSpec, RowStatus, detect_file};
 use laserprof_pipe::Head;
-use laserprof_pipe::records::{
-    ImageName, ImageType, Light, RawHeader, RawRecord, RawScan, write_raw_scan,
-};
+use laserprof_pipe::image_name::{ImageName, ImageType, Light};
+use laserprof_pipe::raw_file::{RawHeader, RawRecord, RawScan, write_raw_scan};
 use laserprof_sim::jig::{JigHead, seed_like_heads};
 use laserprof_sim::pipe::{
     Hole, PipeShape, ScanSimulation, ScanSpec, SimNoise, Weld, simulate_scan,

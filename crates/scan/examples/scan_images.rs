@@ -2,7 +2,7 @@
 //! image per (stop, head, angular stop) and the two head models (see `tests/support/scan_gen.rs`).
 //!
 //! ```sh
-//! cargo run -p laserprof-pipe-tool --example scan_images -- /tmp/scan88 88 200
+//! cargo run -p laserprof-scan --example scan_images -- /tmp/scan88 88 200
 //! ```
 //! Arguments: output directory, stops (default 4), angular stops (default 200), meander in
 //! degrees (default 3).

@@ -1,0 +1,121 @@
+//! The one error type of laserprof-scan.
+
+use std::path::PathBuf;
+
+/// Everything that can stop a scan from being processed. Every variant that concerns a file
+/// names it; the causes underneath (an I/O error, a parse error naming the line) stay reachable
+/// through [`std::error::Error::source`].
+#[derive(Debug, thiserror::Error)]
+pub enum ScanError {
+    /// The raw data file could not be read.
+    #[error("reading the raw data file {path}", path = path.display())]
+    RawFile {
+        /// The raw data file.
+        path: PathBuf,
+        /// The operating system's error.
+        source: std::io::Error,
+    },
+    /// A head model file could not be read or is not a head model.
+    #[error("reading the {head} head model")]
+    HeadModel {
+        /// `front` or `rear`.
+        head: &'static str,
+        /// laserprof-jig's error, naming the file.
+        source: laserprof_jig::JigError,
+    },
+    /// The accelerometer calibration file could not be read or is not one.
+    #[error("reading the accelerometer calibration {path}", path = path.display())]
+    AccelCalibration {
+        /// The calibration file.
+        path: PathBuf,
+        /// laserprof-accel's error.
+        source: laserprof_accel::AccelError,
+    },
+    /// The accelerometer alignment file could not be read or is not one.
+    #[error("reading the accelerometer alignment {path}", path = path.display())]
+    AccelAlignment {
+        /// The alignment file.
+        path: PathBuf,
+        /// laserprof-accel's error.
+        source: laserprof_accel::AccelError,
+    },
+    /// The accelerometer readings file could not be read.
+    #[error("reading the accelerometer readings {path}", path = path.display())]
+    AccelReadings {
+        /// The readings file.
+        path: PathBuf,
+        /// The operating system's error.
+        source: std::io::Error,
+    },
+    /// Some stops have no attitude from the accelerometer readings (no readings at the stop,
+    /// or an undefined angle); `message` lists them.
+    #[error("{path}: {message}", path = path.display())]
+    StopAttitudes {
+        /// The readings file.
+        path: PathBuf,
+        /// One reason per stop, `; `-separated.
+        message: String,
+    },
+    /// The accelerometer gave a different number of stops than the raw data file has.
+    #[error(
+        "{given} stops with an accelerometer attitude for the {expected} stops of the raw data file"
+    )]
+    AttitudeCount {
+        /// Stops of the raw data file.
+        expected: usize,
+        /// Stops given with an attitude.
+        given: usize,
+    },
+    /// Neither laser images nor tactile readings: no series to process.
+    #[error("{path}: nothing to process: no tactile readings (or they were left out) and no laser images", path = path.display())]
+    NothingToProcess {
+        /// The raw data file.
+        path: PathBuf,
+    },
+    /// The bump-scan table could not be opened.
+    #[error("reading bump scans {path}", path = path.display())]
+    BumpTableOpen {
+        /// The bump-scan table.
+        path: PathBuf,
+        /// The CSV reader's error.
+        source: csv::Error,
+    },
+    /// A row of the bump-scan table does not parse.
+    #[error("{path}: line {line}", path = path.display())]
+    BumpTableRow {
+        /// The bump-scan table.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// The CSV reader's error.
+        source: csv::Error,
+    },
+    /// A row of the bump-scan table holds a value that is not finite.
+    #[error("{path}: line {line}: a value is not finite", path = path.display())]
+    BumpTableValue {
+        /// The bump-scan table.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+    },
+    /// The bump-scan table could not be written (to memory).
+    #[error("writing the bump table")]
+    BumpTableWrite(#[source] csv::Error),
+    /// An output file could not be written.
+    #[error("writing {path}", path = path.display())]
+    Write {
+        /// The output file.
+        path: PathBuf,
+        /// The writer's error.
+        source: std::io::Error,
+    },
+    /// laserprof-pipe rejected a file, a configuration or an output.
+    #[error(transparent)]
+    Pipe(#[from] laserprof_pipe::Error),
+    /// The peak-detection threads could not start.
+    #[error(transparent)]
+    Peak(#[from] laserprof_peak::PeakError),
+    /// The summary could not be serialised.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+}
