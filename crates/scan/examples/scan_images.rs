@@ -8,6 +8,7 @@
 //! degrees (default 3).
 
 #[path = "../tests/support/scan_gen.rs"]
+#[allow(dead_code)] // the generator also carries the tests' helper for spoiling a scan
 mod scan_gen;
 
 fn main() -> anyhow::Result<()> {

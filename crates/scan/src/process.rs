@@ -133,7 +133,7 @@ impl ScanOptions {
             },
             angle_offset_rad: self.angle_offset_rad,
             chain: self.chain,
-            repair: self.repair.clone(),
+            repair: self.repair,
             radius_uncertainty_in,
             ..ScanConfig::seed_laser(self.pq_in)
         }

@@ -19,7 +19,7 @@ use laserprof_scan::{
 mod support {
     pub mod scan_gen;
 }
-use support::scan_gen::{GenSpec, Generated, TACTILE_ZERO_IN, generate};
+use support::scan_gen::{GenSpec, Generated, TACTILE_ZERO_IN, copy_with_two_bad_images, generate};
 
 const ANGULAR_STOPS: usize = 16;
 
@@ -114,13 +114,7 @@ fn a_simulated_scan_recovers_the_truth_and_bad_images_stay_with_their_records() 
 
     // A missing image and a corrupt one: each stays with its record, repaired from the ring.
     let images = dir.path().join("images_bad");
-    std::fs::create_dir_all(&images).unwrap();
-    for e in std::fs::read_dir(&g.images).unwrap() {
-        let e = e.unwrap();
-        std::fs::copy(e.path(), images.join(e.file_name())).unwrap();
-    }
-    std::fs::remove_file(images.join("2FL5.png")).unwrap();
-    std::fs::write(images.join("3RL9.png"), b"not a png").unwrap();
+    copy_with_two_bad_images(&g.images, &images).unwrap();
     let bad = process_scan(&inputs(&g, &images), &options(&g), &()).unwrap();
     assert!(bad.has_failures());
     let records: Vec<usize> = bad.images.iter().map(|i| i.record).collect();

@@ -12,7 +12,7 @@ use std::process::Command;
 // The scan generator of laserprof-scan's own tests, shared rather than copied.
 #[path = "../../../crates/scan/tests/support/scan_gen.rs"]
 mod scan_gen;
-use scan_gen::{GenSpec, TACTILE_ZERO_IN, generate};
+use scan_gen::{GenSpec, TACTILE_ZERO_IN, copy_with_two_bad_images, generate};
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_laserprof-pipe"))
@@ -156,13 +156,7 @@ fn a_simulated_scan_goes_from_images_to_a_report() {
 
     // A missing image and a corrupt one: flagged, repaired from the ring, exit 1.
     let images = dir.path().join("images_bad");
-    std::fs::create_dir_all(&images).unwrap();
-    for e in std::fs::read_dir(&g.images).unwrap() {
-        let e = e.unwrap();
-        std::fs::copy(e.path(), images.join(e.file_name())).unwrap();
-    }
-    std::fs::remove_file(images.join("2FL5.png")).unwrap();
-    std::fs::write(images.join("3RL9.png"), b"not a png").unwrap();
+    copy_with_two_bad_images(&g.images, &images).unwrap();
     let out_bad = dir.path().join("out_bad");
     let args = base(&out_bad, &images);
     let (code, stdout, stderr) = run(&args.iter().map(String::as_str).collect::<Vec<_>>());

@@ -3,10 +3,10 @@
 //! model per head calibrated from rendered jig images through the same peak detector.
 //!
 //! Shared by laserprof-scan's tests (`tests/process_scan.rs`), its scan generator
-//! (`examples/scan_images.rs`) and the end-to-end tests of `laserprof-pipe process`. Ground truth: laserprof-sim's chapter-4 scan simulator
-//! (`pipe::simulate_scan`) for the rings, its seed-like camera-laser heads
-//! (`jig::seed_like_heads`) for where each radius falls in the image, and its stripe renderer
-//! (`stripes::render_stripe`) for the pixels.
+//! (`examples/scan_images.rs`) and the end-to-end tests of `laserprof-pipe process`. Ground
+//! truth: laserprof-sim's chapter-4 scan simulator (`pipe::simulate_scan`) for the rings, its
+//! seed-like camera-laser heads (`jig::seed_like_heads`) for where each radius falls in the
+//! image, and its stripe renderer (`stripes::render_stripe`) for the pixels.
 
 use std::path::{Path, PathBuf};
 
@@ -278,4 +278,20 @@ pub fn generate(dir: &Path, spec: &GenSpec) -> anyhow::Result<Generated> {
         pq: scan_spec.pq,
         truth,
     })
+}
+
+/// Copies the scan's images from `images` into `dest` with two of them spoiled: `2FL5.png`
+/// missing and `3RL9.png` not an image.
+///
+/// # Errors
+/// Any file error.
+pub fn copy_with_two_bad_images(images: &Path, dest: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dest)?;
+    for entry in std::fs::read_dir(images)? {
+        let entry = entry?;
+        std::fs::copy(entry.path(), dest.join(entry.file_name()))?;
+    }
+    std::fs::remove_file(dest.join("2FL5.png"))?;
+    std::fs::write(dest.join("3RL9.png"), b"not a png")?;
+    Ok(())
 }
