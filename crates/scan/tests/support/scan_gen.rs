@@ -2,11 +2,11 @@
 //! one laser image per (stop, head, angular stop) named as the seed names them, and a head
 //! model per head calibrated from rendered jig images through the same peak detector.
 //!
-//! Shared by the end-to-end tests (`tests/process.rs`) and the benchmark generator
-//! (`examples/scan_images.rs`). Ground truth: laserprof-sim's chapter-4 scan simulator
-//! (`pipe::simulate_scan`) for the rings, its seed-like camera-laser heads
-//! (`jig::seed_like_heads`) for where each radius falls in the image, and its stripe renderer
-//! (`stripes::render_stripe`) for the pixels.
+//! Shared by laserprof-scan's tests (`tests/process_scan.rs`), its scan generator
+//! (`examples/scan_images.rs`) and the end-to-end tests of `laserprof-pipe process`. Ground
+//! truth: laserprof-sim's chapter-4 scan simulator (`pipe::simulate_scan`) for the rings, its
+//! seed-like camera-laser heads (`jig::seed_like_heads`) for where each radius falls in the
+//! image, and its stripe renderer (`stripes::render_stripe`) for the pixels.
 
 use std::path::{Path, PathBuf};
 
@@ -14,9 +14,8 @@ use anyhow::Context;
 use laserprof_jig::{CalibrationInput, JigPoint, ModelSpec, Unit, calibrate};
 use laserprof_peak::{PeakOptions, RowSpec, RowStatus, detect_file};
 use laserprof_pipe::Head;
-use laserprof_pipe::records::{
-    ImageName, ImageType, Light, RawHeader, RawRecord, RawScan, write_raw_scan,
-};
+use laserprof_pipe::image_name::{ImageName, ImageType, Light};
+use laserprof_pipe::raw_file::{RawHeader, RawRecord, RawScan, write_raw_scan};
 use laserprof_sim::jig::{JigHead, seed_like_heads};
 use laserprof_sim::pipe::{
     Hole, PipeShape, ScanSimulation, ScanSpec, SimNoise, Weld, simulate_scan,
@@ -279,4 +278,20 @@ pub fn generate(dir: &Path, spec: &GenSpec) -> anyhow::Result<Generated> {
         pq: scan_spec.pq,
         truth,
     })
+}
+
+/// Copies the scan's images from `images` into `dest` with two of them spoiled: `2FL5.png`
+/// missing and `3RL9.png` not an image.
+///
+/// # Errors
+/// Any file error.
+pub fn copy_with_two_bad_images(images: &Path, dest: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dest)?;
+    for entry in std::fs::read_dir(images)? {
+        let entry = entry?;
+        std::fs::copy(entry.path(), dest.join(entry.file_name()))?;
+    }
+    std::fs::remove_file(dest.join("2FL5.png"))?;
+    std::fs::write(dest.join("3RL9.png"), b"not a png")?;
+    Ok(())
 }
