@@ -1,6 +1,8 @@
 //! laserprof-cli: the plumbing every laserprof tool shares, so that each `main` stays thin.
 //!
-//! Conventions (see `DESIGN.md`):
+//! It depends on no domain crate: the peak-detection flags live in `laserprof_peak::cli`.
+//!
+//! Conventions (see docs/ARCHITECTURE.md):
 //! - exit code 0 on success, 1 when some items failed, 2 on a usage or fatal error;
 //! - a closed pipe on stdout (`laserprof-peak detect ... | head`) ends the tool quietly with 0;
 //! - files are written atomically: into a temporary file beside the target, then renamed;
@@ -24,9 +26,6 @@ use std::process::ExitCode;
 use std::str::FromStr;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-
-mod peak_args;
-pub use peak_args::{ChannelArg, DetectorArgs, MethodArg, PeakArgs, SelectionArg};
 
 /// Exit code for a run in which every item succeeded.
 pub const EXIT_OK: u8 = 0;

@@ -20,6 +20,8 @@
 //! - Files: [`detect_file`] (`&Path`, [`PeakOptions`]) -> `Vec<`[`RowRecord`]`>`, and
 //!   [`detect_batch`] (paths, options, jobs, sink) — the same records in input order on any
 //!   number of threads, streamed to `sink(index, records)`.
+//! - Command line (feature `cli`): [`cli::PeakArgs`] and [`cli::DetectorArgs`], the flags of
+//!   every tool that detects peaks, mapping onto [`PeakOptions`] and [`DetectorOptions`].
 //!
 //! # Methods
 //!
@@ -86,6 +88,8 @@
 //! ```
 
 mod batch;
+#[cfg(feature = "cli")]
+pub mod cli;
 mod error;
 mod fit;
 mod profile;

@@ -4,10 +4,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
-use laserprof_cli::{Length, PeakArgs, progress_bar, write_atomic};
+use laserprof_cli::{Length, progress_bar, write_atomic};
 use laserprof_jig::jigset::{DistanceTable, list_images, match_images};
 use laserprof_jig::report::{HeadReport, html_report};
 use laserprof_jig::{Calibration, CalibrationInput, JigPoint, ModelSpec, Unit, calibrate, certify};
+use laserprof_peak::cli::PeakArgs;
 use laserprof_peak::{RowSpec, RowStatus, detect_batch};
 
 use crate::common::{jig_unit, parse_unit, utc_now_rfc3339};

@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
-use laserprof_cli::{EXIT_OK, EXIT_SOME_FAILED, Output, PeakArgs, progress_bar};
+use laserprof_cli::{EXIT_OK, EXIT_SOME_FAILED, Output, progress_bar};
+use laserprof_peak::cli::PeakArgs;
 use laserprof_peak::{RowRecord, RowStatus, Selection, detect_batch};
 use serde::Serialize;
 

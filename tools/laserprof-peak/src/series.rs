@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
-use laserprof_cli::{DetectorArgs, EXIT_OK, EXIT_SOME_FAILED, Output, SelectionArg};
+use laserprof_cli::{EXIT_OK, EXIT_SOME_FAILED, Output};
+use laserprof_peak::cli::{DetectorArgs, SelectionArg};
 use laserprof_peak::{Method, detect};
 
 /// Every peak of a 1-D series: one number per line, or a column of a CSV (--column).

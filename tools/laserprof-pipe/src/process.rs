@@ -9,8 +9,9 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use laserprof_accel::{AlignmentFile, CalibrationFile, TiltPipeline};
-use laserprof_cli::{EXIT_OK, EXIT_SOME_FAILED, Length, PeakArgs};
+use laserprof_cli::{EXIT_OK, EXIT_SOME_FAILED, Length};
 use laserprof_jig::JigModel;
+use laserprof_peak::cli::PeakArgs;
 use laserprof_peak::{RowSpec, RowStatus, detect_batch};
 use laserprof_pipe::accel::{parse_stop_readings_csv, stop_attitudes};
 use laserprof_pipe::encoder::StepperConfig;

@@ -1,8 +1,25 @@
 //! The peak-detection flags every tool that reads laser images shares (`laserprof-peak detect`,
 //! `laserprof-jig calibrate`, `laserprof-pipe process`): one definition, flattened with
-//! `#[command(flatten)]`.
+//! `#[command(flatten)]`. Behind the optional `cli` feature, so that the library alone does not
+//! pull in clap.
+//!
+//! ```
+//! use clap::Parser;
+//! use laserprof_peak::cli::PeakArgs;
+//! use laserprof_peak::{Method, RowSpec};
+//!
+//! #[derive(Parser)]
+//! struct Cli {
+//!     #[command(flatten)]
+//!     peak: PeakArgs,
+//! }
+//! let cli = Cli::try_parse_from(["tool", "--rows", "100-200", "--method", "gauss-fit"]).unwrap();
+//! let options = cli.peak.to_options();
+//! assert_eq!(options.rows, RowSpec::Range { first: 100, last: 200 });
+//! assert_eq!(options.detector.method, Method::GaussFit);
+//! ```
 
-use laserprof_peak::{Channel, DetectorOptions, Method, PeakOptions, Polarity, RowSpec, Selection};
+use crate::{Channel, DetectorOptions, Method, PeakOptions, Polarity, RowSpec, Selection};
 
 /// Where to look for the laser and how to find it (flatten into a tool's `Args`).
 #[derive(Debug, Clone, clap::Args)]
@@ -145,7 +162,7 @@ impl PeakArgs {
         self.detector.to_options(self.selection.0)
     }
 
-    /// The options of [`laserprof_peak::detect_file`] / [`laserprof_peak::detect_batch`].
+    /// The options of [`crate::detect_file`] / [`crate::detect_batch`].
     pub fn to_options(&self) -> PeakOptions {
         PeakOptions {
             detector: self.detector_options(),
