@@ -9,7 +9,8 @@ use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use laserprof_peak::{Channel, DetectorOptions, Method, RowSpec, detect, read_decoded, read_rows};
-use laserprof_sim::stripes::{ImageFormat, StripeLine, StripeStyle, encode_raster, render_stripe};
+use laserprof_sim::encode::{ImageFormat, encode_raster};
+use laserprof_sim::stripes::{StripeLine, StripeStyle, render_stripe};
 
 /// A 1024 x 768 RGB stripe image like the seed's, noise 2 DN.
 fn write_image(dir: &Path, name: &str, format: ImageFormat) -> std::path::PathBuf {

@@ -8,7 +8,8 @@ use laserprof_peak::{
     Channel, DetectorOptions, Method, PeakOptions, RowRecord, RowSpec, RowStatus, detect_batch,
     detect_file, read_decoded, read_rows,
 };
-use laserprof_sim::stripes::{ImageFormat, StripeLine, StripeStyle, encode_raster, render_stripe};
+use laserprof_sim::encode::{ImageFormat, encode_raster};
+use laserprof_sim::stripes::{StripeLine, StripeStyle, render_stripe};
 use proptest::prelude::*;
 
 const WIDTH: usize = 160;

@@ -8,9 +8,9 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use laserprof_sim::encode::{ImageFormat, encode_raster};
 use laserprof_sim::stripes::{
-    BackgroundTexture, ImageFormat, Reflection, StripeLine, StripeStyle, encode_raster,
-    render_stripe,
+    BackgroundTexture, Reflection, StripeLine, StripeStyle, render_stripe,
 };
 
 const W: usize = 1024;

@@ -19,6 +19,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::SimError;
 use crate::camera::{BrownConrady, Camera, CameraPose, Intrinsics};
+/// How [`render_set`] encodes its images.
+pub use crate::encode::ViewEncoding;
+use crate::encode::encode_view;
 
 /// A printed chessboard.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -593,58 +596,6 @@ pub struct SetTruth {
     pub views: Vec<ViewTruth>,
     /// Views with the laser line on the board.
     pub laser_views: Vec<ViewTruth>,
-}
-
-/// How the images are encoded.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum ViewEncoding {
-    /// Lossless PNG (8- or 16-bit as rendered).
-    Png,
-    /// JPEG with a quality 1..=100 (8-bit only).
-    Jpeg(u8),
-}
-
-impl ViewEncoding {
-    /// The file extension.
-    pub fn extension(self) -> &'static str {
-        match self {
-            Self::Png => "png",
-            Self::Jpeg(_) => "jpg",
-        }
-    }
-}
-
-/// Encodes a rendered view.
-///
-/// # Errors
-/// [`SimError::InvalidParameter`] for JPEG of a 16-bit image or a quality outside 1..=100;
-/// [`SimError::Encode`] when the encoder fails.
-pub fn encode_view(image: &DynamicImage, encoding: ViewEncoding) -> Result<Vec<u8>, SimError> {
-    let mut out = std::io::Cursor::new(Vec::new());
-    match encoding {
-        ViewEncoding::Png => image
-            .write_to(&mut out, image::ImageFormat::Png)
-            .map_err(|e| SimError::Encode(format!("PNG: {e}")))?,
-        ViewEncoding::Jpeg(q) => {
-            if !(1..=100).contains(&q) {
-                return Err(SimError::InvalidParameter(format!(
-                    "JPEG quality {q}: expected 1..=100"
-                )));
-            }
-            if matches!(
-                image,
-                DynamicImage::ImageLuma16(_) | DynamicImage::ImageRgb16(_)
-            ) {
-                return Err(SimError::InvalidParameter(
-                    "JPEG cannot hold a 16-bit image".into(),
-                ));
-            }
-            image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, q)
-                .encode_image(image)
-                .map_err(|e| SimError::Encode(format!("JPEG: {e}")))?;
-        }
-    }
-    Ok(out.into_inner())
 }
 
 /// Encoded images `(file name, bytes)` and the truth of a set.

@@ -14,6 +14,13 @@
 //!   sequential generation give identical output.
 //! - Errors are [`SimError`]; nothing here panics on bad parameters.
 //!
+//! # Features
+//!
+//! `images` (default): image files, [`encode`] (PNG, JPEG, BMP, OpenEXR), [`chessboard`] views
+//! and the stripe truth table; it brings `image`, `exr` and `csv`. Without it the rendering,
+//! jig, accelerometer and pipe simulations stay (`default-features = false` for a user that
+//! needs no image files).
+//!
 //! ```
 //! use laserprof_sim::stripes::{StripeLine, StripeStyle, render_stripe};
 //! // A vertical stripe at u = 40.3 in a 100 x 10 image, sigma 2 px, noise free.
@@ -27,7 +34,10 @@
 
 pub mod accel;
 pub mod camera;
+#[cfg(feature = "images")]
 pub mod chessboard;
+#[cfg(feature = "images")]
+pub mod encode;
 pub mod jig;
 pub mod pipe;
 pub mod stripes;

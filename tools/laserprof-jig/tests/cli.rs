@@ -6,8 +6,9 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 use laserprof_jig::JigModel;
+use laserprof_sim::encode::{ImageFormat, encode_raster};
 use laserprof_sim::jig::{JigSet, seed_like_heads};
-use laserprof_sim::stripes::{ImageFormat, StripeStyle, encode_raster};
+use laserprof_sim::stripes::StripeStyle;
 
 fn jig() -> Command {
     Command::new(env!("CARGO_BIN_EXE_laserprof-jig"))

@@ -6,7 +6,8 @@ use std::io::Write;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
-use laserprof_sim::stripes::{ImageFormat, StripeLine, StripeStyle, encode_raster, render_stripe};
+use laserprof_sim::encode::{ImageFormat, encode_raster};
+use laserprof_sim::stripes::{StripeLine, StripeStyle, render_stripe};
 
 const BIN: &str = env!("CARGO_BIN_EXE_laserprof-peak");
 const HEADER: &str =

@@ -5,8 +5,9 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use laserprof_cli::{Length, progress_bar, write_atomic};
+use laserprof_sim::encode::{ImageFormat, encode_raster};
 use laserprof_sim::jig::{JigHead, JigSet, seed_like_heads};
-use laserprof_sim::stripes::{ImageFormat, Reflection, StripeStyle, encode_raster};
+use laserprof_sim::stripes::{Reflection, StripeStyle};
 
 /// A jig image set for one or two heads from a known camera-laser geometry.
 ///

@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 mod chessboard;
 mod jig;
 mod stripes;
+mod values;
 
 /// Generate ground-truth data: stripe images, jig image sets, chessboards.
 #[derive(Debug, Parser)]

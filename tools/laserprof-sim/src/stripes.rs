@@ -4,12 +4,13 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use crate::values::{Interval, Size, finite, non_negative, parse_rows, positive};
 use anyhow::{Context, bail};
 use clap::ValueEnum;
 use laserprof_cli::{AtomicFile, EXIT_OK, EXIT_SOME_FAILED, progress_bar, write_atomic};
+use laserprof_sim::encode::{ImageFormat, encode_raster};
 use laserprof_sim::stripes::{
-    BackgroundTexture, ImageFormat, Reflection, StripeSet, StripeStyle, encode_raster,
-    par_render_set, write_truth_csv,
+    BackgroundTexture, Reflection, StripeSet, StripeStyle, par_render_set, write_truth_csv,
 };
 
 const EXAMPLE: &str = "\
@@ -38,88 +39,6 @@ pub enum FormatArg {
     Bmp,
     /// OpenEXR, f32 RGB, values in DN of --full-scale, unquantised.
     Exr,
-}
-
-/// A closed interval `LO:HI`, or a single value.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Interval {
-    lo: f64,
-    hi: f64,
-}
-
-impl std::str::FromStr for Interval {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let number = |t: &str| {
-            finite(t).map_err(|_| format!("'{s}': expected a number or LO:HI, like -0.05:0.05"))
-        };
-        let (lo, hi) = match s.split_once(':') {
-            Some((a, b)) => (number(a)?, number(b)?),
-            None => {
-                let x = number(s)?;
-                (x, x)
-            }
-        };
-        if hi < lo {
-            return Err(format!("'{s}': LO must not exceed HI"));
-        }
-        Ok(Self { lo, hi })
-    }
-}
-
-/// An image size `WIDTHxHEIGHT`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Size {
-    width: usize,
-    height: usize,
-}
-
-impl std::str::FromStr for Size {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let parsed = s
-            .split_once(['x', 'X'])
-            .and_then(|(w, h)| Some((w.trim().parse().ok()?, h.trim().parse().ok()?)));
-        match parsed {
-            Some((width, height)) if width > 0 && height > 0 => Ok(Self { width, height }),
-            _ => Err(format!(
-                "'{s}': expected WIDTHxHEIGHT in pixels, like 1024x768"
-            )),
-        }
-    }
-}
-
-fn finite(s: &str) -> Result<f64, String> {
-    s.trim()
-        .parse::<f64>()
-        .ok()
-        .filter(|x| x.is_finite())
-        .ok_or_else(|| format!("'{s}': expected a finite number"))
-}
-
-fn non_negative(s: &str) -> Result<f64, String> {
-    finite(s)
-        .ok()
-        .filter(|&x| x >= 0.0)
-        .ok_or_else(|| format!("'{s}': expected a number >= 0"))
-}
-
-fn positive(s: &str) -> Result<f64, String> {
-    finite(s)
-        .ok()
-        .filter(|&x| x > 0.0)
-        .ok_or_else(|| format!("'{s}': expected a number > 0"))
-}
-
-/// Row band `A:B` (rows A to B-1).
-fn parse_rows(s: &str) -> Result<(usize, usize), String> {
-    let parsed = s
-        .split_once(':')
-        .and_then(|(a, b)| Some((a.trim().parse().ok()?, b.trim().parse().ok()?)));
-    match parsed {
-        Some((a, b)) if a <= b => Ok((a, b)),
-        _ => Err(format!("'{s}': expected FIRST:END rows, like 256:512")),
-    }
 }
 
 /// Stripe images with a known centre per row, and truth.csv.
