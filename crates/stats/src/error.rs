@@ -85,6 +85,10 @@ pub enum StatsError {
     /// A covariance or correlation matrix is not valid.
     #[error("invalid correlation: {0}")]
     Correlation(String),
+    /// A data file that cannot be read, or a cell that is not what its column needs; the
+    /// message names the file, and the line and column where there is one.
+    #[error("{0}")]
+    Data(String),
     /// A nonlinear least-squares fit failed (an SVD of the Jacobian did not converge).
     #[error("nonlinear least squares: {0}")]
     Nonlinear(String),

@@ -3,7 +3,8 @@
 //!
 //! # Conventions
 //! - Plain `f64` slices in, plain structs out; units are whatever the caller's data carry
-//!   (the dissertation's are inches). No I/O here: the tool reads the CSV files.
+//!   (the dissertation's are inches). The one input format is a CSV file with a header row,
+//!   read by [`CsvTable`] into numeric columns.
 //! - Coefficients are ordered intercept first, then `x, x^2, ...` (polynomials) or the
 //!   columns in the order given. Matrices are row-major `Vec<f64>` (`p x p`) or `Vec<Vec<f64>>`.
 //! - `R^2` is centred with an intercept and uncentred without, as NIST and statsmodels.
@@ -22,6 +23,8 @@
 //!   [`predict`](LinearFit::predict)`(&[x0], confidence)` -> [`Prediction`] (mean, its SE,
 //!   confidence and prediction intervals) and [`table`](LinearFit::table)`(confidence,
 //!   predict_at)` -> [`RegressionTable`] (serde), the full LINEST / statsmodels table.
+//! - Data ([`csv_table`]): [`CsvTable::read`]`(path)` and [`CsvTable::column`]`(name)`, with
+//!   errors that name the file, line and column of a bad cell.
 //! - Model selection ([`select`]): [`select_degree`] -> [`DegreeSelection`].
 //! - Distributions ([`dist`]): t, F, chi-square and normal CDFs and accurate quantiles.
 //! - Summaries ([`summary`]): [`Summary::of`] with [`Summary::mean_ci_z`] and
@@ -65,6 +68,7 @@
 //! assert!((result.outputs[0].u - 0.017070).abs() < 1e-6);
 //! ```
 
+pub mod csv_table;
 mod dd;
 pub mod dist;
 mod error;
@@ -77,6 +81,7 @@ pub mod select;
 pub mod summary;
 pub mod table;
 
+pub use csv_table::CsvTable;
 pub use error::StatsError;
 pub use expr::{Expression, parse_equation};
 pub use lsq::{Basis, LinearFit, fit_linear, fit_polynomial};

@@ -1,8 +1,7 @@
-//! What the subcommands share: reading numeric CSV columns with errors that name the line
-//! and column, number formatting, and writing the output.
+//! What the subcommands share: argument lists, number formatting, and writing the output.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
@@ -15,92 +14,6 @@ pub enum Format {
     Text,
     /// JSON (non-finite numbers as "inf", "-inf", "nan").
     Json,
-}
-
-/// A CSV file with a header row, held as text cells.
-pub struct CsvTable {
-    path: PathBuf,
-    headers: Vec<String>,
-    /// (line number, cells) per data row.
-    rows: Vec<(u64, Vec<String>)>,
-}
-
-impl CsvTable {
-    /// Reads `path`.
-    pub fn read(path: &Path) -> Result<Self> {
-        let mut reader = csv::ReaderBuilder::new()
-            .has_headers(true)
-            .flexible(true)
-            .trim(csv::Trim::All)
-            .from_path(path)
-            .with_context(|| format!("cannot open {}", path.display()))?;
-        let headers: Vec<String> = reader
-            .headers()
-            .with_context(|| format!("{}: cannot read the header row", path.display()))?
-            .iter()
-            .map(str::to_string)
-            .collect();
-        if headers.iter().all(String::is_empty) {
-            bail!(
-                "{}: empty file; expected a header row naming the columns",
-                path.display()
-            );
-        }
-        let mut rows = Vec::new();
-        for record in reader.records() {
-            let record = record.with_context(|| format!("{}: malformed CSV", path.display()))?;
-            let line = record.position().map_or(0, |p| p.line());
-            if record.iter().all(str::is_empty) {
-                continue;
-            }
-            rows.push((line, record.iter().map(str::to_string).collect()));
-        }
-        if rows.is_empty() {
-            bail!("{}: no data rows after the header", path.display());
-        }
-        Ok(Self {
-            path: path.to_path_buf(),
-            headers,
-            rows,
-        })
-    }
-
-    /// The numbers of column `name`, or an error naming the line and column of a bad cell.
-    pub fn column(&self, name: &str) -> Result<Vec<f64>> {
-        let Some(index) = self.headers.iter().position(|h| h == name) else {
-            bail!(
-                "{}: no column '{name}' (columns: {})",
-                self.path.display(),
-                self.headers.join(", ")
-            );
-        };
-        self.rows
-            .iter()
-            .map(|(line, cells)| {
-                let Some(cell) = cells.get(index) else {
-                    bail!(
-                        "{} line {line}, column '{name}': missing cell (the row has {} of {} cells)",
-                        self.path.display(),
-                        cells.len(),
-                        self.headers.len()
-                    );
-                };
-                if cell.is_empty() {
-                    bail!(
-                        "{} line {line}, column '{name}': empty cell; expected a number",
-                        self.path.display()
-                    );
-                }
-                match cell.parse::<f64>() {
-                    Ok(v) if v.is_finite() => Ok(v),
-                    _ => bail!(
-                        "{} line {line}, column '{name}': '{cell}' is not a finite number",
-                        self.path.display()
-                    ),
-                }
-            })
-            .collect()
-    }
 }
 
 /// Splits `a,b,c` into trimmed non-empty names.

@@ -5,10 +5,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Result;
-use laserprof_stats::{DegreeSelection, select_degree_par};
+use laserprof_stats::{CsvTable, DegreeSelection, select_degree_par};
 use serde::Serialize;
 
-use crate::common::{CsvTable, Format, emit, num, to_json};
+use crate::common::{Format, emit, num, to_json};
 
 /// Fit every degree up to --max-degree and tabulate LOO (PRESS) RMSE, AIC and BIC.
 #[derive(Debug, clap::Args)]

@@ -5,10 +5,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
-use laserprof_stats::{RegressionTable, fit_linear, fit_polynomial};
+use laserprof_stats::{CsvTable, RegressionTable, fit_linear, fit_polynomial};
 use serde::Serialize;
 
-use crate::common::{CsvTable, Format, emit, num, parse_numbers, split_list, to_json};
+use crate::common::{Format, emit, num, parse_numbers, split_list, to_json};
 
 /// Fit a polynomial in one x column (or a linear model in several) and print the table.
 #[derive(Debug, clap::Args)]
@@ -61,7 +61,10 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         bail!("--x needs at least one column name");
     }
     let y = data.column(&args.y)?;
-    let columns: Vec<Vec<f64>> = xs.iter().map(|c| data.column(c)).collect::<Result<_>>()?;
+    let columns: Vec<Vec<f64>> = xs
+        .iter()
+        .map(|c| data.column(c))
+        .collect::<Result<_, _>>()?;
     let intercept = !args.no_intercept;
     let (fit, points) = if columns.len() == 1 {
         let points = args

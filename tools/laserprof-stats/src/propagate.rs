@@ -5,10 +5,12 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
-use laserprof_stats::{Input, InputSet, Model, Propagation, PropagationOptions, propagate};
+use laserprof_stats::{
+    CsvTable, Input, InputSet, Model, Propagation, PropagationOptions, propagate,
+};
 use serde::Serialize;
 
-use crate::common::{CsvTable, Format, emit, num, parse_numbers, to_json};
+use crate::common::{Format, emit, num, parse_numbers, to_json};
 
 /// Propagate input uncertainties through one or more expressions (GUM, JCGM 100).
 #[derive(Debug, clap::Args)]
@@ -104,7 +106,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         let columns: Vec<Vec<f64>> = names
             .iter()
             .map(|n| data.column(n))
-            .collect::<Result<_>>()?;
+            .collect::<Result<_, _>>()?;
         let named: Vec<(&str, &[f64])> = names
             .iter()
             .zip(&columns)

@@ -5,10 +5,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
-use laserprof_stats::{Interval, Summary};
+use laserprof_stats::{CsvTable, Interval, Summary};
 use serde::Serialize;
 
-use crate::common::{CsvTable, Format, emit, num, to_json};
+use crate::common::{Format, emit, num, to_json};
 
 /// Summarise one numeric column: n, mean, SD, and the mean's confidence interval by z
 /// (the seed's 1.96 sigma/sqrt(n) at 95 %) and by Student t.
