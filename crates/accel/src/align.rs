@@ -18,7 +18,9 @@
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::calibrate::Calibration;
 use crate::error::{AccelError, Result};
+use crate::readings::StaticPose;
 
 /// How an alignment was obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -342,6 +344,27 @@ pub struct Reference {
     pub weight: f64,
 }
 
+impl Reference {
+    /// The reference of a static window whose robot-frame direction is known: its specific
+    /// force ([`StaticPose::specific_force`]), weighted by the inverse variance of its direction,
+    /// `1 / se^2` with `se = |standard error of the mean| / |specific force|`; weight 1 when
+    /// that is zero or not finite (a window without spread).
+    pub fn from_window(pose: &StaticPose, cal: Option<&Calibration>, robot: Vector3<f64>) -> Self {
+        let measured = pose.specific_force(cal);
+        let se = pose.standard_error().norm() / measured.norm().max(f64::MIN_POSITIVE);
+        let weight = if se > 0.0 && se.is_finite() {
+            1.0 / (se * se)
+        } else {
+            1.0
+        };
+        Self {
+            measured,
+            robot,
+            weight,
+        }
+    }
+}
+
 /// The full mount rotation from two or more reference attitudes: Wahba's problem,
 /// `min sum w |b_i - R r_i|^2` over rotations, solved by the SVD of `B = sum w b_i r_i^T`.
 ///
@@ -408,6 +431,33 @@ fn largest_cross(units: &[Vector3<f64>]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn window(mean: [f64; 3], sd: [f64; 3], n: usize) -> StaticPose {
+        StaticPose {
+            label: "w".into(),
+            t_start: 0.0,
+            t_end: 1.0,
+            n,
+            mean,
+            sd,
+        }
+    }
+
+    #[test]
+    fn a_window_reference_is_weighted_by_its_direction_variance() {
+        // |se| = |(0.03, 0.04, 0)| / sqrt(100) = 0.005 on |s| = 0.5: se = 0.01, weight 1e4.
+        let w = window([0.0, 0.0, 0.5], [0.03, 0.04, 0.0], 100);
+        let r = Reference::from_window(&w, None, Vector3::z());
+        assert_eq!(r.measured, Vector3::new(0.0, 0.0, 0.5));
+        assert_eq!(r.robot, Vector3::z());
+        assert!((r.weight - 1e4).abs() < 1e-6, "{}", r.weight);
+        // No spread: weight 1.
+        let flat = window([0.0, 0.0, 1.0], [0.0; 3], 10);
+        assert_eq!(
+            Reference::from_window(&flat, None, Vector3::z()).weight,
+            1.0
+        );
+    }
 
     #[test]
     fn seed_matrix_defect_is_the_third_column_norm_1_0227() {

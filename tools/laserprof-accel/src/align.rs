@@ -10,8 +10,7 @@ use laserprof_accel::{AlignmentFile, CalibrationFile, SeedMatrix, tilt_atan2, ti
 use nalgebra::Matrix3;
 
 use crate::common::{
-    AlignmentInputs, AxisArg, Format, ReadingArgs, alignment_from_files, matrix_text,
-    specific_force, static_window,
+    AlignmentInputs, AxisArg, Format, ReadingArgs, alignment_from_files, matrix_text, static_window,
 };
 
 const EXAMPLE: &str = "Examples:
@@ -77,7 +76,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             if let Some(level) = level {
                 // Check the given matrix against a level reading, as the seed's Eq. 6.4.
                 let pose = static_window(level, &setup)?;
-                let v = specific_force(&pose, cal);
+                let v = pose.specific_force(cal);
                 let vp = seed.apply(&v);
                 let g = -vp;
                 let zero = Matrix3::zeros();

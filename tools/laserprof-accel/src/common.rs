@@ -86,13 +86,6 @@ pub fn static_window(path: &Path, setup: &ReadingSetup) -> anyhow::Result<Static
     Ok(average_window(&samples, &label, &setup.normalisation)?)
 }
 
-/// The sensor specific force of a static window: the calibration applied to its mean, or the
-/// normalised mean itself.
-pub fn specific_force(pose: &StaticPose, cal: Option<&Calibration>) -> Vector3<f64> {
-    let v = pose.mean_vector();
-    cal.map_or(v, |c| c.apply(&v))
-}
-
 /// The alignment from a level file and optional tilted references.
 pub struct AlignmentInputs<'a> {
     /// The level reading file.
@@ -121,9 +114,8 @@ pub fn alignment_from_files(
     cal: Option<&Calibration>,
 ) -> anyhow::Result<Alignment> {
     let level = static_window(inputs.level, setup)?;
-    let s_level = specific_force(&level, cal);
     if inputs.references.is_empty() {
-        return align_level(&s_level)
+        return align_level(&level.specific_force(cal))
             .with_context(|| format!("aligning from {}", inputs.level.display()));
     }
     if inputs.tilts_deg.len() != inputs.references.len() {
@@ -136,23 +128,9 @@ pub fn alignment_from_files(
     if !(inputs.axes.len() == 1 || inputs.axes.len() == inputs.references.len()) {
         bail!("give one --axis for all references or one per reference");
     }
-    // Each reading is weighted by the inverse variance of its direction (SE of the mean).
-    let weight = |p: &StaticPose, s: &Vector3<f64>| {
-        let se = p.standard_error().norm() / s.norm().max(f64::MIN_POSITIVE);
-        if se > 0.0 && se.is_finite() {
-            1.0 / (se * se)
-        } else {
-            1.0
-        }
-    };
-    let mut refs = vec![Reference {
-        measured: s_level,
-        robot: Vector3::z(),
-        weight: weight(&level, &s_level),
-    }];
+    let mut refs = vec![Reference::from_window(&level, cal, Vector3::z())];
     for (i, path) in inputs.references.iter().enumerate() {
         let pose = static_window(path, setup)?;
-        let s = specific_force(&pose, cal);
         let axis = match inputs.axes[if inputs.axes.len() == 1 { 0 } else { i }] {
             AxisArg::X => TiltAxis::X,
             AxisArg::Y => TiltAxis::Y,
@@ -161,11 +139,11 @@ pub fn alignment_from_files(
         if !tilt.is_finite() {
             bail!("--tilt-deg {tilt} is not a finite angle");
         }
-        refs.push(Reference {
-            measured: s,
-            robot: reference_direction(tilt.to_radians(), axis),
-            weight: weight(&pose, &s),
-        });
+        refs.push(Reference::from_window(
+            &pose,
+            cal,
+            reference_direction(tilt.to_radians(), axis),
+        ));
     }
     Ok(align_references(&refs)?)
 }
