@@ -7,6 +7,17 @@
 //! Levenberg–Marquardt with the analytic Jacobian; each step solves the damped problem
 //! `[J; sqrt(lambda) D] delta = [-r; 0]` by QR (never the normal equations), `D` the running
 //! maximum of the column norms of `J` (Moré's scaling).
+//!
+//! # Why not `laserprof_stats::nls`
+//!
+//! The workspace's general solver fits the same model from the same start to the same minimum
+//! (within 1e-6 px), but this one runs once per candidate peak on every analysed row of every
+//! image, and the general solver costs about twice as much per row: it takes the Jacobian as a
+//! row-major `Vec` per evaluation, solves by an SVD (to serve every damping at a point), and
+//! ends with the SVD-based covariance that a peak location does not need. Measured by
+//! `cargo bench -p laserprof-peak --bench gauss_fit` (64 noisy rows, sigma 2 px, the same window
+//! and start for both): 99 us per row here against 189 us with `nls` (x1.9). The bias and
+//! accuracy tables of `gauss-fit` were also made with this exact numerical path.
 
 use nalgebra::{DMatrix, DVector};
 use statrs::function::erf::erf;
