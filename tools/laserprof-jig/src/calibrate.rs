@@ -4,13 +4,14 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
-use laserprof_cli::{Length, PeakArgs, progress_bar, write_atomic};
+use laserprof_cli::{Length, progress_bar, write_atomic};
 use laserprof_jig::certification_report::{HeadReport, html_report};
 use laserprof_jig::jigset::{DistanceTable, default_head_name, list_images, match_images};
 use laserprof_jig::{
     CalibrationInput, JigCalibration, ModelSpec, Unit, calibrate, certify, detect_jig_peaks,
 };
 use laserprof_peak::RowSpec;
+use laserprof_peak::cli::PeakArgs;
 
 use crate::common::{jig_unit, parse_unit, utc_now_rfc3339};
 

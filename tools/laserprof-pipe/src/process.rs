@@ -9,7 +9,8 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use indicatif::ProgressBar;
-use laserprof_cli::{EXIT_OK, EXIT_SOME_FAILED, Length, PeakArgs};
+use laserprof_cli::{EXIT_OK, EXIT_SOME_FAILED, Length};
+use laserprof_peak::cli::PeakArgs;
 use laserprof_pipe::ChainKind;
 use laserprof_pipe::readings::TactileZero;
 use laserprof_pipe::repair::{RepairOptions, RobustOptions};
