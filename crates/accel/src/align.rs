@@ -10,10 +10,10 @@
 //!   `R = Ry(pitch) Rx(roll)`.
 //! - From two or more reference attitudes (level plus a known tilt, or several) the full
 //!   rotation is Wahba's problem, solved by SVD.
-//! - The seed's direction-cosine matrix (Eq. 6.7) is kept in the seed's own layout and
-//!   convention, `V' = v M` (row vector times matrix, Eq. 6.8), where `V'` is the seed's
-//!   gravity-direction vector (a level robot gives `(0, 0, -1)`, Eq. 6.4); so the specific
-//!   force is `G_robot = -V' = -M^T v`.
+//! - The dissertation's direction-cosine matrix (Eq. 6.7) is kept in the dissertation's own layout
+//!   and convention, `V' = v M` (row vector times matrix, Eq. 6.8), where `V'` is the
+//!   dissertation's gravity-direction vector (a level robot gives `(0, 0, -1)`, Eq. 6.4); so the
+//!   specific force is `G_robot = -V' = -M^T v`.
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -30,7 +30,7 @@ pub enum AlignmentMethod {
     Level,
     /// Two or more reference attitudes: Wahba's problem by SVD.
     Wahba,
-    /// A given direction-cosine matrix in the seed's layout (row vector times matrix).
+    /// A given direction-cosine matrix in the dissertation's layout (row vector times matrix).
     SeedMatrix,
 }
 
@@ -49,14 +49,14 @@ pub struct OrthonormalityDefect {
     pub determinant: f64,
 }
 
-/// A direction-cosine matrix in the seed's layout: `V' = v M` (Eq. 6.8).
+/// A direction-cosine matrix in the dissertation's layout: `V' = v M` (Eq. 6.8).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SeedMatrix {
     m: Matrix3<f64>,
 }
 
 impl SeedMatrix {
-    /// The seed's Eq. 6.7.
+    /// The dissertation's Eq. 6.7.
     pub fn seed_eq_6_7() -> Self {
         Self {
             m: Matrix3::new(
@@ -66,7 +66,7 @@ impl SeedMatrix {
     }
 
     /// Parses `'a,b,c;d,e,f;g,h,i'` (rows separated by `;`, entries by `,`; the layout of the
-    /// seed's Eq. 6.7).
+    /// the dissertation's Eq. 6.7).
     ///
     /// # Errors
     /// [`AccelError::Matrix`] for a wrong shape, a non-number, a non-finite entry, or a
@@ -103,7 +103,7 @@ impl SeedMatrix {
         Self::from_matrix(m)
     }
 
-    /// Wraps a matrix given in the seed's layout.
+    /// Wraps a matrix given in the dissertation's layout.
     ///
     /// # Errors
     /// [`AccelError::Matrix`] for a non-finite entry or a singular matrix (|det| below 1e-6 of
@@ -123,12 +123,12 @@ impl SeedMatrix {
         Ok(Self { m })
     }
 
-    /// The matrix as written (seed layout).
+    /// The matrix as written (the dissertation's layout).
     pub fn matrix(&self) -> Matrix3<f64> {
         self.m
     }
 
-    /// The seed's Eq. 6.8: the row vector `v` times the matrix, `V' = v M`.
+    /// The dissertation's Eq. 6.8: the row vector `v` times the matrix, `V' = v M`.
     pub fn apply(&self, v: &Vector3<f64>) -> Vector3<f64> {
         self.m.transpose() * v
     }
@@ -154,7 +154,7 @@ impl SeedMatrix {
     }
 
     /// The rotation nearest the matrix in the Frobenius norm (SVD, `U diag(1, 1, det) V^T`),
-    /// in the same seed layout. Offered, never imposed.
+    /// in the same dissertation's layout. Offered, never imposed.
     pub fn nearest_rotation(&self) -> Matrix3<f64> {
         nearest_rotation(&self.m)
     }
@@ -195,15 +195,15 @@ pub struct Alignment {
     /// How it was obtained.
     pub method: AlignmentMethod,
     /// The linear map (rows) from sensor specific force to robot specific force. A rotation
-    /// for [`AlignmentMethod::Level`] and [`AlignmentMethod::Wahba`]; `-M^T` for the seed's
+    /// for [`AlignmentMethod::Level`] and [`AlignmentMethod::Wahba`]; `-M^T` for the dissertation's
     /// matrix.
     pub matrix: [[f64; 3]; 3],
-    /// Mount roll (rotation about x), deg; `None` for a seed matrix.
+    /// Mount roll (rotation about x), deg; `None` for a dissertation's matrix.
     pub mount_roll_deg: Option<f64>,
-    /// Mount pitch (rotation about y), deg; `None` for a seed matrix.
+    /// Mount pitch (rotation about y), deg; `None` for a dissertation's matrix.
     pub mount_pitch_deg: Option<f64>,
     /// Mount yaw (rotation about z), deg; `None` when unobservable (level reading alone) or
-    /// for a seed matrix.
+    /// for a dissertation's matrix.
     pub mount_yaw_deg: Option<f64>,
     /// Angle between each reference's rotated reading and its known direction, deg.
     pub residuals_deg: Vec<f64>,
@@ -213,7 +213,7 @@ pub struct Alignment {
     pub seed_matrix: Option<[[f64; 3]; 3]>,
     /// Its orthonormality defect.
     pub defect: Option<OrthonormalityDefect>,
-    /// The nearest rotation in the seed's layout (offered, not applied).
+    /// The nearest rotation in the dissertation's layout (offered, not applied).
     pub nearest_rotation: Option<[[f64; 3]; 3]>,
 }
 
@@ -229,7 +229,7 @@ impl Alignment {
     }
 
     /// Checks an alignment read from a file: finite and non-singular; a rotation unless it is
-    /// a seed matrix.
+    /// a dissertation's matrix.
     ///
     /// # Errors
     /// [`AccelError::Matrix`] naming what is wrong.
@@ -555,7 +555,7 @@ mod tests {
     #[test]
     fn seed_alignment_maps_the_level_reading_to_plus_one_g_up() {
         let seed = SeedMatrix::seed_eq_6_7();
-        // The level reading the seed's matrix was solved for: v M = (0, 0, -1).
+        // The level reading the dissertation's matrix was solved for: v M = (0, 0, -1).
         let v = seed.matrix().transpose().try_inverse().unwrap() * Vector3::new(0.0, 0.0, -1.0);
         let a = seed.alignment();
         assert!((a.to_robot(&v) - Vector3::z()).norm() < 1e-12);

@@ -1,9 +1,9 @@
 //! laserprof-accel: tri-axis accelerometer normalisation, mounting alignment, multi-position
-//! calibration and tilt (the seed's sections 5.3.1, 6.1.5 and the "Pitch and Roll" VI).
+//! calibration and tilt (the dissertation's sections 5.3.1, 6.1.5 and the "Pitch and Roll" VI).
 //!
 //! Conventions:
 //! - **Readings** are three channels `vx, vy, vz` in volts or whole ADC counts
-//!   ([`ReadingUnit`]); the seed's normalisation (Eq. 6.3) maps them to roughly -1..1 with
+//!   ([`ReadingUnit`]); the dissertation's normalisation (Eq. 6.3) maps them to roughly -1..1 with
 //!   per-axis Vmin/Vmax ([`Normalisation`], default -1/1 as in the seed).
 //! - **Calibration** maps a normalised reading `v` to the specific force `a = M (v - b)` in g
 //!   in the sensor's orthogonalised frame ([`Calibration`]); the 9-parameter imu_tk model
@@ -11,21 +11,22 @@
 //!   of its parameters are identifiable from `|a|`), the six-position closed form needs known
 //!   orientations.
 //! - **Robot frame** for tilt: x forward, y left, z up; the specific force `G` is `(0, 0, 1)`
-//!   g when level and upright; `G_robot = R s` ([`Alignment`]). The seed writes the level
+//!   g when level and upright; `G_robot = R s` ([`Alignment`]). The dissertation writes the level
 //!   reading as `(0, 0, -1)` (the direction of gravity): its `V'` is `-G`.
 //! - **Angles** are radians in code, degrees in files and on the command line: pitch
 //!   `atan2(-Gx, sqrt(Gy^2 + Gz^2))` (positive nose down), roll `atan2(Gy, Gz)` (positive
-//!   left side up), or the seed's Eq. 6.9/6.10 ([`TiltForm`]).
+//!   left side up), or the dissertation's Eq. 6.9/6.10 ([`TiltForm`]).
 //!
 //! ```
 //! use laserprof_accel::{SeedMatrix, TiltForm, TiltPipeline, Normalisation};
 //! use nalgebra::Vector3;
 //!
-//! // The seed's direction-cosine matrix (Eq. 6.7) is not orthonormal.
+//! // The dissertation's direction-cosine matrix (Eq. 6.7) is not orthonormal.
 //! let seed = SeedMatrix::seed_eq_6_7();
 //! assert!((seed.defect().column_norms[2] - 1.0227).abs() < 1e-4);
 //!
-//! // A level, upright reading gives zero pitch and roll by the atan2 forms, 90 deg by the seed's.
+//! // A level, upright reading gives zero pitch and roll by the atan2 forms, 90 deg by the
+//! // dissertation's.
 //! let pipeline = TiltPipeline {
 //!     normalisation: Normalisation::default(),
 //!     calibration: None,

@@ -1,5 +1,5 @@
-//! Accelerometer readings: the CSV format, the unit check, the seed's normalisation (Eq. 6.3)
-//! with an optional ratiometric correction, and averaging of static windows.
+//! Accelerometer readings: the CSV format, the unit check, the dissertation's normalisation (Eq.
+//! 6.3) with an optional ratiometric correction, and averaging of static windows.
 
 use std::path::Path;
 
@@ -13,7 +13,7 @@ use crate::error::{AccelError, Result};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ReadingUnit {
-    /// Volts from the analog outputs (the seed's Voutx, Vouty, Voutz).
+    /// Volts from the analog outputs (the dissertation's Voutx, Vouty, Voutz).
     Volts,
     /// Whole ADC counts (a 14-bit DAQ gives 0..16383 or -8192..8191).
     Counts,
@@ -48,8 +48,8 @@ pub struct Sample {
 
 /// Parses readings from CSV text.
 ///
-/// Accepted layouts: a header naming `vx,vy,vz` (aliases `ai0,ai1,ai2`, the seed's three DAQ
-/// analog inputs) with optional `t` and `pose` columns in any order; or no header, with three
+/// Accepted layouts: a header naming `vx,vy,vz` (aliases `ai0,ai1,ai2`, the dissertation's three
+/// DAQ analog inputs) with optional `t` and `pose` columns in any order; or no header, with three
 /// columns `vx,vy,vz` or four columns `t,vx,vy,vz`. Without a `t` column, `t` is the sample
 /// index. `source_name` names the input in error messages.
 ///
@@ -255,7 +255,7 @@ pub struct Ratiometric {
     pub measured_supply_v: f64,
 }
 
-/// The seed's normalisation (Eq. 6.3), `Vnorm = 2 (V - Vmin) / (Vmax - Vmin) - 1` per axis,
+/// The dissertation's normalisation (Eq. 6.3), `Vnorm = 2 (V - Vmin) / (Vmax - Vmin) - 1` per axis,
 /// after an optional ratiometric correction. `Vmin`/`Vmax` are the outputs at -1 g and +1 g.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Normalisation {
@@ -268,7 +268,8 @@ pub struct Normalisation {
 }
 
 impl Default for Normalisation {
-    /// The seed's limits, Vmin = -1 and Vmax = 1 on every axis (so Eq. 6.3 is the identity).
+    /// The dissertation's limits, Vmin = -1 and Vmax = 1 on every axis (so Eq. 6.3 is the
+    /// identity).
     fn default() -> Self {
         Self {
             vmin: [-1.0; 3],

@@ -8,7 +8,7 @@
 //! and upright. Within [`ROLL_GUARD_DEG`] of pitch +/-90 deg roll is undefined (no component of
 //! gravity in the y-z plane) and is reported as `None`.
 //!
-//! The seed's form (Eq. 6.9/6.10) works on its gravity-direction vector `V' = -G` (a level
+//! The dissertation's form (Eq. 6.9/6.10) works on its gravity-direction vector `V' = -G` (a level
 //! robot reads `(0, 0, -1)`): `theta_y = acos(V'x / sqrt(V'x^2 + V'z^2))`,
 //! `theta_x = acos(V'y / sqrt(V'y^2 + V'z^2))`, both in [0, 180] deg and 90 deg when level;
 //! for a pure pitch `theta_y = 90 deg - pitch`, for a pure roll `theta_x = 90 deg + roll`. It
@@ -32,7 +32,7 @@ pub enum TiltForm {
     /// pitch = atan2(-Gx, sqrt(Gy^2 + Gz^2)), roll = atan2(Gy, Gz).
     #[default]
     Atan2,
-    /// The seed's Eq. 6.9/6.10 (0 to 180 deg; 90 when level).
+    /// The dissertation's Eq. 6.9/6.10 (0 to 180 deg; 90 when level).
     Seed,
 }
 
@@ -45,12 +45,12 @@ pub struct Angle {
     pub u_rad: f64,
 }
 
-/// Pitch and roll (for the seed form: theta_y and theta_x); `None` where undefined.
+/// Pitch and roll (for the dissertation's form: theta_y and theta_x); `None` where undefined.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Tilt {
-    /// Pitch (seed form: theta_y).
+    /// Pitch (the dissertation's form: theta_y).
     pub pitch: Option<Angle>,
-    /// Roll (seed form: theta_x).
+    /// Roll (the dissertation's form: theta_x).
     pub roll: Option<Angle>,
 }
 
@@ -89,8 +89,8 @@ pub fn tilt_atan2(g: &Vector3<f64>, cov: &Matrix3<f64>) -> Tilt {
     Tilt { pitch, roll }
 }
 
-/// The seed's Eq. 6.9/6.10 on `V' = -g`, with first-order uncertainty. `theta = acos(x / r)`
-/// is evaluated as `atan2(|z|, x)` (the same angle, better conditioned).
+/// The dissertation's Eq. 6.9/6.10 on `V' = -g`, with first-order uncertainty. `theta = acos(x /
+/// r)` is evaluated as `atan2(|z|, x)` (the same angle, better conditioned).
 pub fn tilt_seed(g: &Vector3<f64>, cov: &Matrix3<f64>) -> Tilt {
     let vp = -g;
     let one = |x: f64, z: f64, ix: usize| -> Option<Angle> {
@@ -207,7 +207,7 @@ mod tests {
         let s = tilt_seed(&Vector3::z(), &z);
         assert!((s.pitch.unwrap().value_rad.to_degrees() - 90.0).abs() < 1e-12);
         assert!((s.roll.unwrap().value_rad.to_degrees() - 90.0).abs() < 1e-12);
-        // Upside down: atan2 says roll 180, the seed form still says 90 (it cannot tell).
+        // Upside down: atan2 says roll 180, the dissertation's form still says 90 (it cannot tell).
         let inv = tilt_atan2(&-Vector3::z(), &z);
         assert!((inv.roll.unwrap().value_rad.abs() - std::f64::consts::PI).abs() < 1e-12);
         let sinv = tilt_seed(&-Vector3::z(), &z);

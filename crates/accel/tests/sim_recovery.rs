@@ -1,5 +1,5 @@
-//! Ground truth by simulation: calibration coverage, tilt accuracy, alignment, and the seed's
-//! own numbers.
+//! Ground truth by simulation: calibration coverage, tilt accuracy, alignment, and the
+//! dissertation's own numbers.
 
 #![allow(clippy::unwrap_used)] // test helpers: a failure is the test's verdict
 
@@ -157,9 +157,9 @@ fn rotation_error_deg(a: &nalgebra::Matrix3<f64>, b: &nalgebra::Matrix3<f64>) ->
 }
 
 /// Level + one reference tilted 30 deg about y, 10 000 samples per window (about 1 s at the
-/// seed's 11 kHz), ideal sensor with 1 mg noise and the 14-bit ADC, 20 seeded mountings.
-/// `cargo test -p laserprof-accel --test sim_recovery alignment -- --nocapture` prints the
-/// distribution recorded in BENCHMARKS.md.
+/// the dissertation's 11 kHz), ideal sensor with 1 mg noise and the 14-bit ADC, 20 seeded
+/// mountings. `cargo test -p laserprof-accel --test sim_recovery alignment -- --nocapture` prints
+/// the distribution recorded in BENCHMARKS.md.
 #[test]
 fn alignment_from_level_and_one_tilt_is_within_0_01_deg() {
     let norm = Normalisation::new([0.99; 3], [2.31; 3], None).unwrap();
@@ -215,11 +215,11 @@ fn seed_matrix_reproduces_the_seed_angles_and_defect() {
     )
     .unwrap();
     assert!((seed.defect().column_norms[2] - 1.0227).abs() < 5e-5);
-    // The level reading the seed solved Eq. 6.4 for: v M = (0, 0, -1).
+    // The level reading the dissertation solved Eq. 6.4 for: v M = (0, 0, -1).
     let level = seed.matrix().transpose().try_inverse().unwrap() * Vector3::new(0.0, 0.0, -1.0);
     let vp = seed.apply(&level);
     assert!((vp - Vector3::new(0.0, 0.0, -1.0)).norm() < 1e-12);
-    // Eq. 6.9/6.10 as the seed writes them, on V': 90 deg each when level.
+    // Eq. 6.9/6.10 as the dissertation writes them, on V': 90 deg each when level.
     let theta_y = (vp.x / vp.x.hypot(vp.z)).acos().to_degrees();
     let theta_x = (vp.y / vp.y.hypot(vp.z)).acos().to_degrees();
     assert!((theta_y - 90.0).abs() < 1e-9 && (theta_x - 90.0).abs() < 1e-9);
@@ -235,7 +235,8 @@ fn seed_matrix_reproduces_the_seed_angles_and_defect() {
     assert!((s.roll.unwrap().value_rad.to_degrees() - theta_x).abs() < 1e-9);
     let a = pipeline.tilt(&level, TiltForm::Atan2);
     assert!(a.pitch.unwrap().value_rad.abs() < 1e-12 && a.roll.unwrap().value_rad.abs() < 1e-12);
-    // A reading 10 deg nose-down through the seed's matrix: Eq. 6.9 gives 80 deg, atan2 10 deg.
+    // A reading 10 deg nose-down through the dissertation's matrix: Eq. 6.9 gives 80 deg, atan2 10
+    // deg.
     let g = specific_force(10f64.to_radians(), 0.0);
     let v = seed.matrix().transpose().try_inverse().unwrap() * -g;
     let theta = (seed.apply(&v).x / seed.apply(&v).x.hypot(seed.apply(&v).z))

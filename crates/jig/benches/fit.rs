@@ -1,4 +1,4 @@
-//! Fitting cost per head: `poly:3` (the seed's model, the baseline), `pinhole1d:1` (LM with
+//! Fitting cost per head: `poly:3` (the dissertation's model, the baseline), `pinhole1d:1` (LM with
 //! the exact leave-one-out refits) and `auto` (all eight candidates), on 27 jig points of the
 //! seed-like front head.
 #![allow(missing_docs, clippy::unwrap_used)]

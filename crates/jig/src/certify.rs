@@ -59,7 +59,7 @@ pub struct Certification {
     pub max_abs_residual: Worst,
     /// Largest absolute leave-one-out error.
     pub max_abs_loo: Worst,
-    /// The seed's average error `sqrt(SS_res) / n`.
+    /// The dissertation's average error `sqrt(SS_res) / n`.
     pub seed_average_error: f64,
     /// Standard error of regression `sqrt(SS_res / dof)`.
     pub residual_sd: f64,

@@ -200,7 +200,7 @@ fn regression_table(
         })
     };
     match params {
-        // The seed's table (Table 7.2) is in the raw pixel: a0 + a1 x + a2 x^2 + a3 x^3.
+        // The dissertation's table (Table 7.2) is in the raw pixel: a0 + a1 x + a2 x^2 + a3 x^3.
         ModelParams::Poly(p) => {
             let raw = laserprof_stats::fit_polynomial(pixels, distances, p.degree, true)?;
             raw.coefficients()

@@ -1,5 +1,5 @@
 //! Jig image sets: the images (a folder or a file-name glob) and the distances table (a CSV, or
-//! the seed's base name + index range with a start distance and an increment), matched by
+//! the dissertation's base name + index range with a start distance and an increment), matched by
 //! image file name.
 
 use std::collections::HashMap;
@@ -182,8 +182,8 @@ impl DistanceTable {
         })
     }
 
-    /// The seed's form: images `{base}{index}` for `index` in `first..=last` (an extension is
-    /// matched later), at `start + (index - first) * step`.
+    /// The dissertation's form: images `{base}{index}` for `index` in `first..=last` (an extension
+    /// is matched later), at `start + (index - first) * step`.
     ///
     /// # Errors
     /// [`JigError::InvalidArgument`] when `last < first` or a value is not finite.
@@ -350,8 +350,8 @@ pub struct MatchedImage {
 }
 
 /// Matches table rows to image files by file name (a row may omit the extension, as the
-/// seed's base-name sequences do). Returns the matches in table order and warnings for rows
-/// naming no image and images with no row.
+/// the dissertation's base-name sequences do). Returns the matches in table order and warnings for
+/// rows naming no image and images with no row.
 pub fn match_images(table: &DistanceTable, images: &[PathBuf]) -> (Vec<MatchedImage>, Vec<String>) {
     let file_name = |p: &Path| {
         p.file_name()

@@ -19,7 +19,7 @@ pub const MODEL_VERSION: u32 = 1;
 /// A polynomial in the scaled pixel `t = (pixel - pixel_offset) / pixel_scale`:
 /// `distance = sum_k coefficients[k] t^k`. Scaling keeps the covariance well conditioned at
 /// degree 5 and beyond; `raw_coefficients` are the same polynomial in the pixel itself (the
-/// seed's form, `a0 + a1 x + ...`), for display.
+/// the dissertation's form, `a0 + a1 x + ...`), for display.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Polynomial {
     /// Degree.
@@ -196,7 +196,7 @@ pub struct ResidualStats {
     pub ss_residual: f64,
     /// Standard error of regression `sqrt(SS_res / dof)`.
     pub residual_sd: f64,
-    /// The seed's "average error" `sqrt(SS_res) / n` (Eq. 7.4).
+    /// The dissertation's "average error" `sqrt(SS_res) / n` (Eq. 7.4).
     pub seed_average_error: f64,
     /// Root-mean-square residual `sqrt(SS_res / n)`.
     pub rms: f64,
@@ -287,7 +287,8 @@ pub struct JigModel {
     pub calibration: Vec<CalibrationPoint>,
     /// Residual statistics.
     pub statistics: ResidualStats,
-    /// Regression table of the parameters; for polynomials, in the pixel itself (seed form).
+    /// Regression table of the parameters; for polynomials, in the pixel itself (the dissertation's
+    /// form).
     pub regression_table: Vec<ParameterEstimate>,
     /// Set when `auto` chose the model.
     #[serde(default, skip_serializing_if = "Option::is_none")]

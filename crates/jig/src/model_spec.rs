@@ -8,7 +8,7 @@ use crate::JigError;
 /// Which model to fit, as given on a command line: `poly:N`, `pinhole1d`, `pinhole1d:N`, `auto`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ModelSpec {
-    /// Polynomial of this degree in the pixel (1..=9); the seed used 3.
+    /// Polynomial of this degree in the pixel (1..=9); the dissertation used 3.
     Poly(usize),
     /// The 1-D pinhole model with this many distortion terms (0..=3).
     Pinhole1d(usize),

@@ -12,7 +12,7 @@ use laserprof_peak::{Channel, DetectorOptions, Method, RowSpec, detect, read_dec
 use laserprof_sim::encode::{ImageFormat, encode_raster};
 use laserprof_sim::stripes::{StripeLine, StripeStyle, render_stripe};
 
-/// A 1024 x 768 RGB stripe image like the seed's, noise 2 DN.
+/// A 1024 x 768 RGB stripe image like the dissertation's, noise 2 DN.
 fn write_image(dir: &Path, name: &str, format: ImageFormat) -> std::path::PathBuf {
     let line = StripeLine {
         x0: 500.3,

@@ -111,7 +111,7 @@ fn main() {
     let trials = 4000;
     println!();
     println!(
-        "Cramér–Rao bound (VECTORS.md formula): {crb:.5} px; of the pixel-integrated profile: {crb_integrated:.5} px; {trials} trials"
+        "Cramér–Rao bound (Hagen et al. 2007): {crb:.5} px; of the pixel-integrated profile: {crb_integrated:.5} px; {trials} trials"
     );
     println!();
     println!("| method | RMS error (px) | RMS / CRB | mean error (px) |");

@@ -6,7 +6,7 @@
 //! - Image pixel (0, 0) is the centre of the top-left pixel, u right, v down. A row's profile
 //!   is indexed by u; sample `i` is pixel `i`, which covers `[i - 0.5, i + 0.5]`. Every
 //!   location is a fractional pixel index in that coordinate; rows are 0-based (row 384 of a
-//!   768-row image is the seed's "384th raster", the default centre row `height / 2`).
+//!   768-row image is the dissertation's "384th raster", the default centre row `height / 2`).
 //! - Amplitudes are in the image's sample units (0–255, 0–65535, or EXR floats); second
 //!   derivatives are per pixel squared (dt = 1), negative for peaks, positive for valleys.
 //! - `f64` throughout.
@@ -38,7 +38,7 @@
 //!
 //! # The NI detector
 //!
-//! The seed used LabVIEW's Peak Detector VI, whose documentation leaves several rules open.
+//! The dissertation used LabVIEW's Peak Detector VI, whose documentation leaves several rules open.
 //! [`ni_peaks`] resolves them as follows:
 //!
 //! 1. **Width** is coerced to at least 3. A profile shorter than the width has no window and
@@ -66,17 +66,18 @@
 //!    symmetric window), all windows are tested.
 //! 6. **Valleys** are the peaks of the negated profile with the negated threshold ("valleys
 //!    with troughs above the threshold are ignored"); their second derivatives are positive.
-//! 7. **Fallback** (the seed's, section 6.1.4): when nothing is found and
+//! 7. **Fallback** (the dissertation's, section 6.1.4): when nothing is found and
 //!    [`DetectorOptions::fallback`] is on (the default), the width is decremented by one down
 //!    to 3 and the search repeated; [`Detection::width_used`] records the width that ran last.
 //!
 //! ```
 //! use laserprof_peak::{detect, DetectorOptions, Method, Selection};
-//! // Two stripes; the seed keeps the one of largest amplitude.
+//! // Two stripes; the dissertation keeps the one of largest amplitude.
 //! let y: Vec<f64> = (0..60)
 //!     .map(|i| {
 //!         let x = i as f64;
-//!         200.0 * (-(x - 20.3f64).powi(2) / 8.0).exp() + 90.0 * (-(x - 45.0f64).powi(2) / 8.0).exp()
+//!         200.0 * (-(x - 20.3f64).powi(2) / 8.0).exp() + 90.0 * (-(x - 45.0f64).powi(2) /
+//! 8.0).exp()
 //!     })
 //!     .collect();
 //! let ni = detect(&y, &DetectorOptions::default()).unwrap();

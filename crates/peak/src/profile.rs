@@ -77,7 +77,7 @@ impl FromStr for Method {
 /// Which of several peaks found in one profile to keep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Selection {
-    /// The peak of largest fitted amplitude (the seed's choice); for valleys, the deepest.
+    /// The peak of largest fitted amplitude (the dissertation's choice); for valleys, the deepest.
     #[default]
     MaxAmplitude,
     /// The peak of smallest location.
@@ -141,7 +141,7 @@ pub struct DetectorOptions {
     pub polarity: Polarity,
     /// Which peaks to keep.
     pub selection: Selection,
-    /// The seed's fallback for [`Method::Ni`]: when nothing is found, decrement the width
+    /// The dissertation's fallback for [`Method::Ni`]: when nothing is found, decrement the width
     /// down to 3 and search again. Other methods have no width and ignore it.
     pub fallback: bool,
     /// Samples at or above this level are clipped: [`Method::GaussFit`] leaves them out of
@@ -676,7 +676,7 @@ mod tests {
             assert!((v.amplitude - (100.0 - p.amplitude)).abs() < 1e-9);
             assert!(v.second_derivative > 0.0);
         }
-        // The seed's selection keeps the deepest valley (the tallest peak).
+        // The dissertation's selection keeps the deepest valley (the tallest peak).
         let deepest = detect(
             &inverted,
             &DetectorOptions {

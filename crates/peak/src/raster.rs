@@ -15,7 +15,7 @@ use crate::PeakError;
 /// Which channel of the image makes the profile.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Channel {
-    /// Red (the seed's); the grey value of a grey image; EXR channel `R` (else `Y`).
+    /// Red (the dissertation's); the grey value of a grey image; EXR channel `R` (else `Y`).
     #[default]
     Red,
     /// Green; the grey value of a grey image; EXR channel `G` (else `Y`).
@@ -60,7 +60,7 @@ impl FromStr for Channel {
 /// Which rows of an image to analyse.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Default)]
 pub enum RowSpec {
-    /// Row `height / 2` (row 384 of a 768-row image: the seed's centre raster).
+    /// Row `height / 2` (row 384 of a 768-row image: the dissertation's centre raster).
     #[default]
     Centre,
     /// These rows, in this order.

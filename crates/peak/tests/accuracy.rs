@@ -45,7 +45,7 @@ fn gauss_fit_bias_is_below_a_hundredth_of_a_pixel_on_integrated_gaussians() {
 
 #[test]
 fn point_sampled_biases_match_the_published_figures() {
-    // VECTORS.md, "Sub-pixel peak location": max bias on sampled Gaussians.
+    // Published max biases of the point-sampled estimators on sampled Gaussians.
     let sampled =
         |sigma: f64| move |c: f64| sampled_stripe_profile(64, c, sigma, 200.0, 0.0).unwrap();
     let cases = [
@@ -83,7 +83,7 @@ fn clipped_stripes_stay_unbiased_with_gauss_fit_but_not_with_the_parabola() {
     assert!(max_bias(clipped, &options(Method::Parabolic3, 3)) > 0.1);
 }
 
-/// The Cramér–Rao bound of VECTORS.md: std >= sqrt(2 sigma sigma_n^2 / (sqrt(pi) A^2)).
+/// The Cramér–Rao bound (Hagen, Kupinski & Dereniak, Appl. Opt. 46:5374, 2007): std >= sqrt(2 sigma sigma_n^2 / (sqrt(pi) A^2)).
 fn cramer_rao(sigma: f64, amplitude: f64, noise: f64) -> f64 {
     (2.0 * sigma * noise * noise / (std::f64::consts::PI.sqrt() * amplitude * amplitude)).sqrt()
 }

@@ -1,22 +1,22 @@
-//! Ring centroids by the discrete Green's theorem (seed Eq. 2.12-2.16, 4.1-4.2).
+//! Ring centroids by the discrete Green's theorem (dissertation Eq. 2.12-2.16, 4.1-4.2).
 //!
 //! Two discretisations of the same boundary integrals are offered:
 //!
-//! - [`CentroidMethod::Polygon`], the seed's: the ring is the closed polygon through its points
-//!   and Green's theorem is integrated exactly along its straight edges. Its error is the
-//!   polygon's departure from the wall, second order in the angular step: on the seed's
+//! - [`CentroidMethod::Polygon`], the dissertation's: the ring is the closed polygon through its
+//!   points and Green's theorem is integrated exactly along its straight edges. Its error is the
+//!   polygon's departure from the wall, second order in the angular step: on the dissertation's
 //!   chapter-4 example (30 points per ring) it moves the front centroid by 0.02 in, i.e.
 //!   theta_h by about 0.04 deg.
 //! - [`CentroidMethod::Polar`]: the boundary parameterised by the head's angle,
 //!   `A = 1/2 ∮ r^2 dθ`, `Q = 1/3 ∮ r^3 (cos θ, sin θ) dθ`, integrated by the trapezoidal rule
 //!   in `θ`. With the evenly spaced angles of a stepper the rule is the periodic trapezoidal rule,
-//!   whose error falls faster than any power of the step for a smooth wall: the seed's example
-//!   is recovered to 1e-15 in with 30 points. Gaps (skipped samples) degrade it gracefully to
-//!   second order. It needs the samples' angles, so it applies to rings as measured by a head.
+//!   whose error falls faster than any power of the step for a smooth wall: the dissertation's
+//!   example is recovered to 1e-15 in with 30 points. Gaps (skipped samples) degrade it gracefully
+//!   to second order. It needs the samples' angles, so it applies to rings as measured by a head.
 //!
-//! Erratum: the seed's Eq. 2.15 (and 4.1) divide by `1/2 Σ (y_i + y_{i+1})(x_{i+1} - x_i)`, which
-//! is `-A` for a counter-clockwise ring (Eq. 2.12 has the minus sign): as printed, x̄ comes out
-//! with the wrong sign. Here both moments are divided by the signed area of Eq. 2.12, so the
+//! Erratum: the dissertation's Eq. 2.15 (and 4.1) divide by `1/2 Σ (y_i + y_{i+1})(x_{i+1} - x_i)`,
+//! which is `-A` for a counter-clockwise ring (Eq. 2.12 has the minus sign): as printed, x̄ comes
+//! out with the wrong sign. Here both moments are divided by the signed area of Eq. 2.12, so the
 //! result is right for either direction of travel.
 
 use std::f64::consts::{FRAC_PI_2, TAU};
@@ -29,7 +29,8 @@ use crate::ring::{SectionPoint, ValidRing};
 /// How a ring's centroid is integrated (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum CentroidMethod {
-    /// Green's theorem along the straight edges of the polygon of points (seed Eq. 4.1-4.2).
+    /// Green's theorem along the straight edges of the polygon of points (dissertation Eq.
+    /// 4.1-4.2).
     Polygon,
     /// Green's theorem in polar form about the head, trapezoidal rule in angle (the default:
     /// spectrally accurate for evenly spaced angles).
@@ -53,8 +54,9 @@ pub struct Centroid {
 /// turn the ring no longer goes round the head and its centroid means nothing.
 pub const MAX_ANGULAR_GAP_RAD: f64 = FRAC_PI_2;
 
-/// Centroid of the closed polygon through `points` (in order, either direction) by the seed's
-/// discrete Green's theorem, Eq. 2.12-2.14 with the sign of Eq. 2.12 on both moments.
+/// Centroid of the closed polygon through `points` (in order, either direction) by the
+/// dissertation's discrete Green's theorem, Eq. 2.12-2.14 with the sign of Eq. 2.12 on both
+/// moments.
 ///
 /// # Errors
 /// [`Error::TooFewPoints`] for fewer than 3 points; [`Error::InvalidValue`] for a non-finite

@@ -16,7 +16,7 @@ use crate::ring::{Head, RadialSample, ValidRing};
 pub struct CorrectionOptions {
     /// How ring centroids (and so the pose) are integrated.
     pub centroid_method: CentroidMethod,
-    /// The seed's printed chain or the exact one.
+    /// The dissertation's printed chain or the exact one.
     pub chain: ChainKind,
     /// Directions for the diameters of each ring.
     pub diameter_directions: usize,
@@ -69,8 +69,8 @@ pub struct CorrectedStop {
 
 impl CorrectedStop {
     /// The distance along the pipe of a pipe-frame point, given the odometer's distance to the
-    /// rear head P at this stop (the seed's 4.1 assumes P's distance is known): the point lies
-    /// `p.x - P.x` further along the pipe axis than P.
+    /// rear head P at this stop (the dissertation's 4.1 assumes P's distance is known): the point
+    /// lies `p.x - P.x` further along the pipe axis than P.
     pub fn axial_distance(&self, p: &Point3<f64>, rear_head_distance: f64) -> f64 {
         rear_head_distance + (p.x - self.rear_head_in_pipe.x)
     }

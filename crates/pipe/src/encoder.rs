@@ -1,11 +1,11 @@
 //! Encoders: quadrature decoding of sampled A/B channels, pulse-to-length conversion through a
-//! gear train (seed Eq. 6.1 and 6.11) and cumulative axial distance per stop (seed 7.1.1 step
-//! 1). The head's stepper, which sets the ring angles, is [`crate::stepper`].
+//! gear train (dissertation Eq. 6.1 and 6.11) and cumulative axial distance per stop (dissertation
+//! 7.1.1 step 1). The head's stepper, which sets the ring angles, is [`crate::stepper`].
 //!
 //! Conventions: a *pulse* is one cycle of one encoder track (the "pulses per revolution" of the
-//! data sheet and of the seed's equations); a *count* is one edge seen by the 4x decoder, so one
-//! pulse is four counts. Channel A leading channel B by 90 deg is the forward direction (counts
-//! increase). Lengths are inches, angles radians.
+//! data sheet and of the dissertation's equations); a *count* is one edge seen by the 4x decoder,
+//! so one pulse is four counts. Channel A leading channel B by 90 deg is the forward direction
+//! (counts increase). Lengths are inches, angles radians.
 
 use serde::{Deserialize, Serialize};
 
@@ -235,7 +235,7 @@ impl EncoderTrain {
     }
 
     /// An encoder wheel of diameter `encoder_wheel_in` rolling on a wheel of diameter
-    /// `driven_wheel_in` whose rolling gives the distance (the seed's axial encoder).
+    /// `driven_wheel_in` whose rolling gives the distance (the dissertation's axial encoder).
     pub fn friction_wheel(
         name: &str,
         pulses_per_rev: f64,
@@ -295,7 +295,7 @@ impl EncoderTrain {
 }
 
 /// Cumulative axial distance of each stop from the per-stop increments logged by the axial
-/// encoder (seed 7.1.1 step 1): `total[k] = start + sum(increments[0..=k])`.
+/// encoder (dissertation 7.1.1 step 1): `total[k] = start + sum(increments[0..=k])`.
 pub fn cumulative_distances(start_in: f64, increments_in: &[f64]) -> Vec<f64> {
     increments_in
         .iter()

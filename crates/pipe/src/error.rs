@@ -51,7 +51,7 @@ pub enum Error {
         /// What was wrong and what was expected.
         message: String,
     },
-    /// An image file name does not follow the seed's naming (6.2.4).
+    /// An image file name does not follow the dissertation's naming (6.2.4).
     #[error("image name '{name}': {message}")]
     ImageName {
         /// The name.

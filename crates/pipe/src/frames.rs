@@ -1,10 +1,10 @@
-//! The homogeneous transforms of seed chapter 4 (Eq. 4.39, 4.40, 4.43) and their inverses.
+//! The homogeneous transforms of dissertation chapter 4 (Eq. 4.39, 4.40, 4.43) and their inverses.
 //!
-//! Frames, as in the seed's 4.2.1 (all right-handed, x forward, y up, z right):
+//! Frames, as in the dissertation's 4.2.1 (all right-handed, x forward, y up, z right):
 //! - **robot** (x-y-z): origin at the rear point of measurement P, x through Q, y' toward the
 //!   robot's top, z' toward its right. Rings as measured live here (the rear at x = 0, the front
-//!   at x = |PQ|). The seed's simulator also uses a variant turned by `phi` about x so that z is
-//!   along the rings' major axis; [`t1`] accepts that `phi` (zero for measured data).
+//!   at x = |PQ|). The dissertation's simulator also uses a variant turned by `phi` about x so that
+//!   z is along the rings' major axis; [`t1`] accepts that `phi` (zero for measured data).
 //! - **centroid** (x'-y'-z'): the robot's axes moved to the rear ring's centroid C1 ([`t1`]).
 //! - **pipe** (x''-y''-z''): origin C1, x'' along the pipe axis through C2, z'' horizontal
 //!   (perpendicular to the pipe axis and to gravity) ([`FrameChain`]'s `t2`).
@@ -22,7 +22,7 @@
 //!
 //! Erratum: Eq. 4.39 prints `T1 = Rx(phi) · Translate(ȳ, z̄)`, which translates in the
 //! major-axis frame by offsets measured in the robot frame and does not carry C1 to the origin
-//! (on the seed's example C1 lands at y' = -0.027, z' = -1.10 in). The rotation must come
+//! (on the dissertation's example C1 lands at y' = -0.027, z' = -1.10 in). The rotation must come
 //! first: `T1 = Translate(ȳ, z̄) · Rx(phi)`, which [`t1`] builds.
 
 use nalgebra::{Matrix3, Matrix4, Point3, Vector3};
@@ -31,7 +31,7 @@ use serde::{Deserialize, Serialize};
 use crate::pose::{Attitude, PoseEstimate, pipe_pitch_seed};
 use crate::ring::{Head, RadialSample, SectionPoint};
 
-/// The seed's rotation about x by `a` (Eq. 2.24, the first factor of Eq. 4.39 and the last
+/// The dissertation's rotation about x by `a` (Eq. 2.24, the first factor of Eq. 4.39 and the last
 /// of Eq. 4.40): `y' = y cos a + z sin a`, `z' = -y sin a + z cos a`.
 pub fn rot_x_seed(a: f64) -> Matrix4<f64> {
     let (s, c) = a.sin_cos();
@@ -43,7 +43,7 @@ pub fn rot_x_seed(a: f64) -> Matrix4<f64> {
     )
 }
 
-/// The seed's yaw rotation about y by `a` (the middle factor of Eq. 4.40): it carries the
+/// The dissertation's yaw rotation about y by `a` (the middle factor of Eq. 4.40): it carries the
 /// robot's x axis to `(cos a, 0, sin a)`.
 pub fn rot_y_seed(a: f64) -> Matrix4<f64> {
     let (s, c) = a.sin_cos();
@@ -55,8 +55,8 @@ pub fn rot_y_seed(a: f64) -> Matrix4<f64> {
     )
 }
 
-/// The seed's pitch rotation about z by `a` (the first factor of Eq. 4.40, and Eq. 4.43): it
-/// carries x to `(cos a, sin a, 0)`.
+/// The dissertation's pitch rotation about z by `a` (the first factor of Eq. 4.40, and Eq. 4.43):
+/// it carries x to `(cos a, sin a, 0)`.
 pub fn rot_z_seed(a: f64) -> Matrix4<f64> {
     let (s, c) = a.sin_cos();
     Matrix4::new(
@@ -73,14 +73,14 @@ pub fn translation(x: f64, y: f64, z: f64) -> Matrix4<f64> {
 }
 
 /// T1 (Eq. 4.39, corrected order): from the robot frame (turned by `phi` about x when the points
-/// are in the seed's major-axis frame; `phi = 0` for measured rings) to the centroid frame,
+/// are in the dissertation's major-axis frame; `phi = 0` for measured rings) to the centroid frame,
 /// given the rear head's offset `(z̄, ȳ)` from the rear centroid.
 pub fn t1(rear_offset: crate::pose::CentroidOffset, phi: f64) -> Matrix4<f64> {
     translation(0.0, rear_offset.y, rear_offset.z) * rot_x_seed(phi)
 }
 
-/// T2 as the seed prints it (Eq. 4.40): un-roll by `theta_r`, then yaw `theta_h`, then pitch
-/// `theta_v`: `Rz(theta_v) · Ry(theta_h) · Rx(theta_r)`.
+/// T2 as the dissertation prints it (Eq. 4.40): un-roll by `theta_r`, then yaw `theta_h`, then
+/// pitch `theta_v`: `Rz(theta_v) · Ry(theta_h) · Rx(theta_r)`.
 pub fn t2_seed(theta_r: f64, theta_h: f64, theta_v: f64) -> Matrix4<f64> {
     rot_z_seed(theta_v) * rot_y_seed(theta_h) * rot_x_seed(theta_r)
 }
@@ -131,11 +131,11 @@ pub struct FrameChain {
     pub t2: Matrix4<f64>,
     /// Pipe frame -> gravity frame.
     pub t3: Matrix4<f64>,
-    /// The roll the chain undoes, radians (theta_R for the seed's chain; the roll about the
+    /// The roll the chain undoes, radians (theta_R for the dissertation's chain; the roll about the
     /// pipe axis for the exact chain).
     pub roll: f64,
     /// The pitch the chain uses for the robot relative to the pipe, radians (theta_v for the
-    /// seed's chain, `atan(tan theta_v cos theta_h)` for the exact one).
+    /// the dissertation's chain, `atan(tan theta_v cos theta_h)` for the exact one).
     pub pitch_rotation: f64,
     /// The pipe's pitch relative to gravity psi, radians, rising positive.
     pub pipe_pitch: f64,
@@ -144,8 +144,8 @@ pub struct FrameChain {
 }
 
 impl FrameChain {
-    /// The seed's chain: Eq. 4.39 (corrected order), 4.40 and 4.43 as printed, with theta_R the
-    /// attitude's roll and `psi = attitude.pitch - theta_v`.
+    /// The dissertation's chain: Eq. 4.39 (corrected order), 4.40 and 4.43 as printed, with theta_R
+    /// the attitude's roll and `psi = attitude.pitch - theta_v`.
     pub fn seed(pose: &PoseEstimate, attitude: &Attitude) -> Self {
         let psi = pipe_pitch_seed(attitude.pitch, pose.theta_v);
         Self {
@@ -250,7 +250,7 @@ mod tests {
     #[test]
     fn t1_carries_the_rear_centroid_to_the_origin_and_the_printed_order_does_not() {
         let pose = seed_pose();
-        // C1 in the seed's major-axis frame: (z, y) = (h_r, k_r) = (-1.457738, -1.457738).
+        // C1 in the dissertation's major-axis frame: (z, y) = (h_r, k_r) = (-1.457738, -1.457738).
         let c1 = Point3::new(0.0, -1.457_737_973_711_325, -1.457_737_973_711_325);
         let ours = t1(pose.rear_offset, pose.phi).transform_point(&c1);
         assert!(ours.coords.norm() < 1e-12, "{ours}");
@@ -274,7 +274,7 @@ mod tests {
         let c2 = exact.robot_to_pipe().transform_point(&c2_robot);
         assert!(c2.y.abs() < 1e-12 && c2.z.abs() < 1e-12, "{c2}");
         assert!((c2.x - pose.centroid_distance()).abs() < 1e-12);
-        // The seed's chain is off by the second-order terms the module documents.
+        // The dissertation's chain is off by the second-order terms the module documents.
         let seed = FrameChain::seed(&pose, &att);
         let c2s = seed.robot_to_pipe().transform_point(&c2_robot);
         assert!(c2s.y.hypot(c2s.z) > 1e-3, "{c2s}");

@@ -1,4 +1,4 @@
-//! Scan image names (seed 6.2.4): `{stop}{F|R}{B|L}{angular stop}.{bmp|jpg|png}`, e.g.
+//! Scan image names (dissertation 6.2.4): `{stop}{F|R}{B|L}{angular stop}.{bmp|jpg|png}`, e.g.
 //! `12FL37.png`: stop 12, front camera, laser image, angular stop 37. Digits may be
 //! zero-padded when parsed.
 
@@ -18,7 +18,7 @@ pub enum Light {
 }
 
 impl Light {
-    /// The seed's letter.
+    /// The dissertation's letter.
     pub fn letter(self) -> char {
         match self {
             Self::Backlight => 'B',
@@ -27,7 +27,7 @@ impl Light {
     }
 }
 
-/// An image file type the seed's software could write.
+/// An image file type the dissertation's software could write.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ImageType {
     /// Windows bitmap.
@@ -65,7 +65,7 @@ impl ImageType {
     }
 }
 
-/// The name of one scan image (seed 6.2.4).
+/// The name of one scan image (dissertation 6.2.4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct ImageName {
     /// Robot stop number (1-based in the seed).

@@ -1,11 +1,11 @@
 //! laserprof-pipe: pipe scan records, rings, centroids, pose estimate, transforms, ovality and
-//! the chapter-3 error models of the seed dissertation.
+//! the chapter-3 error models of the dissertation.
 //!
 //! # Conventions
-//! - **Units**: lengths in one unit throughout a computation (the seed's inches by default;
+//! - **Units**: lengths in one unit throughout a computation (the dissertation's inches by default;
 //!   nothing here assumes a unit except where a function says so); angles in radians in code.
-//! - **Frames** (seed 4.2.1; see [`frames`]): x along the robot (or pipe) axis, y up, z to the
-//!   robot's right. The *robot* frame has its origin at the rear point of measurement P, the
+//! - **Frames** (dissertation 4.2.1; see [`frames`]): x along the robot (or pipe) axis, y up, z to
+//!   the robot's right. The *robot* frame has its origin at the rear point of measurement P, the
 //!   *centroid* frame at the rear ring's centroid C1 with the robot's axes, the *pipe* frame has
 //!   x'' along the pipe axis and z'' horizontal, the *gravity* frame has y''' up.
 //! - **Attitude** ([`Attitude`]): pitch nose up, roll counter-clockwise seen from behind, in

@@ -1,14 +1,14 @@
 //! ASTM F1216 (appendix X1.1) design of a cured-in-place liner for a partially deteriorated
-//! gravity pipe, and the over-design that erroneous ovality causes (seed 3.4).
+//! gravity pipe, and the over-design that erroneous ovality causes (dissertation 3.4).
 //!
 //! `P = 2 K E_L / (1 - nu²) · 1 / (DR - 1)³ · C / N` with `C = ((1 - q)/(1 + q)²)³` (q as a
 //! fraction) and `DR = D / t`.
 //!
-//! Erratum (VECTORS.md): the seed's Eq. 3.32 puts the ovality factor on the wrong side and gives a
-//! thinner liner for an oval pipe. Solving Eq. 3.30 with `C2 = C(q)` for the erroneous ovality
-//! and `C1 = 1` for the true round pipe gives
-//! `t2 = OD / ((OD/t1 - 1) C^(1/3) + 1)`, `C^(1/3) = (1 - q)/(1 + q)²`: thicker, as the seed's
-//! text and its Fig. 3.19 say. [`over_designed_thickness`] is that;
+//! Erratum: the dissertation's Eq. 3.32 puts the ovality factor on the wrong side and
+//! gives a thinner liner for an oval pipe. Solving Eq. 3.30 with `C2 = C(q)` for the erroneous
+//! ovality and `C1 = 1` for the true round pipe gives
+//! `t2 = OD / ((OD/t1 - 1) C^(1/3) + 1)`, `C^(1/3) = (1 - q)/(1 + q)²`: thicker, as the
+//! dissertation's text and its Fig. 3.19 say. [`over_designed_thickness`] is that;
 //! [`over_designed_thickness_seed_eq_3_32`] is the equation as printed.
 
 use crate::error::{Error, require_positive};
@@ -122,8 +122,8 @@ pub fn over_designed_thickness(od: f64, t1: f64, q_pct: f64) -> Result<f64, Erro
     Ok(od / ((od / t1 - 1.0) * c_cbrt + 1.0))
 }
 
-/// Eq. 3.32 exactly as the seed prints it: `t2 = OD / ((OD/t1 - 1) (1 + q)²/(1 - q) + 1)`. Kept
-/// to show the erratum; it gives a *thinner* liner for a larger ovality.
+/// Eq. 3.32 exactly as the dissertation prints it: `t2 = OD / ((OD/t1 - 1) (1 + q)²/(1 - q) + 1)`.
+/// Kept to show the erratum; it gives a *thinner* liner for a larger ovality.
 ///
 /// # Errors
 /// As [`over_designed_thickness`].
@@ -133,7 +133,7 @@ pub fn over_designed_thickness_seed_eq_3_32(od: f64, t1: f64, q_pct: f64) -> Res
     Ok(od / ((od / t1 - 1.0) / c_cbrt + 1.0))
 }
 
-/// The seed's percent difference `100 |t2 - t1| / t1` (Eq. 3.33, as a percentage).
+/// The dissertation's percent difference `100 |t2 - t1| / t1` (Eq. 3.33, as a percentage).
 pub fn over_design_pct(t1: f64, t2: f64) -> f64 {
     100.0 * (t2 - t1).abs() / t1
 }

@@ -61,7 +61,7 @@ pub fn erroneous_ovality_bump_pct(height: f64, length: f64, theta_h: f64) -> Res
     Ok(erroneous_ovality_pct(theta_h, bump_pitch(height, length)?))
 }
 
-/// Erroneous ovality in percent for a robot on a bump without meander, in the seed's closed
+/// Erroneous ovality in percent for a robot on a bump without meander, in the dissertation's closed
 /// form `s = sqrt(l² / (l² - h²))` (Eq. 3.26).
 ///
 /// # Errors
@@ -78,7 +78,7 @@ mod tests {
 
     #[test]
     fn seed_erroneous_ovality_vectors() {
-        // VECTORS.md, Eq. 3.18.
+        // The dissertation's Eq. 3.18.
         for (h_deg, v_deg, q) in [
             (1.0, 0.0, 0.007616),
             (5.0, 0.0, 0.190628),

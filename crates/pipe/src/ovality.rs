@@ -1,6 +1,6 @@
 //! Inside diameters and ASTM F1216 ovality of a ring.
 //!
-//! Diameters are taken, as in the seed's 7.1.4, as the separations of opposing radial
+//! Diameters are taken, as in the dissertation's 7.1.4, as the separations of opposing radial
 //! coordinates about the ring's centroid: for `n` directions evenly spread over half a turn,
 //! the radius about the centroid is interpolated in each direction and its opposite, by a cubic
 //! through the two points on either side. Evenly spread directions make the mean diameter
@@ -11,7 +11,8 @@
 //! much as the ovality tolerance of a corrected ring.
 //!
 //! ASTM F1216 (X1.1) defines the ovality of the host pipe two ways, both given here:
-//! - max-based: `q = 100 (D_max - D_mean) / D_mean`, the form the seed uses (Eq. 3.13, 7.1);
+//! - max-based: `q = 100 (D_max - D_mean) / D_mean`, the form the dissertation uses (Eq. 3.13,
+//!   7.1);
 //! - min-based: `q = 100 (D_mean - D_min) / D_mean` (Eq. 3.14).
 //!
 //! `D_mean` is the mean of the measured diameters.
@@ -47,9 +48,9 @@ pub struct Diameters {
 /// ASTM F1216 ovality, both forms, in percent.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Ovality {
-    /// `100 (D_max - D_mean) / D_mean` (seed Eq. 3.13, 7.1).
+    /// `100 (D_max - D_mean) / D_mean` (dissertation Eq. 3.13, 7.1).
     pub max_based_pct: f64,
-    /// `100 (D_mean - D_min) / D_mean` (seed Eq. 3.14).
+    /// `100 (D_mean - D_min) / D_mean` (dissertation Eq. 3.14).
     pub min_based_pct: f64,
 }
 
@@ -360,7 +361,7 @@ mod tests {
 
     #[test]
     fn seed_kline_mcclintock_example_inputs() {
-        // VECTORS.md: Dmean 12.000, Dmax 12.040 -> q = 0.3333 %.
+        // The dissertation's example: Dmean 12.000, Dmax 12.040 -> q = 0.3333 %.
         assert!((astm_ovality_max_based_pct(12.04, 12.0) - 1.0 / 3.0).abs() < 1e-12);
         assert!((astm_ovality_min_based_pct(11.96, 12.0) - 1.0 / 3.0).abs() < 1e-12);
     }

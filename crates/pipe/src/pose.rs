@@ -1,5 +1,6 @@
-//! The robot's yaw and pitch relative to the pipe from a rear and a front ring (seed Eq. 4.3-4.7),
-//! and its attitude relative to gravity (roll sensor and inclinometer, seed 4.2.7-4.2.8).
+//! The robot's yaw and pitch relative to the pipe from a rear and a front ring (dissertation Eq.
+//! 4.3-4.7), and its attitude relative to gravity (roll sensor and inclinometer, dissertation
+//! 4.2.7-4.2.8).
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -9,7 +10,7 @@ use crate::error::{Error, require_finite, require_positive};
 use crate::ring::{RadialSample, ValidRing};
 
 /// The offset of a head's point of measurement from its ring's centroid, in the robot's axes
-/// (seed Fig. 4.8-4.9): `(z̄, ȳ)` for the rear head P, `(w̄, v̄)` for the front head Q.
+/// (dissertation Fig. 4.8-4.9): `(z̄, ȳ)` for the rear head P, `(w̄, v̄)` for the front head Q.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CentroidOffset {
     /// Horizontal offset (to the robot's right) of the point of measurement from the centroid.
@@ -126,8 +127,8 @@ impl PoseEstimate {
 ///
 /// The robot frame is obtained from a level frame (x forward and horizontal, y up) by pitching
 /// nose-up by `pitch` about z, then rolling by `roll` about the new x axis, counter-clockwise as
-/// seen from behind (the sense of the ring angles, and the sense the seed's Eq. 4.40 undoes with
-/// its first matrix). So "up" in the robot frame is
+/// seen from behind (the sense of the ring angles, and the sense the dissertation's Eq. 4.40 undoes
+/// with its first matrix). So "up" in the robot frame is
 /// `(sin pitch, cos pitch cos roll, cos pitch sin roll)`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Attitude {
@@ -165,9 +166,10 @@ impl Attitude {
     }
 }
 
-/// The pipe's pitch relative to gravity as the seed takes it (4.2.8): the inclinometer's pitch
-/// less the robot's pitch relative to the pipe, `psi = inclinometer - theta_v`. Exact when the
-/// robot neither meanders nor rolls; [`crate::frames::FrameChain::exact`] gives the exact value.
+/// The pipe's pitch relative to gravity as the dissertation takes it (4.2.8): the inclinometer's
+/// pitch less the robot's pitch relative to the pipe, `psi = inclinometer - theta_v`. Exact when
+/// the robot neither meanders nor rolls; [`crate::frames::FrameChain::exact`] gives the exact
+/// value.
 pub fn pipe_pitch_seed(inclinometer_pitch: f64, theta_v: f64) -> f64 {
     inclinometer_pitch - theta_v
 }

@@ -1,4 +1,4 @@
-//! The seed's raw data file (Table 6.1).
+//! The dissertation's raw data file (Table 6.1).
 //!
 //! Three header lines, a column-name line, then one record per angular stop and head:
 //!
@@ -6,8 +6,8 @@
 //! C:\Data Collection\36in scan set2 raw.csv
 //! 10/26/2006,08:28:,PM
 //! Image file type:,PNG
-//! Stop #,Front/Rear,Angular Stop,Distance Traveled,Roll Angle,Pitch Angle,Tactile Probe Measurement
-//! 1,F,0,5.74E-01,-1.13E+00,-2.54E-01,9.94E-01
+//! Stop #,Front/Rear,Angular Stop,Distance Traveled,Roll Angle,Pitch Angle,Tactile Probe
+//! Measurement 1,F,0,5.74E-01,-1.13E+00,-2.54E-01,9.94E-01
 //! 1,R,0,5.74E-01,-1.13E+00,-2.54E-01,9.00E-01
 //! ```
 //!
@@ -62,7 +62,7 @@ pub struct RawScan {
     pub records: Vec<RawRecord>,
 }
 
-/// The column names of the seed's record table, in order.
+/// The column names of the dissertation's record table, in order.
 pub const RAW_COLUMNS: [&str; 7] = [
     "Stop #",
     "Front/Rear",
@@ -80,7 +80,7 @@ fn squash(s: &str) -> String {
         .collect()
 }
 
-/// Parses a raw data file (seed Table 6.1). `file` names it in error messages.
+/// Parses a raw data file (dissertation Table 6.1). `file` names it in error messages.
 ///
 /// # Errors
 /// [`Error::ScanFile`] naming the line (and column) of the first problem: a missing header
@@ -233,8 +233,8 @@ pub fn parse_raw_scan(text: &str, file: &Path) -> Result<RawScan, Error> {
     })
 }
 
-/// Writes a raw data file in the seed's layout (numbers in the seed's `5.74E-01` style with
-/// full precision so that parsing gives the same values back).
+/// Writes a raw data file in the dissertation's layout (numbers in the dissertation's `5.74E-01`
+/// style with full precision so that parsing gives the same values back).
 pub fn write_raw_scan(scan: &RawScan) -> String {
     let mut out = String::new();
     let h = &scan.header;

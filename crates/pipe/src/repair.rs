@@ -1,8 +1,8 @@
-//! Outlier detection and repair of rings (seed 7.1.1.1), with every changed value flagged.
+//! Outlier detection and repair of rings (dissertation 7.1.1.1), with every changed value flagged.
 //!
 //! A *series* is the rings of one head and one source along a scan: `readings[ring][angular
-//! stop]`, angular stops cyclic. The seed's rule: a missing or zero reading becomes the mean of
-//! its two neighbours on the same ring; where two (or, generalised here, more) bad readings
+//! stop]`, angular stops cyclic. The dissertation's rule: a missing or zero reading becomes the
+//! mean of its two neighbours on the same ring; where two (or, generalised here, more) bad readings
 //! come in a row, each becomes the mean of the readings at the same angular stop on the
 //! adjacent rings (the ring before and the ring after; one of them at the ends of the scan).
 //! Only measured values are used as sources, never repaired ones, so the result does not
@@ -29,7 +29,7 @@ use crate::error::Error;
 pub enum Defect {
     /// No reading: no record, no image, no laser peak, or a non-finite value.
     Missing,
-    /// A logged zero (the seed's tactile encoder did this when it missed a reading).
+    /// A logged zero (the dissertation's tactile encoder did this when it missed a reading).
     Zero,
     /// Marked by the robust detector.
     Outlier,
@@ -87,7 +87,7 @@ impl Default for RobustOptions {
 /// Repair options.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RepairOptions {
-    /// Run the robust detector before repairing (off: the seed's rule alone).
+    /// Run the robust detector before repairing (off: the dissertation's rule alone).
     pub robust: Option<RobustOptions>,
     /// Rings with fewer valid readings than this fraction of their stops are rejected.
     pub min_valid_fraction: f64,
@@ -508,7 +508,7 @@ mod tests {
             let t = k as f64 * std::f64::consts::TAU / n as f64;
             assert!((out.points[r][k].value.unwrap() - truth(t)).abs() < 0.01);
         }
-        // The seed's rule alone leaves them in.
+        // The dissertation's rule alone leaves them in.
         let plain = repair_series(&rings, &RepairOptions::default()).unwrap();
         assert_eq!(plain.summary.flagged(), 0);
     }

@@ -2,7 +2,8 @@
 //!
 //! A head measures the radius `r` from its point of measurement (P at the rear, Q at the front)
 //! at angle `theta`, counter-clockwise from the robot's right (+z') toward its top (+y') as seen
-//! from behind the robot (seed Eq. 4.9-4.10, Fig. 4.8): `z = r cos theta`, `y = r sin theta`.
+//! from behind the robot (dissertation Eq. 4.9-4.10, Fig. 4.8): `z = r cos theta`, `y = r sin
+//! theta`.
 
 use std::f64::consts::TAU;
 
@@ -20,7 +21,7 @@ pub enum Head {
 }
 
 impl Head {
-    /// Both heads, front first (the order of the seed's records).
+    /// Both heads, front first (the order of the dissertation's records).
     pub const BOTH: [Head; 2] = [Head::Front, Head::Rear];
 
     /// The head's point of measurement on the robot's x axis, given `|PQ|`: 0 for the rear
@@ -33,9 +34,9 @@ impl Head {
     }
 }
 
-/// The seed's letters for the heads (`F` front, `R` rear).
+/// The dissertation's letters for the heads (`F` front, `R` rear).
 impl Head {
-    /// The seed's letter: `F` or `R`.
+    /// The dissertation's letter: `F` or `R`.
     pub fn letter(self) -> char {
         match self {
             Self::Front => 'F',
@@ -182,8 +183,8 @@ impl ValidRing {
 }
 
 /// Reads a ring file: CSV with the header `angle_deg,radius` and one sample per line. An empty
-/// radius or a radius of 0 is "no measurement" (the seed's loggers write 0); anything else that
-/// is not a finite number is an error. `source` names the file in errors.
+/// radius or a radius of 0 is "no measurement" (the dissertation's loggers write 0); anything else
+/// that is not a finite number is an error. `source` names the file in errors.
 ///
 /// # Errors
 /// [`Error::InvalidValue`] naming `source`, the line and the column for a wrong header, a

@@ -1,14 +1,14 @@
-//! A whole scan, from readings to corrected rings: the seed's 7.1.1 (format the raw data:
+//! A whole scan, from readings to corrected rings: the dissertation's 7.1.1 (format the raw data:
 //! cumulative distance, radii, outlier repair, stepper angles, centroids) and 7.1.2 (the
 //! chapter-4 transforms), one stop at a time.
 //!
 //! Inputs are per-stop [`StopInfo`] (distance, accelerometer roll and pitch) and, for each head,
 //! one [`crate::repair::Reading`] per angular stop: tactile readings come from the raw file through
 //! [`crate::readings::tactile_readings`]; laser readings from images through a head model
-//! (laserprof-scan does that and hands the radii over). Each series is repaired ([`crate::repair`]), then every stop's
-//! front and rear rings give the pose ([`PoseEstimate`]), the frame chain ([`FrameChain`]) and
-//! each ring's geometry before (as measured, about the head) and after correction (projected
-//! onto the pipe's cross-section).
+//! (laserprof-scan does that and hands the radii over). Each series is repaired
+//! ([`crate::repair`]), then every stop's front and rear rings give the pose ([`PoseEstimate`]),
+//! the frame chain ([`FrameChain`]) and each ring's geometry before (as measured, about the head)
+//! and after correction (projected onto the pipe's cross-section).
 //!
 //! Point coordinates: *uncorrected* points are in the robot frame shifted along x by the stop's
 //! distance (what a profiler without pose correction draws); *corrected* points are in the pipe
@@ -31,10 +31,10 @@ use crate::scan_layout::StopInfo;
 use crate::scan_points::ScanPoint;
 use crate::stepper::StepperConfig;
 
-/// The seed's camera-laser radius uncertainty, `sqrt(SS_res)/n` of its cubic calibration,
+/// The dissertation's camera-laser radius uncertainty, `sqrt(SS_res)/n` of its cubic calibration,
 /// inches (Eq. 7.4-7.5).
 pub const SEED_LASER_UNCERTAINTY_IN: f64 = 0.001446;
-/// The seed's tactile-probe radius uncertainty, `1.96 s / sqrt(n)` of 50 repeats, inches
+/// The dissertation's tactile-probe radius uncertainty, `1.96 s / sqrt(n)` of 50 repeats, inches
 /// (Eq. 7.7-7.8).
 pub const SEED_TACTILE_UNCERTAINTY_IN: f64 = 9.6849e-4;
 
@@ -51,7 +51,7 @@ pub struct ScanConfig {
     pub repair: RepairOptions,
     /// Ring centroid integration.
     pub centroid: CentroidMethod,
-    /// The seed's printed transform chain or the exact one.
+    /// The dissertation's printed transform chain or the exact one.
     pub chain: ChainKind,
     /// Directions over half a turn for diameters.
     pub diameter_directions: usize,
@@ -60,9 +60,9 @@ pub struct ScanConfig {
 }
 
 impl ScanConfig {
-    /// The seed's settings for the camera-laser heads with a given |PQ|: 200 stops per
-    /// revolution in half-step mode, angular stop 0 at +z', the seed's repair rule, the polar
-    /// centroid, the exact transform chain, one diameter per degree, U = 0.001446 in.
+    /// The dissertation's settings for the camera-laser heads with a given |PQ|: 200 stops per
+    /// revolution in half-step mode, angular stop 0 at +z', the dissertation's repair rule, the
+    /// polar centroid, the exact transform chain, one diameter per degree, U = 0.001446 in.
     pub fn seed_laser(pq_in: f64) -> Self {
         Self {
             pq_in,
@@ -86,7 +86,7 @@ impl ScanConfig {
 }
 
 /// Kline-McClintock uncertainty of the max-based ASTM ovality `q = 100 (Dmax - Dmean)/Dmean`
-/// when both diameters carry the uncertainty `u` (seed Eq. 7.9-7.11), percent:
+/// when both diameters carry the uncertainty `u` (dissertation Eq. 7.9-7.11), percent:
 /// `sqrt((100 u / Dmean)^2 + (100 Dmax u / Dmean^2)^2)`.
 pub fn ovality_uncertainty_pct(d_max: f64, d_mean: f64, u: f64) -> f64 {
     let by_max = 100.0 / d_mean * u;
@@ -177,7 +177,7 @@ pub struct SeriesResult {
 }
 
 /// Mean of per-ring ovalities with its 95 % confidence interval (Student t, n - 1 degrees of
-/// freedom), as the seed reports its pipe's ovality (7.1.3).
+/// freedom), as the dissertation reports its pipe's ovality (7.1.3).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MeanOvality {
     /// Rings averaged.

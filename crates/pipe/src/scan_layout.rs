@@ -17,7 +17,7 @@ pub struct StopInfo {
     pub stop: u32,
     /// Distance travelled since the previous stop, inches.
     pub increment_in: f64,
-    /// Cumulative distance from the start of the scan (seed 7.1.1 step 1), inches.
+    /// Cumulative distance from the start of the scan (dissertation 7.1.1 step 1), inches.
     pub distance_in: f64,
     /// Accelerometer roll, degrees.
     pub roll_deg: f64,

@@ -1,5 +1,5 @@
-//! The stepper that turns a head: driver steps to ring angle (seed 6.1.7: half-step mode, 200
-//! measurements per revolution of a 1.8 deg motor). Angles are radians.
+//! The stepper that turns a head: driver steps to ring angle (dissertation 6.1.7: half-step mode,
+//! 200 measurements per revolution of a 1.8 deg motor). Angles are radians.
 
 use serde::{Deserialize, Serialize};
 
@@ -11,7 +11,7 @@ use crate::error::Error;
 pub enum StepMode {
     /// One pulse is one full step.
     Full,
-    /// One pulse is half a step (the seed's mode).
+    /// One pulse is half a step (the dissertation's mode).
     Half,
 }
 
@@ -28,7 +28,7 @@ impl StepMode {
 /// The stepper motor that turns a head, and how many measurements it makes per revolution.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct StepperConfig {
-    /// Full steps per motor revolution (200 for the seed's 1.8 deg 57BYG084).
+    /// Full steps per motor revolution (200 for the dissertation's 1.8 deg 57BYG084).
     pub full_steps_per_rev: u32,
     /// Driver stepping mode.
     pub mode: StepMode,
@@ -37,7 +37,7 @@ pub struct StepperConfig {
 }
 
 impl StepperConfig {
-    /// The seed's setting (6.1.7 step 11): a 200-step motor in half-step mode, 200 angular
+    /// The dissertation's setting (6.1.7 step 11): a 200-step motor in half-step mode, 200 angular
     /// stops per revolution, so 2 half-steps (1.8 deg) per angular stop.
     pub fn seed() -> Self {
         Self {

@@ -29,7 +29,7 @@ pub(crate) fn ellipse_arc(
         .collect()
 }
 
-/// The seed's chapter-4 example pose (VECTORS.md): offsets (0.5, 2.0) and (3.0, 3.5),
+/// The dissertation's chapter-4 example pose: offsets (0.5, 2.0) and (3.0, 3.5),
 /// |PQ| = 32.358.
 pub(crate) fn seed_pose() -> PoseEstimate {
     PoseEstimate::from_offsets(
@@ -40,7 +40,7 @@ pub(crate) fn seed_pose() -> PoseEstimate {
     .unwrap()
 }
 
-/// The seed's Table 6.1: the first ten records of its 36 in scan.
+/// The dissertation's Table 6.1: the first ten records of its 36 in scan.
 pub(crate) const SEED_TABLE: &str = "\
 C:\\Documents and Settings\\andydettmer\\Desktop\\Data Collection 36in 20061026\\2nd set\\36in scan set2 raw.csv
 10/26/2006,08:28:,PM

@@ -102,7 +102,7 @@ fn ring_ovality_uncertainty_agrees_with_laserprof_stats_kline_mcclintock() {
         let q_pipe = laserprof_pipe::ovality::astm_ovality_max_based_pct(d_max, d_mean);
         assert!((q - q_pipe).abs() < 1e-12);
     }
-    // VECTORS.md: U_q = 0.017070 % at Dmean 12.000, Dmax 12.040, U = 0.001446 in.
+    // The dissertation's chapter 7: U_q = 0.017070 % at Dmean 12.000, Dmax 12.040, U = 0.001446 in.
     let u = laserprof_pipe::scan::ovality_uncertainty_pct(12.040, 12.000, 0.001446);
     assert!((u - 0.017070).abs() < 5e-7, "{u}");
 }

@@ -1,4 +1,4 @@
-//! Ground truth by simulation: the seed's chapter-4 example and whole scans through the
+//! Ground truth by simulation: the dissertation's chapter-4 example and whole scans through the
 //! laserprof-sim chapter-4 simulator, back through the pose estimate and the frame chain.
 #![allow(clippy::unwrap_used)] // tests: a failed unwrap is a failed test
 
@@ -52,7 +52,8 @@ fn seed_example_through_the_simulator_and_back() {
     assert!(close(pose.phi.to_degrees(), 30.963757));
     assert!(close(pose.rear_offset.z, 0.5) && close(pose.rear_offset.y, 2.0));
     assert!(close(pose.front_offset.z, 3.0) && close(pose.front_offset.y, 3.5));
-    // The seed's polygon form of Green's theorem with its 30 points is off by a few 0.01 deg.
+    // The dissertation's polygon form of Green's theorem with its 30 points is off by a few 0.01
+    // deg.
     let poly = PoseEstimate::from_rings(&rear, &front, PQ, CentroidMethod::Polygon).unwrap();
     let err_h = (poly.theta_h - pose.theta_h).to_degrees().abs();
     assert!(err_h > 0.01 && err_h < 0.1, "{err_h}");
@@ -60,11 +61,11 @@ fn seed_example_through_the_simulator_and_back() {
 
 #[test]
 fn seed_example_corrected_in_a_round_pipe() {
-    // The seed's 4.2.7-4.2.8 example: roll 10 deg, pipe pitch 7.5 deg.
+    // The dissertation's 4.2.7-4.2.8 example: roll 10 deg, pipe pitch 7.5 deg.
     let mut pipe = PipeShape::round(6.0);
     pipe.grade_rad = 7.5f64.to_radians();
     let seed_pose = RobotPose::from_seed_offsets(PQ, (0.5, 2.0), (3.0, 3.5));
-    // Roll the whole robot about the pipe axis until its accelerometer reads the seed's
+    // Roll the whole robot about the pipe axis until its accelerometer reads the dissertation's
     // theta_R = 10 deg: in a round pipe its rings and offsets are unchanged.
     let up = nalgebra::Vector3::new(pipe.grade_rad.sin(), pipe.grade_rad.cos(), 0.0);
     let roll_of = |beta: f64| {
@@ -352,7 +353,7 @@ fn print_pose_correction_table() {
             r.wireframe_err
         );
     }
-    // The same scan with the seed's camera-laser error as radius noise (0.001446 in) and
+    // The same scan with the dissertation's camera-laser error as radius noise (0.001446 in) and
     // accelerometer noise of 0.001 g.
     let mut noisy = spec.clone();
     noisy.noise = SimNoise {

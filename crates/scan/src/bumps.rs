@@ -1,4 +1,4 @@
-//! The bump-scan table: one row per processed bump scan (seed 7.1.4, Fig. 7.4-7.5), columns
+//! The bump-scan table: one row per processed bump scan (dissertation 7.1.4, Fig. 7.4-7.5), columns
 //! `bump_in,measured_pct,uncertainty_pct,run`: the bump height the robot stood on (inches),
 //! the mean uncorrected max-based ovality of the run's rings and the RMS of their
 //! Kline-McClintock uncertainties (percent), and the run's output directory. Reading it needs

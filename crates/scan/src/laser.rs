@@ -1,4 +1,4 @@
-//! Laser radii from the scan's images: for every record, its image (named as the seed names
+//! Laser radii from the scan's images: for every record, its image (named as the dissertation names
 //! them), the laser peak on the analysed row, and the head model's distance at that peak.
 //!
 //! [`read_laser_image`] does one image; [`read_laser_images`] runs it over a batch on several
@@ -22,7 +22,7 @@ use crate::ScanError;
 /// The scan's laser images and the head model of each head.
 #[derive(Debug, Clone)]
 pub struct LaserInputs {
-    /// Directory of the images, named `{stop}{F|R}L{angular stop}.{ext}` (seed 6.2.4), the
+    /// Directory of the images, named `{stop}{F|R}L{angular stop}.{ext}` (dissertation 6.2.4), the
     /// extension being the raw data file's image type.
     pub images: PathBuf,
     /// The front head's model.

@@ -47,7 +47,7 @@ impl ScanRecords {
         })
     }
 
-    /// Reads, parses and checks a raw data file (seed Table 6.1).
+    /// Reads, parses and checks a raw data file (dissertation Table 6.1).
     ///
     /// # Errors
     /// [`ScanError::RawFile`] when it cannot be read; [`ScanError::Pipe`] naming the line (and
@@ -87,7 +87,7 @@ pub struct ScanOptions {
     pub pq_in: f64,
     /// Angle of angular stop 0, radians counter-clockwise from the robot's right.
     pub angle_offset_rad: f64,
-    /// The transform chain: exact, or the seed's Eq. 4.40 and 4.43 as printed.
+    /// The transform chain: exact, or the dissertation's Eq. 4.40 and 4.43 as printed.
     pub chain: ChainKind,
     /// Outlier detection and repair.
     pub repair: RepairOptions,
@@ -104,7 +104,7 @@ pub struct ScanOptions {
 
 impl ScanOptions {
     /// The defaults for a robot of the given |PQ|: angular stop 0 at the robot's right, the
-    /// exact chain, the seed's repair rule, tactile probes zeroed at 0, the default peak
+    /// exact chain, the dissertation's repair rule, tactile probes zeroed at 0, the default peak
     /// detector on the row each head model was calibrated on, one thread per core.
     pub fn new(pq_in: f64) -> Self {
         Self {

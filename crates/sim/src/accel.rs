@@ -3,8 +3,8 @@
 //! The sensor is the inverse of laserprof-accel's 9-parameter (imu_tk) model: a specific force
 //! `s` (g, in the sensor's orthogonal frame) reads `v = b + (T K)^-1 s + noise`, with `T` unit
 //! upper triangular (`t_xy, t_xz, t_yz`), `K = diag(1 / sensitivity)` and `b` the zero-g output,
-//! then quantised by an ADC (14-bit over +/-10 V like the seed's USB-6009). The sensor sits on
-//! the robot with a mounting rotation: `G_robot = R s`. The robot frame is x forward, y left,
+//! then quantised by an ADC (14-bit over +/-10 V like the dissertation's USB-6009). The sensor sits
+//! on the robot with a mounting rotation: `G_robot = R s`. The robot frame is x forward, y left,
 //! z up; `G_robot = (-sin pitch, cos pitch sin roll, cos pitch cos roll)` for the attitude
 //! `Rz(yaw) Ry(pitch) Rx(roll)` (+1 g on z when level).
 //!
@@ -30,7 +30,7 @@ pub struct Adc {
 }
 
 impl Adc {
-    /// The seed's NI USB-6009 in differential mode: 14 bits over +/-10 V (1.22 mV steps).
+    /// The dissertation's NI USB-6009 in differential mode: 14 bits over +/-10 V (1.22 mV steps).
     pub fn usb6009() -> Self {
         Self {
             lo_v: -10.0,

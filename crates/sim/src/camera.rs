@@ -1,6 +1,6 @@
 //! A pinhole camera with Brown–Conrady distortion, for rendering ground-truth images.
 //!
-//! Frames and conventions (see `DESIGN.md`): the camera frame is OpenCV's (x right, y down,
+//! Frames and conventions (see `docs/ARCHITECTURE.md`): the camera frame is OpenCV's (x right, y down,
 //! z forward); pixel (0, 0) is the centre of the top-left pixel, u right, v down. A
 //! [`CameraPose`] maps world points into the camera frame, `X_c = R X_w + t`. Distortion acts on
 //! normalised coordinates `(x, y) = (X_c / Z_c, Y_c / Z_c)` exactly as OpenCV's

@@ -3,7 +3,7 @@
 //! The head frame (inches): the origin is the head's point of measurement P on the stepper's
 //! rotation axis; `y` runs along that axis; `x` is the jig's sliding axis (the radial
 //! measurement direction); `z = x × y`. The laser plane is `z = 0`, so it contains the stepper
-//! axis and the sliding axis, as on the seed's jig ("the sliding axis was aligned
+//! axis and the sliding axis, as on the dissertation's jig ("the sliding axis was aligned
 //! perpendicularly to the robot and parallel to the laser plane"). The aluminium block's face
 //! is the plane `x = d`; the laser draws on it the line `(d, s, 0)`, every point of which lies
 //! at radius `d` from the stepper axis. A [`JigHead`] holds the camera posed in this frame; the
@@ -121,9 +121,9 @@ impl JigHead {
     }
 }
 
-/// The shipped ground-truth heads, like the seed's robot: a front and a rear head whose cameras
-/// (1024x768, about 50° horizontal field of view) sit about 2.3 in off the laser plane and look
-/// at the middle of the 4.50–7.25 in jig range, with realistic Brown–Conrady distortion and a
+/// The shipped ground-truth heads, like the dissertation's robot: a front and a rear head whose
+/// cameras (1024x768, about 50° horizontal field of view) sit about 2.3 in off the laser plane and
+/// look at the middle of the 4.50–7.25 in jig range, with realistic Brown–Conrady distortion and a
 /// principal point a few pixels off centre.
 ///
 /// # Errors
@@ -137,7 +137,7 @@ pub fn seed_like_heads() -> Result<[JigHead; 2], SimError> {
                 distortion: BrownConrady|
      -> Result<JigHead, SimError> {
         // Image "down" is the head's +y: the laser line runs down the image and the column
-        // grows with distance, as in the seed's calibration curves.
+        // grows with distance, as in the dissertation's calibration curves.
         let pose = CameraPose::look_at(eye.into(), target.into(), Vector3::y())?;
         Ok(JigHead {
             name: name.to_string(),

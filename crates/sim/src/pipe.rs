@@ -1,6 +1,6 @@
 //! The chapter-4 simulator: rings and whole scans of a known pipe.
 //!
-//! Frames as in the seed's chapter 4 (x forward along the axis, y up, z right):
+//! Frames as in the dissertation's chapter 4 (x forward along the axis, y up, z right):
 //! - the **pipe** frame: x along the pipe axis, y and z in its cross-section, z horizontal
 //!   (perpendicular to the axis and to gravity), the pipe rising at `grade_rad`;
 //! - the **robot** frame: origin at the rear point of measurement P, x through the front point
@@ -9,15 +9,15 @@
 //!   wall along `cos theta z + sin theta y`.
 //!
 //! Two generators:
-//! - [`OffsetEllipse`], the seed's closed form (Eq. 4.12 with k, h from Eq. 4.24-4.25 and
+//! - [`OffsetEllipse`], the dissertation's closed form (Eq. 4.12 with k, h from Eq. 4.24-4.25 and
 //!   4.34-4.35): rings of a robot in a perfectly round pipe from the four centroid offsets;
 //! - [`simulate_stop`] / [`simulate_scan`]: rays cast from the heads to the wall of a pipe of
 //!   known shape (ovality, a longitudinal weld, holes where the laser vanishes) for a robot pose
 //!   or a whole path with meander and bumps, with accelerometer readings and encoder counts.
 //!   For a round pipe the two agree to rounding (tested).
 //!
-//! Erratum: the seed's front-ring example repeats the rear k and h; the front ring has
-//! `k_f = -1.457738`, `h_f = -4.373214` (VECTORS.md).
+//! Erratum: the dissertation's front-ring example repeats the rear k and h; the front ring has
+//! `k_f = -1.457738`, `h_f = -4.373214`.
 
 use std::f64::consts::{PI, TAU};
 
@@ -29,8 +29,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::SimError;
 
-/// Mathcad's `atan2(x, y)`: the angle of the point `(x, y)` (Rust's `y.atan2(x)`). The seed's
-/// Eq. 4.24-4.35 are written with it.
+/// Mathcad's `atan2(x, y)`: the angle of the point `(x, y)` (Rust's `y.atan2(x)`). The
+/// dissertation's Eq. 4.24-4.35 are written with it.
 pub fn mathcad_atan2(x: f64, y: f64) -> f64 {
     y.atan2(x)
 }
@@ -60,7 +60,7 @@ pub struct SimSample {
     pub wall_point: [f64; 3],
 }
 
-/// The seed's offset-ellipse model of a robot in a round pipe (4.2.2-4.2.5).
+/// The dissertation's offset-ellipse model of a robot in a round pipe (4.2.2-4.2.5).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct OffsetEllipse {
     /// Pipe radius B (the ellipse's minor semi-axis).
@@ -166,7 +166,8 @@ pub struct Weld {
     pub angle_rad: f64,
     /// Half-width of the ridge, radians.
     pub half_width_rad: f64,
-    /// Radial height at the crest (positive: the radius is larger there, as in the seed's pipe).
+    /// Radial height at the crest (positive: the radius is larger there, as in the dissertation's
+    /// pipe).
     pub height: f64,
 }
 
@@ -272,7 +273,7 @@ pub struct RobotPose {
 
 impl RobotPose {
     /// A robot at P = `rear_point` whose axis has the projection angles `yaw` (toward +z) and
-    /// `pitch` (toward +y) relative to the pipe axis (seed Eq. 3.4-3.5: the axis is along
+    /// `pitch` (toward +y) relative to the pipe axis (dissertation Eq. 3.4-3.5: the axis is along
     /// `(1, tan pitch, tan yaw)`), rolled by `roll` about its own axis counter-clockwise seen
     /// from behind from the attitude in which its z axis is horizontal, in a pipe rising at
     /// `grade`.
@@ -296,10 +297,10 @@ impl RobotPose {
         }
     }
 
-    /// The robot of the seed's chapter-4 example: rear centroid C1 at the origin, head offsets
-    /// `(z̄, ȳ)` and `(w̄, v̄)` from the centroids in the robot's axes, heads `pq` apart; the
-    /// robot's roll about the pipe axis is the one that keeps its z axis as level as the
-    /// offsets allow (the seed's Eq. 4.40 with theta_R = 0).
+    /// The robot of the dissertation's chapter-4 example: rear centroid C1 at the origin, head
+    /// offsets `(z̄, ȳ)` and `(w̄, v̄)` from the centroids in the robot's axes, heads `pq` apart;
+    /// the robot's roll about the pipe axis is the one that keeps its z axis as level as the
+    /// offsets allow (the dissertation's Eq. 4.40 with theta_R = 0).
     pub fn from_seed_offsets(pq: f64, rear: (f64, f64), front: (f64, f64)) -> Self {
         let ((zb, yb), (wb, vb)) = (rear, front);
         let (s, t) = (wb - zb, vb - yb);
@@ -318,7 +319,7 @@ impl RobotPose {
         self.rear_point + pq * self.axes.column(0)
     }
 
-    /// The robot's yaw and pitch relative to the pipe as its own frame sees them (seed Eq.
+    /// The robot's yaw and pitch relative to the pipe as its own frame sees them (dissertation Eq.
     /// 4.3-4.4 with exact centroids): `(theta_h, theta_v)`, radians.
     pub fn yaw_pitch_in_robot(&self) -> (f64, f64) {
         let e = self.axes.transpose() * Vector3::x();
@@ -341,13 +342,13 @@ fn up_in_pipe(grade: f64) -> Vector3<f64> {
     Vector3::new(grade.sin(), grade.cos(), 0.0)
 }
 
-/// The seed's yaw rotation (Eq. 4.40's middle factor) as a 3x3 matrix.
+/// The dissertation's yaw rotation (Eq. 4.40's middle factor) as a 3x3 matrix.
 fn rot_y_seed(a: f64) -> Matrix3<f64> {
     let (s, c) = a.sin_cos();
     Matrix3::new(c, 0.0, -s, 0.0, 1.0, 0.0, s, 0.0, c)
 }
 
-/// The seed's pitch rotation (Eq. 4.40's first factor) as a 3x3 matrix.
+/// The dissertation's pitch rotation (Eq. 4.40's first factor) as a 3x3 matrix.
 fn rot_z_seed(a: f64) -> Matrix3<f64> {
     let (s, c) = a.sin_cos();
     Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
@@ -440,7 +441,7 @@ pub struct SimNoise {
 /// The truth of one stop beside what the robot measured there.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimStop {
-    /// Stop number (from 1, as in the seed's raw files).
+    /// Stop number (from 1, as in the dissertation's raw files).
     pub stop: usize,
     /// The robot's pose.
     pub pose: RobotPose,
@@ -606,7 +607,7 @@ impl Bump {
 pub struct ScanSpec {
     /// The pipe.
     pub pipe: PipeShape,
-    /// Distance |PQ| between the heads (the seed's wheelbase l too).
+    /// Distance |PQ| between the heads (the dissertation's wheelbase l too).
     pub pq: f64,
     /// Number of stops.
     pub stops: usize,
@@ -614,7 +615,7 @@ pub struct ScanSpec {
     pub stop_spacing: f64,
     /// Axial position of the robot's midpoint at the first stop.
     pub start_x: f64,
-    /// Samples per ring (the seed's 200).
+    /// Samples per ring (the dissertation's 200).
     pub angular_stops: usize,
     /// Height of the robot's axis above the pipe axis on a level invert.
     pub axis_height: f64,
@@ -629,7 +630,7 @@ pub struct ScanSpec {
     /// Bumps on the invert: the rear and front wheels (at P's and Q's axial positions) rise by
     /// the bumps' heights there.
     pub bumps: Vec<Bump>,
-    /// Axial encoder pulses per unit length (the seed's 179.049311 pulses/in).
+    /// Axial encoder pulses per unit length (the dissertation's 179.049311 pulses/in).
     pub encoder_pulses_per_length: f64,
     /// Measurement noise.
     pub noise: SimNoise,
@@ -722,7 +723,7 @@ mod tests {
         assert!(close(m.major_semi_axis, 6.024305));
         assert!(close(m.phi.to_degrees(), 30.963757));
         assert!(close(m.k_rear, -1.457738) && close(m.h_rear, -1.457738));
-        // Erratum: the seed prints the rear values for the front ring.
+        // Erratum: the dissertation prints the rear values for the front ring.
         assert!(close(m.k_front, -1.457738) && close(m.h_front, -4.373214));
         // Mathcad's argument order.
         assert!((mathcad_atan2(0.0, 1.0) - PI / 2.0).abs() < 1e-15);

@@ -4,8 +4,8 @@
 //! `statrs`' inverse CDFs are found by bisection and a generic root finder whose tolerance
 //! leaves some quantiles wrong in the 9th-11th digit, so every quantile here is polished with
 //! Newton steps on `statrs`' CDF (or on its survival function in the upper tail, where
-//! `1 - cdf` would cancel). The tests hold the results to the 10-digit critical values of
-//! `VECTORS.md`.
+//! `1 - cdf` would cancel). The tests hold the results to the 10-digit reference critical values
+//! (computed independently to 11 significant digits).
 
 use statrs::distribution::{
     ChiSquared, Continuous, ContinuousCDF, FisherSnedecor, Normal, StudentsT,
@@ -248,7 +248,7 @@ mod tests {
 
     #[test]
     fn critical_values_match_vectors_to_ten_digits() {
-        // VECTORS.md "Critical values", given to 11 significant digits.
+        // Reference critical values, given to 11 significant digits.
         assert!(rel(t_quantile(0.975, 37.0).unwrap(), 2.0261924630) < 5e-11);
         assert!(rel(t_quantile(0.975, 71.0).unwrap(), 1.9939433678) < 5e-11);
         assert!(rel(t_quantile(0.975, 9.0).unwrap(), 2.2621571628) < 5e-11);
@@ -258,8 +258,8 @@ mod tests {
 
     #[test]
     fn seed_table_7_2_critical_values_are_for_27_residual_dof() {
-        // The seed's t_crit 2.7707 and F_crit 4.6009 (99 %) belong to 27 residual dof, not
-        // the 24 its table prints (VECTORS.md erratum).
+        // The dissertation's t_crit 2.7707 and F_crit 4.6009 (99 %) belong to 27 residual dof, not
+        // the 24 its table prints (an erratum).
         assert!((t_quantile(0.995, 27.0).unwrap() - 2.7707).abs() < 5e-5);
         assert!((f_quantile(0.99, 3.0, 27.0).unwrap() - 4.6009).abs() < 5e-5);
         assert!((t_quantile(0.995, 24.0).unwrap() - 2.7707).abs() > 1e-2);

@@ -29,20 +29,21 @@
 //! - Distributions ([`dist`]): t, F, chi-square and normal CDFs and accurate quantiles.
 //! - Summaries ([`summary`]): [`Summary::of`] with [`Summary::mean_ci_z`] and
 //!   [`Summary::mean_ci_t`].
-//! - Uncertainty propagation ([`propagate`](mod@propagate), GUM): [`Model::parse`]`(&["q = 100*(dmax -
-//!   dmean)/dmean"])`, inputs [`InputSet::new`]`(vec![`[`Input::new`]`(name, value, u)])` with
-//!   [`InputSet::correlate`], or [`InputSet::from_samples`]; then
+//! - Uncertainty propagation ([`propagate`](mod@propagate), GUM): [`Model::parse`]`(&["q =
+//!   100*(dmax - dmean)/dmean"])`, inputs [`InputSet::new`]`(vec![`[`Input::new`]`(name, value,
+//!   u)])` with [`InputSet::correlate`], or [`InputSet::from_samples`]; then
 //!   [`propagate()`]`(&model, &inputs, &`[`PropagationOptions`]`)` -> [`Propagation`]
 //!   (values, `u`, second order, `k`, expanded `U`, `nu_eff`, contributions, Monte Carlo,
-//!   output covariance / correlation). [`kline_mcclintock`] is the seed's uncorrelated case.
+//!   output covariance / correlation). [`kline_mcclintock`] is the dissertation's uncorrelated
+//! case.
 //!
 //! # Example
 //! ```
 //! use laserprof_stats::{fit_polynomial, Summary};
 //! // A cubic calibration, noise-free apart from one bump.
 //! let x: Vec<f64> = (0..12).map(|i| 100.0 + 25.0 * i as f64).collect();
-//! let mut y: Vec<f64> = x.iter().map(|v| 3.1 + 6e-3 * v - 7e-6 * v * v + 1.7e-8 * v * v * v).collect();
-//! y[5] += 1e-3;
+//! let mut y: Vec<f64> = x.iter().map(|v| 3.1 + 6e-3 * v - 7e-6 * v * v + 1.7e-8 * v * v *
+//! v).collect(); y[5] += 1e-3;
 //! let fit = fit_polynomial(&x, &y, 3, true).unwrap();
 //! let table = fit.table(0.99, &[vec![150.0]]).unwrap();
 //! assert_eq!(table.coefficients.len(), 4);
@@ -50,14 +51,14 @@
 //! assert!(table.r_squared > 0.999);
 //! let at150 = &table.predictions[0];
 //! assert!(at150.pi_low < at150.ci_low && at150.ci_high < at150.pi_high);
-//! // The seed's figure of merit sits beside the standard error of regression.
+//! // The dissertation's figure of merit sits beside the standard error of regression.
 //! assert_eq!(table.seed_average_error, fit.ss_residual().sqrt() / 12.0);
 //!
 //! let s = Summary::of(&[1.0, 1.2, 0.9, 1.1]).unwrap();
 //! let ci = s.mean_ci_t(0.95).unwrap();
 //! assert!(ci.low < 1.05 && 1.05 < ci.high);
 //!
-//! // Ovality and its uncertainty (seed Eq. 7.9-7.11).
+//! // Ovality and its uncertainty (dissertation Eq. 7.9-7.11).
 //! use laserprof_stats::{Input, InputSet, Model, PropagationOptions, propagate};
 //! let model = Model::parse(&["q = 100*(dmax - dmean)/dmean"]).unwrap();
 //! let inputs = InputSet::new(vec![

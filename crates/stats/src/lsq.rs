@@ -766,8 +766,8 @@ impl LinearFit {
         self.residual_variance().sqrt()
     }
 
-    /// The seed's "average error" `sqrt(SS_res) / n` (its Eq. 7.4), reported under that name
-    /// because it is not a standard statistic: it shrinks like `1/sqrt(n)` even when the
+    /// The dissertation's "average error" `sqrt(SS_res) / n` (its Eq. 7.4), reported under that
+    /// name because it is not a standard statistic: it shrinks like `1/sqrt(n)` even when the
     /// residual standard deviation does not.
     pub fn seed_average_error(&self) -> f64 {
         self.ss_residual.sqrt() / self.n() as f64

@@ -6,7 +6,7 @@
 //!   `s / sqrt(n)`, sample correlations, `n - 1` degrees of freedom).
 //! - First order (GUM 5.1.2 / 5.2.2): `u^2(y) = c^T V c` with exact sensitivities
 //!   `c_i = df/dx_i` (automatic differentiation, [`crate::expr`]). Kline-McClintock, the
-//!   seed's Eq. 7.9, is the uncorrelated case ([`kline_mcclintock`]).
+//!   the dissertation's Eq. 7.9, is the uncorrelated case ([`kline_mcclintock`]).
 //! - Several outputs at once, with their covariance and correlation matrices (GUM H.2).
 //! - Optional second-order terms (GUM 5.1.2 note, for uncorrelated normal inputs):
 //!   `sum_ij [ (d2f/dx_i dx_j)^2 / 2 + df/dx_i d3f/dx_i dx_j^2 ] u_i^2 u_j^2`.
@@ -793,7 +793,7 @@ fn propagate_impl(
     })
 }
 
-/// Kline-McClintock (the seed's Eq. 7.9): the value of `equation` (`NAME = EXPR`) and
+/// Kline-McClintock (the dissertation's Eq. 7.9): the value of `equation` (`NAME = EXPR`) and
 /// `sqrt(sum (df/dx_i U_i)^2)` for uncorrelated inputs `(name, value, U)`. The `U` may be
 /// standard or expanded uncertainties; the result is of the same kind.
 ///
@@ -823,7 +823,7 @@ mod tests {
     #[test]
     fn seed_ovality_kline_mcclintock() {
         // Seed Eq. 7.9-7.11 with U = 0.001446 in at Dmean = 12.000, Dmax = 12.040:
-        // U_q = 0.017070 % (VECTORS.md).
+        // U_q = 0.017070 % (the dissertation's chapter 7).
         let (q, u) = kline_mcclintock(
             "q = 100*(dmax - dmean)/dmean",
             &[("dmax", 12.040, 0.001446), ("dmean", 12.000, 0.001446)],

@@ -154,7 +154,7 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    /// The seed's cubic (Table 7.2) over 31 points with seeded Gaussian noise of its
+    /// The dissertation's cubic (Table 7.2) over 31 points with seeded Gaussian noise of its
     /// residual SD 0.0075: LOO and BIC must pick degree 3.
     fn cubic_data() -> (Vec<f64>, Vec<f64>) {
         use rand::SeedableRng;

@@ -1,5 +1,5 @@
 //! Summaries of one sample: n, mean, standard deviation, and the confidence interval of the
-//! mean by z (the seed's `1.96 sigma / sqrt(n)`, Eq. 7.6) and by Student t.
+//! mean by z (the dissertation's `1.96 sigma / sqrt(n)`, Eq. 7.6) and by Student t.
 
 use serde::Serialize;
 
@@ -92,7 +92,7 @@ impl Summary {
     }
 
     /// Confidence interval of the mean by the normal quantile, `mean +/- z sd / sqrt(n)`
-    /// (the seed's Eq. 7.6 with z = 1.96 at 95 %; this uses the exact 1.959964...).
+    /// (the dissertation's Eq. 7.6 with z = 1.96 at 95 %; this uses the exact 1.959964...).
     ///
     /// # Errors
     /// [`StatsError::InvalidArgument`] when `confidence` is not in (0, 1).
@@ -111,7 +111,7 @@ impl Summary {
         )?))
     }
 
-    /// The interval `mean +/- critical sd / sqrt(n)` for a given critical value (the seed's
+    /// The interval `mean +/- critical sd / sqrt(n)` for a given critical value (the dissertation's
     /// rounded 1.96, say).
     pub fn mean_ci_with(&self, critical: f64) -> Interval {
         self.interval(critical)
@@ -145,7 +145,7 @@ mod tests {
 
     #[test]
     fn seed_tactile_probe_average_error() {
-        // Seed Eq. 7.8: 1.96 * 0.003494 / sqrt(50) = 9.6849e-4 in (VECTORS.md).
+        // The dissertation's Eq. 7.8: 1.96 * 0.003494 / sqrt(50) = 9.6849e-4 in.
         let s = Summary::of(&sample_with_sd(50, 6.0, 0.003494)).unwrap();
         assert!((s.sd - 0.003494).abs() < 1e-15);
         let seed = s.mean_ci_with(1.96);

@@ -154,7 +154,7 @@ pub struct RegressionTable {
     /// Kurtosis of the residuals (Pearson, 3 for a normal; biased, as statsmodels).
     #[serde(serialize_with = "json::num")]
     pub kurtosis: f64,
-    /// The seed's "average error" `sqrt(SS_res) / n` (Eq. 7.4).
+    /// The dissertation's "average error" `sqrt(SS_res) / n` (Eq. 7.4).
     #[serde(serialize_with = "json::num")]
     pub seed_average_error: f64,
     /// Confidence level of the intervals and critical values.
@@ -227,7 +227,7 @@ impl LinearFit {
         })
     }
 
-    /// The regression table at `confidence` (the seed used 0.99), with predictions at each
+    /// The regression table at `confidence` (the dissertation used 0.99), with predictions at each
     /// of `predict_at` (each a slice of regressors; one value for a polynomial).
     ///
     /// # Errors

@@ -1,4 +1,4 @@
-//! GUM (JCGM 100:2008) annex H examples, values from `../shared/reference/VECTORS.md`.
+//! GUM (JCGM 100:2008) annex H examples, values as printed in the GUM.
 #![allow(clippy::unwrap_used)]
 
 use laserprof_stats::{Input, InputSet, Model, PropagationOptions, fit_polynomial, propagate};

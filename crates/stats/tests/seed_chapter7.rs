@@ -1,10 +1,10 @@
-//! The seed's chapter-7 figures (VECTORS.md "Seed: statistics").
+//! The dissertation's chapter-7 figures (its statistics of certification).
 #![allow(clippy::unwrap_used)]
 
 use laserprof_stats::{dist, fit_polynomial, kline_mcclintock};
 
-/// 27 calibration points on the seed's Table 7.2 cubic with residuals built orthogonal to the
-/// cubic's design and scaled so that SS_res = 0.001524 exactly (to rounding).
+/// 27 calibration points on the dissertation's Table 7.2 cubic with residuals built orthogonal to
+/// the cubic's design and scaled so that SS_res = 0.001524 exactly (to rounding).
 fn seed_like_calibration() -> (Vec<f64>, Vec<f64>) {
     let x: Vec<f64> = (0..27).map(|i| 80.0 + 23.0 * i as f64).collect();
     let wiggle: Vec<f64> = (0..27)
@@ -34,7 +34,7 @@ fn camera_laser_average_error_eq_7_5() {
     assert!((fit.residual_sd() - (0.001524f64 / 23.0).sqrt()).abs() < 1e-15);
     let table = fit.table(0.99, &[]).unwrap();
     assert_eq!(table.seed_average_error, fit.seed_average_error());
-    // The fitted cubic is the seed's to the digits of Table 7.2.
+    // The fitted cubic is the dissertation's to the digits of Table 7.2.
     let want = [3.096, 6.148e-3, -7.254e-6, 1.696e-8];
     for (b, w) in fit.coefficients().iter().zip(want) {
         assert!(((b - w) / w).abs() < 1e-9, "{b} vs {w}");
@@ -58,7 +58,8 @@ fn ovality_uncertainty_eq_7_11() {
     )
     .unwrap();
     assert!((u - 0.017070).abs() < 5e-7, "{u}");
-    // The seed's 13 bump scans reported 0.01703-0.01704 %: smaller Dmax - Dmean spread there.
+    // The dissertation's 13 bump scans reported 0.01703-0.01704 %: smaller Dmax - Dmean spread
+    // there.
     let (_, u_round) = kline_mcclintock(
         "q = 100*(Dmax - Dmean)/Dmean",
         &[("Dmax", 12.004, 0.001446), ("Dmean", 12.000, 0.001446)],

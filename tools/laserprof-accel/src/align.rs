@@ -1,5 +1,5 @@
 //! `laserprof-accel align`: the mounting alignment from a level reading (+ tilted references)
-//! or a given direction-cosine matrix in the seed's layout.
+//! or a given direction-cosine matrix in the dissertation's layout.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -37,8 +37,8 @@ pub struct Args {
     /// The axis of the reference tilts: y (pitch) or x (roll); one for all or one each.
     #[arg(long, value_enum)]
     axis: Vec<AxisArg>,
-    /// A direction-cosine matrix in the seed's layout 'a,b,c;d,e,f;g,h,i', applied as the seed
-    /// does (V' = v M); it is kept as given, its nearest rotation is only reported.
+    /// A direction-cosine matrix in the dissertation's layout 'a,b,c;d,e,f;g,h,i', applied as the
+    /// seed does (V' = v M); it is kept as given, its nearest rotation is only reported.
     #[arg(long)]
     matrix: Option<String>,
     /// A calibration file to apply to the readings first (its normalisation is used).
@@ -74,7 +74,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             }
             let seed = SeedMatrix::parse(text).with_context(|| "--matrix".to_string())?;
             if let Some(level) = level {
-                // Check the given matrix against a level reading, as the seed's Eq. 6.4.
+                // Check the given matrix against a level reading, as the dissertation's Eq. 6.4.
                 let pose = static_window(level, &setup)?;
                 let v = pose.specific_force(cal);
                 let vp = seed.apply(&v);

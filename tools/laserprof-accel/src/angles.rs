@@ -29,7 +29,7 @@ theta_x = 90 + roll for a pure tilt.";
 enum FormArg {
     /// pitch = atan2(-Gx, sqrt(Gy^2 + Gz^2)), roll = atan2(Gy, Gz).
     Atan2,
-    /// The seed's Eq. 6.9/6.10 (0-180 deg; 90 when level).
+    /// The dissertation's Eq. 6.9/6.10 (0-180 deg; 90 when level).
     Seed,
 }
 

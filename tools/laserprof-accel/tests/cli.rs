@@ -277,7 +277,7 @@ fn the_seed_matrix_gives_its_defect_and_its_angles() {
     let m = "0.9922,-0.1233,-0.0182;0.1232,0.9924,-5.5546e-3;0.0191,3.0409e-3,1.0225";
     let text = ok(&["align", "--matrix", m, "--out", "seed.json"], d);
     assert!(text.contains("column norms 1.0000 1.0000 1.0227"), "{text}");
-    // A level reading in the seed's convention, solved from Eq. 6.4 (v M = (0,0,-1)).
+    // A level reading in the dissertation's convention, solved from Eq. 6.4 (v M = (0,0,-1)).
     std::fs::write(
         d.join("level.csv"),
         "t,vx,vy,vz\n0,0.01816754,0.00525289,-0.97764320\n1,0.01816754,0.00525289,-0.97764320\n",

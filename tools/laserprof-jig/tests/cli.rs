@@ -285,7 +285,7 @@ fn seed_style_base_name_sequence() {
     let tmp = tempfile::tempdir().unwrap();
     let f = tmp.path().join("front");
     write_set(&f, 0);
-    // The seed's scheme: base name + consecutive index, start + increment.
+    // The dissertation's scheme: base name + consecutive index, start + increment.
     for i in 0..12 {
         std::fs::rename(
             f.join(format!("front_{i:02}.png")),

@@ -1,5 +1,5 @@
-//! `laserprof-pipe bumps`: the measured points of the bump plot (seed Fig. 7.4-7.5) from a set
-//! of processed bump scans, for `laserprof-pipe process --bumps`.
+//! `laserprof-pipe bumps`: the measured points of the bump plot (dissertation Fig. 7.4-7.5) from a
+//! set of processed bump scans, for `laserprof-pipe process --bumps`.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};

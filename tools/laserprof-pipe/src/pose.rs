@@ -30,7 +30,7 @@ pub struct Args {
     /// Unit of the ring files' radii.
     #[arg(long, default_value = "in", value_parser = ["in", "mm"])]
     pub unit: String,
-    /// How centroids are integrated: `polar` or `polygon` (the seed's Eq. 4.1-4.2).
+    /// How centroids are integrated: `polar` or `polygon` (the dissertation's Eq. 4.1-4.2).
     #[arg(long, default_value = "polar", value_parser = parse_method)]
     pub centroid: CentroidMethod,
     /// Write to this file instead of stdout.

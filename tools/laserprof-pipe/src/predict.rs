@@ -19,8 +19,8 @@ use serde::Serialize;
 laserprof-pipe predict --bump 1in --length 32.358in\n\n\
 Erroneous ovality q_e (Eq. 3.18/3.25) of a round pipe seen by a misaligned profiler, the \
 maximum distance error e (Eq. 3.23) at --radius, the pitch a bump gives (Eq. 3.24), and the \
-CIPP liner thickness a design from q_e gives (ASTM F1216; Eq. 3.31 with the erratum of \
-VECTORS.md, beside the seed's Eq. 3.32 as printed). Lengths are reported in inches."
+CIPP liner thickness a design from q_e gives (ASTM F1216; Eq. 3.31 corrected, beside \
+the dissertation's Eq. 3.32 as printed). Lengths are reported in inches."
 )]
 pub struct Args {
     /// Meander (yaw) angle, degrees.

@@ -32,10 +32,11 @@ use laserprof_scan::{
     are missing or unreadable, points could not be repaired, or a stop has no pose."
 )]
 pub struct Args {
-    /// The robot's raw data file (seed Table 6.1 layout).
+    /// The robot's raw data file (dissertation Table 6.1 layout).
     #[arg(long)]
     pub raw: PathBuf,
-    /// Directory of the scan's images, named `{stop}{F|R}L{angular stop}.{ext}` (seed 6.2.4).
+    /// Directory of the scan's images, named `{stop}{F|R}L{angular stop}.{ext}` (dissertation
+    /// 6.2.4).
     #[arg(long, requires_all = ["front", "rear"])]
     pub images: Option<PathBuf>,
     /// Front head model file (laserprof-jig).
@@ -87,8 +88,8 @@ pub struct Args {
     /// at least one row, and every row a stop of the raw file.
     #[arg(long, requires = "accel")]
     pub accel_readings: Option<PathBuf>,
-    /// Bump scans to plot measured against predicted ovality (seed Fig. 7.4-7.5): a CSV with
-    /// columns `bump_in,measured_pct,uncertainty_pct`; the prediction is Eq. 7.2 with l = |PQ|
+    /// Bump scans to plot measured against predicted ovality (dissertation Fig. 7.4-7.5): a CSV
+    /// with columns `bump_in,measured_pct,uncertainty_pct`; the prediction is Eq. 7.2 with l = |PQ|
     /// and this scan's mean corrected ovality as the pipe's own. `laserprof-pipe bumps` writes
     /// this file from the bump scans' output directories.
     #[arg(long)]

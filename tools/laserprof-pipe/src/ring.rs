@@ -19,7 +19,7 @@ pub struct Args {
     /// The ring file.
     pub ring: PathBuf,
     /// How the centroid is integrated: `polar` (Green's theorem in the head's angle, exact for
-    /// evenly spaced angles) or `polygon` (the seed's Eq. 4.1-4.2).
+    /// evenly spaced angles) or `polygon` (the dissertation's Eq. 4.1-4.2).
     #[arg(long, default_value = "polar", value_parser = parse_method)]
     pub centroid: CentroidMethod,
     /// Directions over half a turn for the diameters.

@@ -67,7 +67,7 @@ fn seed_example_simulated_then_estimated() {
     );
     assert!((ring["centroid_y"].as_f64().unwrap() + 2.0).abs() < 1e-9);
     assert!((ring["d_min"].as_f64().unwrap() - 12.0).abs() < 1e-3);
-    // The seed's rear ring is an exact ellipse: the direct fit returns A and B.
+    // The dissertation's rear ring is an exact ellipse: the direct fit returns A and B.
     let e = &ring["ellipse_fit"];
     assert!(
         (e["major_semi_axis"].as_f64().unwrap() - 6.024305).abs() < 5e-7,

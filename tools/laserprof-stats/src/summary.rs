@@ -11,7 +11,7 @@ use serde::Serialize;
 use crate::common::{Format, emit, num, to_json};
 
 /// Summarise one numeric column: n, mean, SD, and the mean's confidence interval by z
-/// (the seed's 1.96 sigma/sqrt(n) at 95 %) and by Student t.
+/// (the dissertation's 1.96 sigma/sqrt(n) at 95 %) and by Student t.
 #[derive(Debug, clap::Args)]
 #[command(
     after_help = "Example:\n  laserprof-stats summary tactile_repeats.csv --col radius_in --confidence 0.95"

@@ -20,7 +20,7 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
-/// The seed's Table 7.2 cubic over 31 points with a deterministic +/-0.0075 wiggle.
+/// The dissertation's Table 7.2 cubic over 31 points with a deterministic +/-0.0075 wiggle.
 fn cubic_csv(dir: &Path) -> PathBuf {
     let mut s = String::from("pixel,distance_in\n");
     for i in 0..31 {
@@ -92,7 +92,8 @@ fn fit_json_has_every_key_of_the_issue() {
     }
     assert_eq!(v["n"], 31);
     assert_eq!(v["df_residual"], 27);
-    // 99 % critical values on 27 residual dof: the seed's 2.7707 and 4.6009 (VECTORS erratum).
+    // 99 % critical values on 27 residual dof: the dissertation's 2.7707 and 4.6009 (an
+    // erratum: its table prints 24).
     assert!((v["t_crit"].as_f64().unwrap() - 2.7707).abs() < 5e-5);
     assert!((v["f_crit"].as_f64().unwrap() - 4.6009).abs() < 5e-5);
     let coefs = v["coefficients"].as_array().unwrap();

@@ -1,5 +1,5 @@
 //! SVG plots (plotters, SVG backend): ovality along the pipe before and after correction, and
-//! measured versus predicted ovality for a set of bump scans with error bars (seed Fig.
+//! measured versus predicted ovality for a set of bump scans with error bars (dissertation Fig.
 //! 7.4-7.5).
 
 use plotters::coord::Shift;
@@ -164,8 +164,8 @@ pub struct BumpPoint {
     pub uncertainty_pct: f64,
 }
 
-/// Measured versus predicted ovality for a set of bump scans (seed Fig. 7.4-7.5): the measured
-/// points with error bars, and the predicted curve `predicted` (bump height, ovality %).
+/// Measured versus predicted ovality for a set of bump scans (dissertation Fig. 7.4-7.5): the
+/// measured points with error bars, and the predicted curve `predicted` (bump height, ovality %).
 ///
 /// # Errors
 /// [`Error::Output`] when there are no points, or plotting fails.

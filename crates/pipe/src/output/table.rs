@@ -1,14 +1,14 @@
 //! The ring table CSV: one row per ring (source, stop, head).
 //!
 //! Columns: `source, stop, head, distance_in, theta_h_deg, theta_v_deg, roll_deg,
-//! pipe_pitch_deg, u_roll_deg, u_pitch_deg, ovality_uncorrected_pct, ovality_pct, ovality_min_based_pct,
-//! ovality_uncertainty_pct, d_max_in, d_min_in, d_mean_in, flow_area_in2, repaired,
-//! unrepaired, status`. `ovality_pct` is the corrected max-based ASTM F1216 ovality and
+//! pipe_pitch_deg, u_roll_deg, u_pitch_deg, ovality_uncorrected_pct, ovality_pct,
+//! ovality_min_based_pct, ovality_uncertainty_pct, d_max_in, d_min_in, d_mean_in, flow_area_in2,
+//! repaired, unrepaired, status`. `ovality_pct` is the corrected max-based ASTM F1216 ovality and
 //! `ovality_uncertainty_pct` its Kline-McClintock uncertainty; `flow_area_in2` the area of the
 //! corrected section. `u_roll_deg` and `u_pitch_deg` are the standard uncertainties of the
 //! stop's accelerometer roll and pitch when they come from a calibrated accelerometer
-//! ([`crate::accel`]); empty when the raw file's logged angles were used. Cells are empty where a value could not be computed, and `status` then
-//! says why (`ok` otherwise).
+//! ([`crate::accel`]); empty when the raw file's logged angles were used. Cells are empty where a
+//! value could not be computed, and `status` then says why (`ok` otherwise).
 
 use std::path::Path;
 
@@ -148,8 +148,8 @@ pub fn read_ring_table(text: &str, file: &Path) -> Result<Vec<RingRow>, Error> {
         .collect()
 }
 
-/// A bump scan's point of the measured-versus-predicted plot (seed 7.1.4, Fig. 7.4-7.5) from
-/// its ring table: the mean *uncorrected* max-based ovality of the `source` rings (the ovality
+/// A bump scan's point of the measured-versus-predicted plot (dissertation 7.1.4, Fig. 7.4-7.5)
+/// from its ring table: the mean *uncorrected* max-based ovality of the `source` rings (the ovality
 /// a profiler without pose correction perceives on the bump), and as its uncertainty the
 /// root-mean-square of those rings' Kline-McClintock uncertainties (a single ring's, not
 /// divided by the ring count: the heads' calibration error is shared by every ring).

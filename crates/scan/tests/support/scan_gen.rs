@@ -1,6 +1,6 @@
-//! A simulated scan as the robot would leave it on disk: the raw data file (seed Table 6.1),
-//! one laser image per (stop, head, angular stop) named as the seed names them, and a head
-//! model per head calibrated from rendered jig images through the same peak detector.
+//! A simulated scan as the robot would leave it on disk: the raw data file (dissertation Table
+//! 6.1), one laser image per (stop, head, angular stop) named as the dissertation names them, and a
+//! head model per head calibrated from rendered jig images through the same peak detector.
 //!
 //! Shared by laserprof-scan's tests (`tests/process_scan.rs`), its scan generator
 //! (`examples/scan_images.rs`) and the end-to-end tests of `laserprof-pipe process`. Ground
@@ -60,8 +60,8 @@ pub struct Generated {
 }
 
 /// A clean stripe (sigma 2 px, amplitude 200 on 10, 8 bits): per-pixel noise would make
-/// rendering, not processing, the cost of a seed-sized scan; the peak detector's behaviour in
-/// noise is laserprof-peak's own study.
+/// rendering, not processing, the cost of a dissertation-sized scan; the peak detector's behaviour
+/// in noise is laserprof-peak's own study.
 fn style() -> StripeStyle {
     StripeStyle::default()
 }
