@@ -9,8 +9,8 @@
 //!   in the model's [`Unit`] (inches by default). Every model maps pixel -> distance and gives a
 //!   standard uncertainty for it ([`JigModel::distance_at`]).
 //! - Residuals are `distance - model(pixel)`; the standard error of regression is
-//!   `sqrt(SS_res / dof)`; the dissertation's "average error" `sqrt(SS_res) / n` is reported beside
-//! it.
+//!   `sqrt(SS_res / dof)`; the dissertation's "average error" `sqrt(SS_res) / n` is reported
+//!   beside it.
 //!
 //! # Models
 //! - `poly:N` — `distance = sum a_k pixel^k`, fitted by laserprof-stats (QR), stored in a
@@ -43,8 +43,7 @@
 //!     .map(|i| {
 //!         let d = 4.5 + 0.25 * i as f64;
 //!         let wobble = 1e-4 * if i % 2 == 0 { 1.0 } else { -1.0 };
-//!         JigPoint { image: None, pixel: (120.0 * d - 200.0) / (1.0 - 0.02 * d), distance: d +
-//! wobble }
+//!         JigPoint { image: None, pixel: (120.0 * d - 200.0) / (1.0 - 0.02 * d), distance: d + wobble }
 //!     })
 //!     .collect();
 //! let input = CalibrationInput {

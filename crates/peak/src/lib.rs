@@ -76,8 +76,7 @@
 //! let y: Vec<f64> = (0..60)
 //!     .map(|i| {
 //!         let x = i as f64;
-//!         200.0 * (-(x - 20.3f64).powi(2) / 8.0).exp() + 90.0 * (-(x - 45.0f64).powi(2) /
-//! 8.0).exp()
+//!         200.0 * (-(x - 20.3f64).powi(2) / 8.0).exp() + 90.0 * (-(x - 45.0f64).powi(2) / 8.0).exp()
 //!     })
 //!     .collect();
 //! let ni = detect(&y, &DetectorOptions::default()).unwrap();

@@ -6,8 +6,8 @@
 //! C:\Data Collection\36in scan set2 raw.csv
 //! 10/26/2006,08:28:,PM
 //! Image file type:,PNG
-//! Stop #,Front/Rear,Angular Stop,Distance Traveled,Roll Angle,Pitch Angle,Tactile Probe
-//! Measurement 1,F,0,5.74E-01,-1.13E+00,-2.54E-01,9.94E-01
+//! Stop #,Front/Rear,Angular Stop,Distance Traveled,Roll Angle,Pitch Angle,Tactile Probe Measurement
+//! 1,F,0,5.74E-01,-1.13E+00,-2.54E-01,9.94E-01
 //! 1,R,0,5.74E-01,-1.13E+00,-2.54E-01,9.00E-01
 //! ```
 //!

@@ -34,16 +34,16 @@
 //!   u)])` with [`InputSet::correlate`], or [`InputSet::from_samples`]; then
 //!   [`propagate()`]`(&model, &inputs, &`[`PropagationOptions`]`)` -> [`Propagation`]
 //!   (values, `u`, second order, `k`, expanded `U`, `nu_eff`, contributions, Monte Carlo,
-//!   output covariance / correlation). [`kline_mcclintock`] is the dissertation's uncorrelated
-//! case.
+//!   output covariance / correlation). [`kline_mcclintock`] is the dissertation's
+//!   uncorrelated case.
 //!
 //! # Example
 //! ```
 //! use laserprof_stats::{fit_polynomial, Summary};
 //! // A cubic calibration, noise-free apart from one bump.
 //! let x: Vec<f64> = (0..12).map(|i| 100.0 + 25.0 * i as f64).collect();
-//! let mut y: Vec<f64> = x.iter().map(|v| 3.1 + 6e-3 * v - 7e-6 * v * v + 1.7e-8 * v * v *
-//! v).collect(); y[5] += 1e-3;
+//! let mut y: Vec<f64> = x.iter().map(|v| 3.1 + 6e-3 * v - 7e-6 * v * v + 1.7e-8 * v * v * v).collect();
+//! y[5] += 1e-3;
 //! let fit = fit_polynomial(&x, &y, 3, true).unwrap();
 //! let table = fit.table(0.99, &[vec![150.0]]).unwrap();
 //! assert_eq!(table.coefficients.len(), 4);
