@@ -6,7 +6,6 @@ use std::path::Path;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::calibrate::Calibration;
 use crate::error::{AccelError, Result};
 
 /// The unit the raw readings are in, as declared by the user.
@@ -366,13 +365,6 @@ impl StaticPose {
     /// The standard error of the mean per axis, `sd / sqrt(n)`.
     pub fn standard_error(&self) -> Vector3<f64> {
         Vector3::from(self.sd) / (self.n as f64).sqrt()
-    }
-
-    /// The sensor specific force of the window: `cal` applied to its (normalised) mean, or the
-    /// mean itself without a calibration.
-    pub fn specific_force(&self, cal: Option<&Calibration>) -> Vector3<f64> {
-        let v = self.mean_vector();
-        cal.map_or(v, |c| c.apply(&v))
     }
 }
 

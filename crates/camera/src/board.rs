@@ -3,7 +3,7 @@
 
 use std::str::FromStr;
 
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::CameraError;
@@ -66,4 +66,13 @@ impl BoardGeometry {
             .map(|(i, j)| Vector3::new(i as f64 * self.square, j as f64 * self.square, 0.0))
             .collect()
     }
+}
+
+/// One view: its name and its corners, row-major as the board's object points.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct View {
+    /// Image name.
+    pub name: String,
+    /// Corner pixels.
+    pub corners: Vec<Vector2<f64>>,
 }

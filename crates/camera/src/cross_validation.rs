@@ -6,7 +6,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::CameraError;
 use crate::board::BoardGeometry;
-use crate::intrinsics::{CalibrationOptions, CameraCalibration, View, calibrate_intrinsics};
+use crate::board::View;
+use crate::intrinsics::{CalibrationOptions, CameraCalibration, calibrate_intrinsics};
 use crate::pinhole::PinholeCamera;
 
 /// Two calibrations from disjoint halves of the views (even and odd indices) and how far

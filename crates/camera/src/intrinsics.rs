@@ -17,19 +17,10 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::CameraError;
-use crate::board::BoardGeometry;
+use crate::board::{BoardGeometry, View};
 use crate::pinhole::{LensModel, PinholeCamera};
 use crate::pose::Pose;
 use crate::zhang::{homography, pose_from_homography, zhang_initial};
-
-/// One view: its name and its corners, row-major as the board's object points.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct View {
-    /// Image name.
-    pub name: String,
-    /// Corner pixels.
-    pub corners: Vec<Vector2<f64>>,
-}
 
 /// Options of [`calibrate_intrinsics`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -61,15 +61,13 @@ pub mod raster;
 mod svd;
 pub mod zhang;
 
-pub use board::{BoardGeometry, BoardSize};
+pub use board::{BoardGeometry, BoardSize, View};
 pub use channel_image::{ChannelImage, ColourChannel};
 pub use corner_refinement::Refinement;
 pub use corners::{CornerOptions, find_corners};
 pub use error::CameraError;
 pub use head::{HeadFrame, PinholeHead, RadiusEstimate};
-pub use intrinsics::{
-    CalibrationOptions, CameraCalibration, View, calibrate_intrinsics, estimate_pose,
-};
+pub use intrinsics::{CalibrationOptions, CameraCalibration, calibrate_intrinsics, estimate_pose};
 pub use pinhole::{LensModel, PinholeCamera};
 pub use plane::LaserPlane;
 pub use pose::Pose;

@@ -5,7 +5,7 @@ use nalgebra::{DMatrix, Matrix3, Rotation3, Vector2, Vector3};
 
 use crate::CameraError;
 use crate::board::BoardGeometry;
-use crate::intrinsics::View;
+use crate::board::View;
 use crate::pinhole::{LensModel, PinholeCamera};
 use crate::pose::Pose;
 use crate::svd::smallest_right_singular_vector;
