@@ -346,13 +346,11 @@ pub struct Reference {
 
 impl Reference {
     /// The reference of a static window whose robot-frame direction is known: its specific
-    /// force (`cal` applied to its normalised mean, or the mean itself without a calibration),
-    /// weighted by the inverse variance of its direction, `1 / se^2` with `se = |standard error
+    /// force ([`StaticPose::specific_force`]), weighted by the inverse variance of its direction, `1 / se^2` with `se = |standard error
     /// of the mean| / |specific force|`; weight 1 when that is zero or not finite (a window
     /// without spread).
     pub fn from_window(pose: &StaticPose, cal: Option<&Calibration>, robot: Vector3<f64>) -> Self {
-        let mean = pose.mean_vector();
-        let measured = cal.map_or(mean, |c| c.apply(&mean));
+        let measured = pose.specific_force(cal);
         let se = pose.standard_error().norm() / measured.norm().max(f64::MIN_POSITIVE);
         let weight = if se > 0.0 && se.is_finite() {
             1.0 / (se * se)

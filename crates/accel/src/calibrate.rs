@@ -564,6 +564,16 @@ fn check_spread(vectors: &[Vector3<f64>], when: &str) -> Result<()> {
     Ok(())
 }
 
+// Here rather than in `readings`, so that readings need not know the calibration.
+impl StaticPose {
+    /// The sensor specific force of the window: `cal` applied to its (normalised) mean, or the
+    /// mean itself without a calibration.
+    pub fn specific_force(&self, cal: Option<&Calibration>) -> Vector3<f64> {
+        let v = self.mean_vector();
+        cal.map_or(v, |c| c.apply(&v))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
