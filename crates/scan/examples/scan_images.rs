@@ -2,7 +2,7 @@
 //! image per (stop, head, angular stop) and the two head models (see `tests/support/scan_gen.rs`).
 //!
 //! ```sh
-//! cargo run -p laserprof-scan --example scan_images -- /tmp/scan88 88 200
+//! cargo run -p laserprof-scan --example scan_images -- scan88 88 200
 //! ```
 //! Arguments: output directory, stops (default 4), angular stops (default 200), meander in
 //! degrees (default 3).
@@ -13,7 +13,9 @@ mod scan_gen;
 
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
-    let dir = std::path::PathBuf::from(args.next().unwrap_or_else(|| "/tmp/laserprof-scan".into()));
+    let Some(dir) = args.next().map(std::path::PathBuf::from) else {
+        anyhow::bail!("usage: scan_images DIR [STOPS [ANGULAR_STOPS [MEANDER_DEG]]]");
+    };
     let number = |s: Option<String>, default: f64| -> anyhow::Result<f64> {
         s.map_or(Ok(default), |s| {
             s.parse().map_err(|e| anyhow::anyhow!("'{s}': {e}"))
