@@ -37,7 +37,7 @@ fn gauss_fit_bias_is_below_a_hundredth_of_a_pixel_on_integrated_gaussians() {
             |c| stripe_profile(64, c, sigma, 200.0, 10.0).unwrap(),
             &options(Method::GaussFit, 5),
         );
-        // The model is exact, so the bias is at the solver's tolerance; 0.01 px is the brief.
+        // The model is exact, so the bias is at the solver's tolerance; 0.01 px is the accuracy a head's certification needs.
         assert!(bias <= 0.01, "sigma {sigma}: {bias}");
         assert!(bias < 1e-6, "sigma {sigma}: {bias}");
     }

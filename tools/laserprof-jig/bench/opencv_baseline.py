@@ -2,11 +2,11 @@
 """OpenCV baseline for laserprof-jig's corners and intrinsics (dev-time only; CI needs none).
 
 Usage:
-  laserprof-sim chessboard --camera test --views 20 --out /tmp/boards
-  laserprof-jig corners /tmp/boards/board_*.png --board 9x6 -o /tmp/boards/corners.json
-  laserprof-jig intrinsics --corners /tmp/boards/corners.json --board 9x6 --square 20mm \
-      --out /tmp/boards/camera.json
-  python3 tools/laserprof-jig/bench/opencv_baseline.py /tmp/boards
+  laserprof-sim chessboard --camera test --views 20 --out boards
+  laserprof-jig corners boards/board_*.png --board 9x6 -o boards/corners.json
+  laserprof-jig intrinsics --corners boards/corners.json --board 9x6 --square 20mm \
+      --out boards/camera.json
+  python3 tools/laserprof-jig/bench/opencv_baseline.py boards
 
 Reads truth.json (laserprof-sim), runs cv2.findChessboardCorners + cv2.cornerSubPix
 (winSize 11x11, as in OpenCV's tutorial) and cv2.calibrateCamera (5 coefficients) on the same

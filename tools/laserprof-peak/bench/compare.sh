@@ -5,11 +5,11 @@
 #   bash tools/laserprof-peak/bench/compare.sh [COUNT] [WORKDIR]
 #
 # Needs python3 with opencv-python-headless and numpy (pip install), and /usr/bin/time.
-# Images go to WORKDIR (default /tmp/laserprof-peak-bench), never into the repository.
+# Images go to WORKDIR (default: a new folder from mktemp -d), never into the repository.
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 COUNT=${1:-2000}
-WORK=${2:-/tmp/laserprof-peak-bench}
+WORK=${2:-$(mktemp -d)}
 SMALL=200
 
 cargo build --release -p laserprof-peak-tool -p laserprof-sim-tool

@@ -5,7 +5,7 @@ Each image: cv2.imread (full decode, BGR), the centre row's red channel, a numpy
 parabola around the maximum sample. A multiprocessing pool of --workers processes.
 Writes path,location to --out and prints images/s (pool wall time) to stderr.
 
-    python3 opencv_baseline.py --workers 2 --out /tmp/baseline.csv DIR
+    python3 opencv_baseline.py --workers 2 --out baseline.csv DIR
 """
 import argparse
 import multiprocessing as mp

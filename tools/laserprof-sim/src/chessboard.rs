@@ -13,7 +13,7 @@ use laserprof_sim::jig::seed_like_heads;
 #[derive(Debug, clap::Args)]
 #[command(
     after_help = "Examples:\n  laserprof-sim chessboard --camera front --views 20 --laser-views 6 --out calib-data/front/chessboard\n  \
-laserprof-sim chessboard --camera test --views 20 --noise 2 --format png --out /tmp/boards\n\n\
+laserprof-sim chessboard --camera test --views 20 --noise 2 --format png --out boards\n\n\
 Cameras: front and rear are the shipped jig heads (1024x768, inches, with their laser planes);\n\
 test is a 640x480 camera in millimetres without a laser. truth.json beside the images holds\n\
 the camera, the board, every pose and true corner, and the laser plane (camera frame)."
