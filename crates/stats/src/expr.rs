@@ -11,10 +11,15 @@
 //!
 //! A ready crate was considered: `exmex` parses and differentiates symbolically, but its
 //! derivative table has no `atan2`, which the pipe geometry needs. So this is a small
-//! recursive-descent parser, and derivatives come from truncated bivariate Taylor
+//! recursive-descent parser that compiles to a postfix program, and derivatives come from
+//! truncated bivariate Taylor
 //! polynomials ("jets", forward-mode AD of degree 3 in two seeds `s`, `t`): evaluating with
 //! `x_i + s` and `x_j + t` gives `df/dx_i`, `d2f/dx_i dx_j`, `d3f/dx_i dx_j^2` and more in one
 //! pass, all exact to rounding.
+//!
+//! Sizes: sums and products of any length parse, evaluate and print by loops over the
+//! postfix program (a stack, no recursion per term); nesting (parentheses, calls, signs,
+//! exponents) deeper than [`MAX_NESTING`] is a parse error naming the limit.
 
 use std::fmt;
 use std::ops::{Add, Mul, Neg, Sub};
@@ -158,23 +163,55 @@ enum BinOp {
     Pow,
 }
 
-/// A parsed expression tree; variables are indices into [`Expression::names`].
-#[derive(Debug, Clone, PartialEq)]
-enum Node {
+impl BinOp {
+    fn apply(self, l: f64, r: f64) -> f64 {
+        match self {
+            BinOp::Add => l + r,
+            BinOp::Sub => l - r,
+            BinOp::Mul => l * r,
+            BinOp::Div => l / r,
+            BinOp::Pow => l.powf(r),
+        }
+    }
+
+    fn apply_jet(self, l: Jet, r: &Jet) -> Result<Jet, String> {
+        Ok(match self {
+            BinOp::Add => l + *r,
+            BinOp::Sub => l - *r,
+            BinOp::Mul => l * *r,
+            BinOp::Div => l * r.recip()?,
+            BinOp::Pow => l.pow(r)?,
+        })
+    }
+}
+
+/// One step of an expression compiled to postfix order: operands are pushed on a stack and
+/// operators replace the top entries by their result. A flat program rather than a tree, so
+/// that evaluating, printing, comparing and dropping a chain of 100,000 terms needs no
+/// recursion as deep as the chain. Variables are indices into [`Expression::names`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Step {
     Const(f64),
     Var(usize),
-    Neg(Box<Node>),
-    Bin(BinOp, Box<Node>, Box<Node>),
-    Call(Func, Box<Node>),
-    Atan2(Box<Node>, Box<Node>),
+    Neg,
+    Bin(BinOp),
+    Call(Func),
+    Atan2,
 }
+
+/// How deeply parentheses, function calls, signs and exponents may nest. The parser recurses
+/// once per level, so the limit keeps its stack use small on any input; hand-written models
+/// nest a few levels.
+pub const MAX_NESTING: usize = 256;
 
 /// A parsed expression.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Expression {
     text: String,
     names: Vec<String>,
-    root: Node,
+    program: Vec<Step>,
+    /// The most stack entries `program` holds at once.
+    stack_size: usize,
 }
 
 impl fmt::Display for Expression {
@@ -249,6 +286,9 @@ struct Parser<'a> {
     tokens: Vec<(Token, usize)>,
     pos: usize,
     names: Vec<String>,
+    program: Vec<Step>,
+    /// Levels of [`Parser::unary`] open now; every nesting path passes through it.
+    depth: usize,
 }
 
 impl Parser<'_> {
@@ -283,74 +323,83 @@ impl Parser<'_> {
         }
     }
 
-    fn expr(&mut self) -> Result<Node, StatsError> {
-        let mut left = self.term()?;
+    /// A left-associative chain is a loop: each operand is emitted, then its operator.
+    fn expr(&mut self) -> Result<(), StatsError> {
+        self.term()?;
         loop {
             let op = if self.eat('+') {
                 BinOp::Add
             } else if self.eat('-') {
                 BinOp::Sub
             } else {
-                return Ok(left);
+                return Ok(());
             };
-            left = Node::Bin(op, Box::new(left), Box::new(self.term()?));
+            self.term()?;
+            self.program.push(Step::Bin(op));
         }
     }
 
-    fn term(&mut self) -> Result<Node, StatsError> {
-        let mut left = self.unary()?;
+    fn term(&mut self) -> Result<(), StatsError> {
+        self.unary()?;
         loop {
             let op = if self.eat('*') {
                 BinOp::Mul
             } else if self.eat('/') {
                 BinOp::Div
             } else {
-                return Ok(left);
+                return Ok(());
             };
-            left = Node::Bin(op, Box::new(left), Box::new(self.unary()?));
+            self.unary()?;
+            self.program.push(Step::Bin(op));
         }
     }
 
-    fn unary(&mut self) -> Result<Node, StatsError> {
-        if self.eat('-') {
-            Ok(Node::Neg(Box::new(self.unary()?)))
+    fn unary(&mut self) -> Result<(), StatsError> {
+        if self.depth >= MAX_NESTING {
+            return Err(parse_error(
+                self.text,
+                self.here(),
+                format!(
+                    "nesting deeper than {MAX_NESTING} levels (each parenthesis, function call, \
+                     sign and exponent opens one)"
+                ),
+            ));
+        }
+        self.depth += 1;
+        let result = if self.eat('-') {
+            self.unary().map(|()| self.program.push(Step::Neg))
         } else if self.eat('+') {
             self.unary()
         } else {
             self.power()
-        }
+        };
+        self.depth -= 1;
+        result
     }
 
-    fn power(&mut self) -> Result<Node, StatsError> {
-        let base = self.atom()?;
+    fn power(&mut self) -> Result<(), StatsError> {
+        self.atom()?;
         if self.eat('^') {
-            Ok(Node::Bin(
-                BinOp::Pow,
-                Box::new(base),
-                Box::new(self.unary()?),
-            ))
-        } else {
-            Ok(base)
+            self.unary()?;
+            self.program.push(Step::Bin(BinOp::Pow));
         }
+        Ok(())
     }
 
-    fn atom(&mut self) -> Result<Node, StatsError> {
+    fn atom(&mut self) -> Result<(), StatsError> {
         let at = self.here();
         match self.tokens.get(self.pos).map(|t| t.0.clone()) {
             Some(Token::Num(v)) => {
                 self.pos += 1;
-                Ok(Node::Const(v))
+                self.program.push(Step::Const(v));
             }
             Some(Token::Name(name)) => {
                 self.pos += 1;
                 if self.eat('(') {
-                    let first = self.expr()?;
-                    let node = if name == "atan2" {
-                        self.expect(',')?;
-                        let second = self.expr()?;
-                        Node::Atan2(Box::new(first), Box::new(second))
+                    let step = if name == "atan2" {
+                        Step::Atan2
                     } else if let Some(func) = Func::from_name(&name) {
-                        Node::Call(func, Box::new(first))
+                        Step::Call(func)
                     } else {
                         return Err(parse_error(
                             self.text,
@@ -361,10 +410,15 @@ impl Parser<'_> {
                             ),
                         ));
                     };
+                    self.expr()?;
+                    if step == Step::Atan2 {
+                        self.expect(',')?;
+                        self.expr()?;
+                    }
                     self.expect(')')?;
-                    Ok(node)
+                    self.program.push(step);
                 } else if name == "pi" {
-                    Ok(Node::Const(std::f64::consts::PI))
+                    self.program.push(Step::Const(std::f64::consts::PI));
                 } else {
                     let index = match self.names.iter().position(|n| *n == name) {
                         Some(i) => i,
@@ -373,38 +427,80 @@ impl Parser<'_> {
                             self.names.len() - 1
                         }
                     };
-                    Ok(Node::Var(index))
+                    self.program.push(Step::Var(index));
                 }
             }
             Some(Token::Op('(')) => {
                 self.pos += 1;
-                let inner = self.expr()?;
+                self.expr()?;
                 self.expect(')')?;
-                Ok(inner)
             }
-            Some(Token::Op(c)) => Err(parse_error(
-                self.text,
-                at,
-                format!("expected a number, a name or '(', found '{c}'"),
-            )),
-            None => Err(parse_error(self.text, at, "unexpected end of expression")),
+            Some(Token::Op(c)) => {
+                return Err(parse_error(
+                    self.text,
+                    at,
+                    format!("expected a number, a name or '(', found '{c}'"),
+                ));
+            }
+            None => return Err(parse_error(self.text, at, "unexpected end of expression")),
+        }
+        Ok(())
+    }
+}
+
+/// Binding strength of what a printed operand is, for [`Expression::canonical`]: an operand
+/// is parenthesised when it binds less tightly than its place in the grammar needs.
+const SUM: u8 = 1;
+const PRODUCT: u8 = 2;
+const UNARY: u8 = 3;
+const POWER: u8 = 4;
+const ATOM: u8 = 5;
+
+/// A printed operand: its text and how tightly its outermost operator binds.
+struct Printed {
+    text: String,
+    binds: u8,
+}
+
+impl Printed {
+    fn at_least(self, binds: u8) -> String {
+        if self.binds >= binds {
+            self.text
+        } else {
+            format!("({})", self.text)
         }
     }
 }
 
+/// A number as text that the tokenizer reads back to the same `f64` (shortest round trip;
+/// an exponent for very large or small magnitudes; an overflowing literal for infinity).
+fn number_text(v: f64) -> String {
+    if v.is_infinite() {
+        "1e999".to_string()
+    } else if v == 0.0 || (1e-5..1e16).contains(&v) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 impl Expression {
-    /// Parses an expression such as `100*(dmax - dmean)/dmean`.
+    /// Parses an expression such as `100*(dmax - dmean)/dmean`. Sums and products may have
+    /// any number of terms; nesting is limited to [`MAX_NESTING`] levels.
     ///
     /// # Errors
-    /// [`StatsError::Parse`] naming the character position and what was expected.
+    /// [`StatsError::Parse`] naming the character position and what was expected, or the
+    /// nesting limit where it is exceeded.
     pub fn parse(text: &str) -> Result<Expression, StatsError> {
         let mut parser = Parser {
             text,
             tokens: tokenize(text)?,
             pos: 0,
             names: Vec::new(),
+            program: Vec::new(),
+            depth: 0,
         };
-        let root = parser.expr()?;
+        parser.expr()?;
         if parser.pos < parser.tokens.len() {
             return Err(parse_error(
                 text,
@@ -412,16 +508,89 @@ impl Expression {
                 "unexpected text after the expression",
             ));
         }
+        let mut height = 0usize;
+        let mut stack_size = 0usize;
+        for step in &parser.program {
+            match step {
+                Step::Const(_) | Step::Var(_) => height += 1,
+                Step::Bin(_) | Step::Atan2 => height -= 1,
+                Step::Neg | Step::Call(_) => {}
+            }
+            stack_size = stack_size.max(height);
+        }
         Ok(Expression {
             text: text.to_string(),
             names: parser.names,
-            root,
+            program: parser.program,
+            stack_size,
         })
     }
 
     /// The variable names used, in order of first appearance.
     pub fn names(&self) -> &[String] {
         &self.names
+    }
+
+    /// The expression as parsed, with only the parentheses the precedence rules need: shows
+    /// how a text was read (`-x^2` stays `-x^2`, `(a*b)+c` becomes `a * b + c`), and parses
+    /// back to the same expression (same steps, hence bit-identical values).
+    pub fn canonical(&self) -> String {
+        let mut stack: Vec<Printed> = Vec::with_capacity(self.stack_size);
+        for step in &self.program {
+            let printed = match *step {
+                Step::Const(c) => Printed {
+                    text: number_text(c),
+                    binds: ATOM,
+                },
+                Step::Var(i) => Printed {
+                    text: self.names[i].clone(),
+                    binds: ATOM,
+                },
+                Step::Neg => {
+                    let Some(a) = stack.pop() else { break };
+                    Printed {
+                        text: format!("-{}", a.at_least(UNARY)),
+                        binds: UNARY,
+                    }
+                }
+                Step::Call(f) => {
+                    let Some(a) = stack.pop() else { break };
+                    Printed {
+                        text: format!("{}({})", f.name(), a.text),
+                        binds: ATOM,
+                    }
+                }
+                Step::Atan2 => {
+                    let (Some(x), Some(y)) = (stack.pop(), stack.pop()) else {
+                        break;
+                    };
+                    Printed {
+                        text: format!("atan2({}, {})", y.text, x.text),
+                        binds: ATOM,
+                    }
+                }
+                Step::Bin(op) => {
+                    let (Some(r), Some(l)) = (stack.pop(), stack.pop()) else {
+                        break;
+                    };
+                    // Left operands chain without parentheses (left associativity); the
+                    // right operand must bind one level tighter, the exponent is a unary.
+                    let (binds, sign, left, right) = match op {
+                        BinOp::Add => (SUM, " + ", SUM, PRODUCT),
+                        BinOp::Sub => (SUM, " - ", SUM, PRODUCT),
+                        BinOp::Mul => (PRODUCT, " * ", PRODUCT, UNARY),
+                        BinOp::Div => (PRODUCT, " / ", PRODUCT, UNARY),
+                        BinOp::Pow => (POWER, "^", ATOM, UNARY),
+                    };
+                    let mut text = l.at_least(left);
+                    text.push_str(sign);
+                    text.push_str(&r.at_least(right));
+                    Printed { text, binds }
+                }
+            };
+            stack.push(printed);
+        }
+        stack.pop().map(|p| p.text).unwrap_or_default()
     }
 
     /// Maps this expression's variables onto positions in `inputs`.
@@ -447,26 +616,25 @@ impl Expression {
     /// Plain `f64` evaluation; `binding` maps variables to positions in `values`. Domain
     /// errors give NaN or infinities (used in Monte Carlo, where they are counted).
     pub(crate) fn eval(&self, binding: &[usize], values: &[f64]) -> f64 {
-        fn go(n: &Node, b: &[usize], v: &[f64]) -> f64 {
-            match n {
-                Node::Const(c) => *c,
-                Node::Var(i) => v[b[*i]],
-                Node::Neg(a) => -go(a, b, v),
-                Node::Bin(op, l, r) => {
-                    let (l, r) = (go(l, b, v), go(r, b, v));
-                    match op {
-                        BinOp::Add => l + r,
-                        BinOp::Sub => l - r,
-                        BinOp::Mul => l * r,
-                        BinOp::Div => l / r,
-                        BinOp::Pow => l.powf(r),
-                    }
+        let mut stack: Vec<f64> = Vec::with_capacity(self.stack_size);
+        for step in &self.program {
+            let value = match *step {
+                Step::Const(c) => c,
+                Step::Var(i) => values[binding[i]],
+                Step::Neg => -stack.pop().unwrap_or(f64::NAN),
+                Step::Call(f) => f.apply(stack.pop().unwrap_or(f64::NAN)),
+                Step::Bin(op) => {
+                    let r = stack.pop().unwrap_or(f64::NAN);
+                    op.apply(stack.pop().unwrap_or(f64::NAN), r)
                 }
-                Node::Call(f, a) => f.apply(go(a, b, v)),
-                Node::Atan2(y, x) => go(y, b, v).atan2(go(x, b, v)),
-            }
+                Step::Atan2 => {
+                    let x = stack.pop().unwrap_or(f64::NAN);
+                    stack.pop().unwrap_or(f64::NAN).atan2(x)
+                }
+            };
+            stack.push(value);
         }
-        go(&self.root, binding, values)
+        stack.pop().unwrap_or(f64::NAN)
     }
 
     /// Evaluation with exact derivatives: variable `k` of `values` gets the jet
@@ -478,45 +646,40 @@ impl Expression {
         seed_s: Option<usize>,
         seed_t: Option<usize>,
     ) -> Result<Jet, String> {
-        fn go(
-            n: &Node,
-            b: &[usize],
-            v: &[f64],
-            s: Option<usize>,
-            t: Option<usize>,
-        ) -> Result<Jet, String> {
-            Ok(match n {
-                Node::Const(c) => Jet::constant(*c),
-                Node::Var(i) => {
-                    let k = b[*i];
-                    let mut j = Jet::constant(v[k]);
-                    if s == Some(k) {
+        // Every program from `parse` is well formed; this error cannot occur from a parsed text.
+        let pop = |stack: &mut Vec<Jet>| stack.pop().ok_or("malformed expression program");
+        let mut stack: Vec<Jet> = Vec::with_capacity(self.stack_size);
+        for step in &self.program {
+            let jet = match *step {
+                Step::Const(c) => Jet::constant(c),
+                Step::Var(i) => {
+                    let k = binding[i];
+                    let mut j = Jet::constant(values[k]);
+                    if seed_s == Some(k) {
                         j.c[IDX_S] = 1.0;
                     }
-                    if t == Some(k) {
+                    if seed_t == Some(k) {
                         j.c[IDX_T] = 1.0;
                     }
                     j
                 }
-                Node::Neg(a) => -go(a, b, v, s, t)?,
-                Node::Bin(op, l, r) => {
-                    let (l, r) = (go(l, b, v, s, t)?, go(r, b, v, s, t)?);
-                    match op {
-                        BinOp::Add => l + r,
-                        BinOp::Sub => l - r,
-                        BinOp::Mul => l * r,
-                        BinOp::Div => l * r.recip()?,
-                        BinOp::Pow => l.pow(&r)?,
-                    }
-                }
-                Node::Call(f, a) => {
-                    let a = go(a, b, v, s, t)?;
+                Step::Neg => -pop(&mut stack)?,
+                Step::Call(f) => {
+                    let a = pop(&mut stack)?;
                     a.compose(f.derivatives(a.value())?)
                 }
-                Node::Atan2(y, x) => Jet::atan2(&go(y, b, v, s, t)?, &go(x, b, v, s, t)?)?,
-            })
+                Step::Bin(op) => {
+                    let r = pop(&mut stack)?;
+                    op.apply_jet(pop(&mut stack)?, &r)?
+                }
+                Step::Atan2 => {
+                    let x = pop(&mut stack)?;
+                    Jet::atan2(&pop(&mut stack)?, &x)?
+                }
+            };
+            stack.push(jet);
         }
-        go(&self.root, binding, values, seed_s, seed_t)
+        Ok(pop(&mut stack)?)
     }
 }
 
@@ -847,5 +1010,160 @@ mod tests {
             e.eval_jet(&[0, 1], &[1.0, 0.0], Some(0), None).unwrap_err(),
             "division by zero"
         );
+    }
+
+    /// A sum of 100,000 terms: value and derivative by the same loop, no deep recursion.
+    #[test]
+    fn long_sums_and_products_evaluate_and_differentiate() {
+        let n = 100_000;
+        let sum = vec!["a"; n].join("+");
+        let e = Expression::parse(&sum).unwrap();
+        // A quarter: every partial sum is exact, so the value must be too.
+        let a = 0.25;
+        assert_eq!(e.eval(&[0], &[a]), n as f64 * a);
+        let j = e.eval_jet(&[0], &[a], Some(0), None).unwrap();
+        assert_eq!(j.value(), n as f64 * a);
+        assert_eq!(j.coef(1, 0), n as f64);
+        assert_eq!(j.coef(2, 0), 0.0);
+        // A product of n factors 1 + 1e-6 and its derivative in the first of two variables.
+        let product = format!("a*{}", vec!["b"; n - 1].join("*"));
+        let e = Expression::parse(&product).unwrap();
+        let (a, b) = (2.0f64, 1.0f64 + 1e-6);
+        let want = a * b.powi(n as i32 - 1);
+        // n roundings in a row: about n * 2^-53 = 1e-11 relative.
+        let got = e.eval(&[0, 1], &[a, b]);
+        assert!((got - want).abs() <= 1e-9 * want, "{got} vs {want}");
+        let j = e.eval_jet(&[0, 1], &[a, b], Some(1), None).unwrap();
+        let d_db = a * (n as f64 - 1.0) * b.powi(n as i32 - 2);
+        assert!(
+            (j.coef(1, 0) - d_db).abs() <= 1e-9 * d_db,
+            "{}",
+            j.coef(1, 0)
+        );
+        // Printing stays flat and reads back to the same program.
+        let again = Expression::parse(&e.canonical()).unwrap();
+        assert_eq!(again.program, e.program);
+    }
+
+    #[test]
+    fn nesting_past_the_limit_is_an_error_naming_it() {
+        let n = 100_000;
+        let deep = format!("{}x{}", "(".repeat(n), ")".repeat(n));
+        let err = Expression::parse(&deep).unwrap_err();
+        let message = err.to_string();
+        assert!(
+            message.contains(&format!("deeper than {MAX_NESTING}")),
+            "{message}"
+        );
+        for prefix in ["-", "sqrt(", "2^"] {
+            let close_with = if prefix == "sqrt(" { ")" } else { "" };
+            let deep = format!("{}x{}", prefix.repeat(n), close_with.repeat(n));
+            let err = Expression::parse(&deep).unwrap_err();
+            assert!(err.to_string().contains("deeper than"), "{prefix}: {err}");
+        }
+        // Just inside the limit parses: one level is the outermost operand.
+        let depth = MAX_NESTING - 1;
+        let inside = format!("{}x{}", "(".repeat(depth), ")".repeat(depth));
+        assert_eq!(Expression::parse(&inside).unwrap().eval(&[0], &[1.5]), 1.5);
+        let over = format!("({inside})");
+        assert!(Expression::parse(&over).is_err());
+    }
+
+    #[test]
+    fn canonical_text_shows_the_precedence() {
+        let cases = [
+            ("-x^2 + 2^3^2", "-x^2 + 2^3^2"),
+            ("(a*b)+c", "a * b + c"),
+            ("a-(b-c)", "a - (b - c)"),
+            ("(2^3)^2", "(2^3)^2"),
+            ("-(a+b)*c", "-(a + b) * c"),
+            ("a/-b", "a / -b"),
+            (
+                "atan2(y, (x))+pi*ln(1e-300)",
+                "atan2(y, x) + 3.141592653589793 * ln(1e-300)",
+            ),
+        ];
+        for (text, want) in cases {
+            assert_eq!(Expression::parse(text).unwrap().canonical(), want, "{text}");
+        }
+    }
+
+    mod properties {
+        use super::super::*;
+        use proptest::prelude::*;
+
+        /// Random well-formed expression text over the variables `a b c`.
+        fn expression_text() -> impl Strategy<Value = String> {
+            let leaf = prop_oneof![
+                (0.0f64..1e3).prop_map(|v| format!("{v}")),
+                prop_oneof![Just("a"), Just("b"), Just("c"), Just("pi"), Just("1e-300")]
+                    .prop_map(String::from),
+            ];
+            leaf.prop_recursive(6, 64, 4, |inner| {
+                prop_oneof![
+                    (inner.clone(), "[-+*/^]", inner.clone())
+                        .prop_map(|(l, op, r)| format!("{l}{op}{r}")),
+                    inner.clone().prop_map(|e| format!("({e})")),
+                    inner.clone().prop_map(|e| format!("-{e}")),
+                    (
+                        prop_oneof![Just("sqrt"), Just("exp"), Just("sin"), Just("abs")],
+                        inner.clone()
+                    )
+                        .prop_map(|(f, e)| format!("{f}({e})")),
+                    (inner.clone(), inner).prop_map(|(y, x)| format!("atan2({y}, {x})")),
+                ]
+            })
+        }
+
+        fn evaluate(e: &Expression) -> f64 {
+            let values: Vec<f64> = (0..e.names().len()).map(|i| 0.5 + i as f64).collect();
+            let binding: Vec<usize> = (0..values.len()).collect();
+            let _ = e.eval_jet(&binding, &values, Some(0), None);
+            e.eval(&binding, &values)
+        }
+
+        proptest! {
+            /// Any string: a parse or an error, never a panic; what parses evaluates.
+            #[test]
+            fn random_text_parses_or_errors(text in "[-+*/^(),. 0-9a-ce_πx]{0,40}") {
+                if let Ok(e) = Expression::parse(&text) {
+                    evaluate(&e);
+                    Expression::parse(&e.canonical()).unwrap();
+                }
+            }
+
+            /// Valid expressions with one character deleted, replaced or inserted.
+            #[test]
+            fn mutated_expressions_parse_or_error(
+                text in expression_text(),
+                at in any::<prop::sample::Index>(),
+                insert in "[-+*/^(),.0-9a-z]",
+                kind in 0..3u8,
+            ) {
+                let mut chars: Vec<char> = text.chars().collect();
+                let i = at.index(chars.len() + 1);
+                let c = insert.chars().next().unwrap_or('x');
+                match kind {
+                    0 if i < chars.len() => { chars.remove(i); }
+                    1 if i < chars.len() => chars[i] = c,
+                    _ => chars.insert(i, c),
+                }
+                let mutated: String = chars.into_iter().collect();
+                if let Ok(e) = Expression::parse(&mutated) {
+                    evaluate(&e);
+                }
+            }
+
+            /// Printing and parsing again gives the same program, so the same value to the bit.
+            #[test]
+            fn canonical_text_parses_back_to_the_same_value(text in expression_text()) {
+                let e = Expression::parse(&text).unwrap();
+                let again = Expression::parse(&e.canonical()).unwrap();
+                prop_assert_eq!(&again.program, &e.program);
+                prop_assert_eq!(again.names(), e.names());
+                let (v, w) = (evaluate(&e), evaluate(&again));
+                prop_assert!(v.to_bits() == w.to_bits(), "{} vs {}", v, w);
+            }
+        }
     }
 }
