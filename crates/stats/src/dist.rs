@@ -149,7 +149,17 @@ pub fn t_two_sided_p(t: f64, dof: f64) -> Result<f64, StatsError> {
     if dof == f64::INFINITY {
         return Ok(2.0 * normal_sf(t.abs()));
     }
-    Ok(2.0 * ContinuousCDF::sf(&students_t(dof)?, t.abs()))
+    let d = students_t(dof)?;
+    // P(|T| >= t) = I_{dof/(dof + t^2)}(dof/2, 1/2), both arguments formed without 1 - x.
+    let t2 = t * t;
+    let (x, y) = if t2.is_finite() {
+        (dof / (dof + t2), t2 / (dof + t2))
+    } else {
+        let r = dof.sqrt() / t.abs();
+        (r * r, 1.0)
+    };
+    Ok(tails::beta_reg(0.5 * dof, 0.5, x, y)
+        .unwrap_or_else(|| 2.0 * ContinuousCDF::sf(&d, t.abs())))
 }
 
 /// The Student t quantile: `t` with `P(T <= t) = p` (`dof = inf` is the normal).
@@ -190,7 +200,18 @@ pub fn f_sf(f: f64, d1: f64, d2: f64) -> Result<f64, StatsError> {
     if f == f64::INFINITY {
         return Ok(0.0);
     }
-    Ok(ContinuousCDF::sf(&fisher(d1, d2)?, f))
+    let d = fisher(d1, d2)?;
+    if f <= 0.0 {
+        return Ok(1.0);
+    }
+    // P(F >= f) = I_{d2/(d2 + d1 f)}(d2/2, d1/2), the complementary argument formed directly.
+    let (x, y) = if d1 * f < d2 {
+        (d2 / (d2 + d1 * f), d1 * f / (d2 + d1 * f))
+    } else {
+        let r = d2 / d1 / f;
+        (r / (1.0 + r), 1.0 / (1.0 + r))
+    };
+    Ok(tails::beta_reg(0.5 * d2, 0.5 * d1, x, y).unwrap_or_else(|| ContinuousCDF::sf(&d, f)))
 }
 
 /// The F quantile: `f` with `P(F <= f) = p`.
@@ -224,7 +245,119 @@ pub fn chi2_sf(x: f64, dof: f64) -> Result<f64, StatsError> {
     if x.is_nan() {
         return Ok(f64::NAN);
     }
-    Ok(ContinuousCDF::sf(&chi_squared(dof)?, x))
+    let d = chi_squared(dof)?;
+    Ok(tails::gamma_upper_reg(0.5 * dof, 0.5 * x).unwrap_or_else(|| ContinuousCDF::sf(&d, x)))
+}
+
+/// Upper tails computed directly, for p-values accurate to about 1e-13 relative however far
+/// out they are (`statrs`' survival functions lose digits in the far tails: an F-test p-value
+/// of 1e-160 came out about 1e-6 relative off). Continued fractions (modified Lentz) on the
+/// side where they converge fast, with the prefactor `x^a y^b / B(a, b)` or
+/// `x^a e^-x / Gamma(a)` taken in log space from `libm`'s `lgamma`; the complement `1 - I` is
+/// only formed where the answer is not small, so nothing cancels.
+mod tails {
+    /// Continued-fraction steps before giving up (then the caller falls back to `statrs`):
+    /// these fractions need about `sqrt(max(a, b))` steps.
+    const MAX_STEPS: usize = 100_000;
+    /// Relative size of the last factor at which a fraction has converged.
+    const CONVERGED: f64 = 2.0 * f64::EPSILON;
+    /// Smallest magnitude of a Lentz denominator (stand-in for zero).
+    const TINY: f64 = 1e-300;
+
+    fn ln_gamma(a: f64) -> f64 {
+        libm::lgamma(a)
+    }
+
+    /// The regularized incomplete beta `I_x(a, b)`, given both `x` and `y = 1 - x` (each
+    /// formed accurately by the caller); `None` when the fraction does not converge or the
+    /// arguments are not finite.
+    pub(super) fn beta_reg(a: f64, b: f64, x: f64, y: f64) -> Option<f64> {
+        if !(a.is_finite() && b.is_finite() && a > 0.0 && b > 0.0) {
+            return None;
+        }
+        if x <= 0.0 {
+            return Some(0.0);
+        }
+        if y <= 0.0 {
+            return Some(1.0);
+        }
+        let ln_front = a * x.ln() + b * y.ln() - (ln_gamma(a) + ln_gamma(b) - ln_gamma(a + b));
+        if x < (a + 1.0) / (a + b + 2.0) {
+            Some(ln_front.exp() * beta_fraction(a, b, x)? / a)
+        } else {
+            Some(1.0 - ln_front.exp() * beta_fraction(b, a, y)? / b)
+        }
+    }
+
+    /// The continued fraction of `I_x(a, b)` (Numerical Recipes' `betacf`), modified Lentz.
+    fn beta_fraction(a: f64, b: f64, x: f64) -> Option<f64> {
+        let clamp = |v: f64| if v.abs() < TINY { TINY } else { v };
+        let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
+        let mut c = 1.0;
+        let mut d = 1.0 / clamp(1.0 - qab * x / qap);
+        let mut h = d;
+        for m in 1..MAX_STEPS {
+            let m = m as f64;
+            let m2 = 2.0 * m;
+            let even = m * (b - m) * x / ((qam + m2) * (a + m2));
+            d = 1.0 / clamp(1.0 + even * d);
+            c = clamp(1.0 + even / c);
+            h *= d * c;
+            let odd = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
+            d = 1.0 / clamp(1.0 + odd * d);
+            c = clamp(1.0 + odd / c);
+            let step = d * c;
+            h *= step;
+            if (step - 1.0).abs() <= CONVERGED {
+                return Some(h);
+            }
+        }
+        None
+    }
+
+    /// The regularized upper incomplete gamma `Q(a, x)`: the series of `P = 1 - Q` below
+    /// `x = a + 1`, where `Q` is not small, and the continued fraction of `Q` above it.
+    pub(super) fn gamma_upper_reg(a: f64, x: f64) -> Option<f64> {
+        if !(a.is_finite() && a > 0.0) {
+            return None;
+        }
+        if x <= 0.0 {
+            return Some(1.0);
+        }
+        if x == f64::INFINITY {
+            return Some(0.0);
+        }
+        let ln_front = a * x.ln() - x - ln_gamma(a);
+        if x < a + 1.0 {
+            let mut term = 1.0 / a;
+            let mut sum = term;
+            for n in 1..MAX_STEPS {
+                term *= x / (a + n as f64);
+                sum += term;
+                if term.abs() <= CONVERGED * sum.abs() {
+                    return Some(1.0 - ln_front.exp() * sum);
+                }
+            }
+            return None;
+        }
+        let clamp = |v: f64| if v.abs() < TINY { TINY } else { v };
+        let mut b = x + 1.0 - a;
+        let mut c = 1.0 / TINY;
+        let mut d = 1.0 / b;
+        let mut h = d;
+        for i in 1..MAX_STEPS {
+            let an = -(i as f64) * (i as f64 - a);
+            b += 2.0;
+            d = 1.0 / clamp(an * d + b);
+            c = clamp(b + an / c);
+            let step = d * c;
+            h *= step;
+            if (step - 1.0).abs() <= CONVERGED {
+                return Some(ln_front.exp() * h);
+            }
+        }
+        None
+    }
 }
 
 /// The chi-square quantile: `x` with `P(X <= x) = p`.
@@ -285,5 +418,89 @@ mod tests {
         assert_eq!(f_sf(f64::INFINITY, 3.0, 5.0).unwrap(), 0.0);
         assert!(t_quantile(1.0, 3.0).is_err());
         assert!(t_quantile(0.5, 0.0).is_err());
+    }
+
+    /// Upper tails against mpmath at 50 digits (`crates/stats/dev/tail_references.py`), at
+    /// statistics whose tail is near 1e-5, 1e-50, 1e-160 and 1e-300, and near the centre.
+    #[test]
+    fn far_tails_match_mpmath_to_1e12_relative() {
+        // F(d1, d2): betainc(d2/2, d1/2, 0, d2/(d2 + d1*x), regularized=True).
+        let f_cases: [(f64, f64, f64, f64); 15] = [
+            (8.86106, 5.0, 40.0, 1.0000014360895806e-5),
+            (3128.01, 5.0, 40.0, 9.9998481082384156e-51),
+            (991874000.0, 5.0, 40.0, 9.9999218336627974e-161),
+            (9918740000000000.0, 5.0, 40.0, 9.9999235619793821e-301),
+            (1.0, 5.0, 40.0, 4.302282293926574e-1),
+            (66.4272, 1.0, 10.0, 9.9999807889801086e-6),
+            (75547500000.0, 1.0, 10.0, 1.0000002237317256e-50),
+            (7.55475e+32, 1.0, 10.0, 1.0000002243384084e-160),
+            (7.55475e+60, 1.0, 10.0, 1.000000224338408e-300),
+            (1.0, 1.0, 10.0, 3.4089313230205987e-1),
+            (9.19375, 3.0, 200.0, 9.9999715667011077e-6),
+            (148.937, 3.0, 200.0, 9.9993217591997022e-51),
+            (2652.25, 3.0, 200.0, 1.0000598040583125e-160),
+            (68237.5, 3.0, 200.0, 1.0000522432703981e-300),
+            (1.0, 3.0, 200.0, 3.9392164980907823e-1),
+        ];
+        for (x, d1, d2, want) in f_cases {
+            let got = f_sf(x, d1, d2).unwrap();
+            assert!(
+                rel(got, want) < 1e-12,
+                "F({d1}, {d2}) at {x}: {got:e} vs {want:e}"
+            );
+        }
+        // Two-sided t(nu): betainc(nu/2, 1/2, 0, nu/(nu + t^2), regularized=True).
+        let t_cases: [(f64, f64, f64); 10] = [
+            (8.15029, 10.0, 9.9999628520615262e-6),
+            (274859.0, 10.0, 1.0000022171162028e-50),
+            (2.74859e+16, 10.0, 1.0000022177228867e-160),
+            (2.74859e+30, 10.0, 1.0000022177228876e-300),
+            (0.5, 10.0, 6.2789360574297294e-1),
+            (4.53302, 200.0, 1.0000090752370518e-5),
+            (20.3891, 200.0, 1.0003313004594022e-50),
+            (86.8182, 200.0, 1.0000170362079524e-160),
+            (440.602, 200.0, 1.0002089236991128e-300),
+            (0.5, 200.0, 6.1762475231646067e-1),
+        ];
+        for (t, nu, want) in t_cases {
+            for signed in [t, -t] {
+                let got = t_two_sided_p(signed, nu).unwrap();
+                assert!(
+                    rel(got, want) < 1e-12,
+                    "t({nu}) at {signed}: {got:e} vs {want:e}"
+                );
+            }
+        }
+        // Chi-square(k): gammainc(k/2, x/2, inf, regularized=True).
+        let chi2_cases: [(f64, f64, f64); 15] = [
+            (23.0259, 2.0, 9.9997546527120978e-6),
+            (230.259, 2.0, 9.9975467979821403e-51),
+            (736.827, 2.0, 1.0001148856461608e-160),
+            (1381.55, 2.0, 1.000528037576512e-300),
+            (2.0, 2.0, 3.6787944117144232e-1),
+            (35.2585, 7.0, 1.0000157778055176e-5),
+            (252.079, 7.0, 1.0001426865104043e-50),
+            (764.167, 7.0, 9.9978653978952443e-161),
+            (1411.95, 7.0, 1.0020484056283586e-300),
+            (7.0, 7.0, 4.2887985755305472e-1),
+            (416.127, 300.0, 9.9996085397491345e-6),
+            (826.184, 300.0, 9.9992646253898966e-51),
+            (1512.5, 300.0, 1.0006030012034126e-160),
+            (2279.27, 300.0, 1.0020590428957671e-300),
+            (300.0, 300.0, 4.8914177025064032e-1),
+        ];
+        for (x, k, want) in chi2_cases {
+            let got = chi2_sf(x, k).unwrap();
+            assert!(
+                rel(got, want) < 1e-12,
+                "chi2({k}) at {x}: {got:e} vs {want:e}"
+            );
+        }
+        // The edges: no tail beyond infinity, all of it below zero.
+        assert_eq!(f_sf(0.0, 5.0, 40.0).unwrap(), 1.0);
+        assert_eq!(t_two_sided_p(0.0, 10.0).unwrap(), 1.0);
+        assert_eq!(chi2_sf(0.0, 3.0).unwrap(), 1.0);
+        assert_eq!(chi2_sf(f64::INFINITY, 3.0).unwrap(), 0.0);
+        assert_eq!(t_two_sided_p(f64::INFINITY, 3.0).unwrap(), 0.0);
     }
 }
