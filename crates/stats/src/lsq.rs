@@ -133,7 +133,7 @@ impl Basis {
 
 /// The map between the exact design and the working design: `W = X T` in exact arithmetic.
 #[derive(Debug, Clone)]
-struct Working {
+pub(crate) struct Working {
     /// Centre of x (polynomial) or of each column (`Columns`), 0 where not centred.
     centres: Vec<f64>,
     /// Power-of-two divisor of `x - m` (polynomial only).
@@ -143,7 +143,7 @@ struct Working {
 }
 
 impl Working {
-    fn new(basis: &Basis, raw: &[f64], n: usize) -> Self {
+    pub(crate) fn new(basis: &Basis, raw: &[f64], n: usize) -> Self {
         let q = basis.regressor_count();
         let p = basis.parameter_count();
         let mut centres = vec![0.0; q];
@@ -191,7 +191,7 @@ impl Working {
     }
 
     /// The working design row of one observation (f64).
-    fn row(&self, basis: &Basis, raw: &[f64]) -> Vec<f64> {
+    pub(crate) fn row(&self, basis: &Basis, raw: &[f64]) -> Vec<f64> {
         let mut row = match basis {
             Basis::Polynomial { .. } => {
                 let t = (raw[0] - self.centres[0]) * self.inv_halfwidth;
@@ -262,10 +262,11 @@ impl Working {
     }
 }
 
-/// `2^-round(log2(v))`, or 1 for zero and non-finite `v`: an exact scale factor.
-fn power_of_two_inverse(v: f64) -> f64 {
+/// `2^-round(log2(v))`, or 1 for zero and non-finite `v`: an exact scale factor. The
+/// exponent is clamped to the normal range, so that the factor of a subnormal `v` is finite.
+pub(crate) fn power_of_two_inverse(v: f64) -> f64 {
     if v > 0.0 && v.is_finite() {
-        2f64.powi(-(v.log2().round() as i32))
+        2f64.powi((-(v.log2().round() as i32)).clamp(-1022, 1023))
     } else {
         1.0
     }
@@ -296,7 +297,35 @@ pub struct LinearFit {
     r: Vec<f64>,
     /// `pivot[k]` is the working column in position `k` of `R`.
     pivot: Vec<usize>,
+    /// The powers of two the data were scaled by, and what the fit in those units gave.
+    scaled: Scaled,
 }
+
+/// Data near the ends of the `f64` range (y near 1e308, x near 1e-300) are fitted after
+/// scaling by powers of two, which is exact: `y' = y / y_scale`, each regressor
+/// `x'_j = x_j / regressor_scale[j]`, so coefficient `k` is `b_k = b'_k * coefficient_scale[k]
+/// * y_scale`. Sums of squares and covariances are kept in those units, where they cannot
+/// overflow or underflow, and the statistics built from them are scaled once at the end.
+#[derive(Debug, Clone, Default)]
+struct Scaled {
+    y_scale: f64,
+    /// Per raw regressor; 1 for a regressor whose magnitudes lie within `2^+-64`.
+    regressor_scale: Vec<f64>,
+    /// Per coefficient (`regressor_scale^k` for the power `k` of a polynomial).
+    coefficient_scale: Vec<f64>,
+    coefficients: Vec<f64>,
+    /// `(X'^T X')^-1` of the scaled design.
+    unscaled_covariance: Vec<f64>,
+    residuals: Vec<f64>,
+    ss_residual: f64,
+    ss_total: f64,
+    ss_regression: f64,
+}
+
+/// Regressors beyond these magnitudes are scaled before fitting; others are fitted as given,
+/// so that ordinary data keep the condition number of their own design.
+const REGRESSOR_SCALE_FREE: std::ops::RangeInclusive<f64> =
+    5.421010862427522e-20..=1.8446744073709552e19;
 
 /// Fits the polynomial `y = b0 + b1 x + ... + b_degree x^degree` (without `b0` when
 /// `intercept` is false) by least squares.
@@ -375,6 +404,68 @@ fn check_finite(what: &str, values: &[f64]) -> Result<(), StatsError> {
         }),
         None => Ok(()),
     }
+}
+
+/// The centre of `SS_tot`: the mean of `y` (double-double) with an intercept, 0 without.
+fn y_centre(y: &[f64], intercept: bool) -> Dd {
+    if intercept {
+        y.iter()
+            .fold(Dd::ZERO, |acc, &v| acc.add_f64(v))
+            .div_f64(y.len() as f64)
+    } else {
+        Dd::ZERO
+    }
+}
+
+fn ss_total_about(y: &[f64], centre: Dd) -> f64 {
+    y.iter()
+        .fold(Dd::ZERO, |acc, &v| {
+            let d = Dd::from_f64(v) - centre;
+            acc + d * d
+        })
+        .to_f64()
+}
+
+/// The total sum of squares of `y`, about its mean with an intercept, about 0 without.
+pub(crate) fn total_sum_of_squares(y: &[f64], intercept: bool) -> f64 {
+    ss_total_about(y, y_centre(y, intercept))
+}
+
+/// The Gaussian log-likelihood of `n` observations at the maximum-likelihood variance whose
+/// logarithm is `ln_mean_square` (`ln(SS_res / n)`).
+pub(crate) fn gaussian_log_likelihood(n: usize, ln_mean_square: f64) -> f64 {
+    let n = n as f64;
+    -0.5 * n * ((2.0 * std::f64::consts::PI).ln() + ln_mean_square + 1.0)
+}
+
+/// AIC and BIC (as statsmodels) of a log-likelihood with `p` coefficients and `n` points.
+pub(crate) fn information_criteria(log_likelihood: f64, p: usize, n: usize) -> (f64, f64) {
+    (
+        -2.0 * log_likelihood + 2.0 * p as f64,
+        -2.0 * log_likelihood + p as f64 * (n as f64).ln(),
+    )
+}
+
+/// Adjusted `R^2 = 1 - (1 - R^2) (n - k) / (n - p)`, `k = 1` with an intercept, else 0.
+pub(crate) fn adjusted_r_squared(r_squared: f64, n: usize, p: usize, intercept: bool) -> f64 {
+    let k = usize::from(intercept);
+    1.0 - (1.0 - r_squared) * (n - k) as f64 / (n - p) as f64
+}
+
+/// `sum (r_i / (1 - h_i))^2`, infinite when an observation has leverage 1.
+pub(crate) fn press_term_sum(residuals: &[f64], leverage: &[f64]) -> f64 {
+    residuals
+        .iter()
+        .zip(leverage)
+        .map(|(r, h)| {
+            let d = 1.0 - h;
+            if d > 0.0 {
+                (r / d).powi(2)
+            } else {
+                f64::INFINITY
+            }
+        })
+        .sum()
 }
 
 /// Triangular solves with the working `R` in pivoted order.
@@ -470,7 +561,91 @@ fn relative_size(d: &[Dd], b: &[Dd]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Least squares after scaling the data by powers of two (see [`Scaled`]); the fit in
+/// scaled units is exact to rescale, so ordinary data give bit-identical results.
 fn fit(basis: Basis, raw: Vec<f64>, y: &[f64]) -> Result<LinearFit, StatsError> {
+    // Non-finite data keep their value through the scaling; `fit_scaled` reports them.
+    let q = basis.regressor_count();
+    let largest = |values: &mut dyn Iterator<Item = &f64>| {
+        values.fold(
+            0.0f64,
+            |m, v| if v.is_finite() { m.max(v.abs()) } else { m },
+        )
+    };
+    let y_scale = 1.0 / power_of_two_inverse(largest(&mut y.iter()));
+    let regressor_scale: Vec<f64> = (0..q)
+        .map(|j| {
+            let m = largest(&mut raw.iter().skip(j).step_by(q));
+            if m == 0.0 || REGRESSOR_SCALE_FREE.contains(&m) {
+                1.0
+            } else {
+                1.0 / power_of_two_inverse(m)
+            }
+        })
+        .collect();
+    let coefficient_scale: Vec<f64> = match &basis {
+        Basis::Polynomial { .. } => basis
+            .powers()
+            .iter()
+            .map(|&k| 1.0 / regressor_scale[0].powi(k as i32))
+            .collect(),
+        Basis::Columns { intercept, .. } => {
+            let mut scale = Vec::with_capacity(basis.parameter_count());
+            if *intercept {
+                scale.push(1.0);
+            }
+            scale.extend(regressor_scale.iter().map(|s| 1.0 / s));
+            scale
+        }
+    };
+    let raw_scaled: Vec<f64> = raw
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v / regressor_scale[i % q.max(1)])
+        .collect();
+    let y_scaled: Vec<f64> = y.iter().map(|v| v / y_scale).collect();
+    let mut fit = fit_scaled(basis, raw_scaled, &y_scaled)?;
+    let p = fit.coefficients.len();
+    let scaled = Scaled {
+        y_scale,
+        regressor_scale,
+        coefficients: fit.coefficients.clone(),
+        unscaled_covariance: fit.unscaled_covariance.clone(),
+        residuals: fit.residuals.clone(),
+        ss_residual: fit.ss_residual,
+        ss_total: fit.ss_total,
+        ss_regression: fit.ss_regression,
+        coefficient_scale,
+    };
+    for (k, b) in fit.coefficients.iter_mut().enumerate() {
+        *b *= scaled.coefficient_scale[k] * y_scale;
+        if !b.is_finite() {
+            return Err(StatsError::InvalidArgument(format!(
+                "coefficient '{}' is beyond the f64 range (about 1.8e308) for x and y of these \
+                 magnitudes; rescale x or y",
+                fit.names[k]
+            )));
+        }
+    }
+    for j in 0..p {
+        for k in 0..p {
+            fit.unscaled_covariance[j * p + k] *=
+                scaled.coefficient_scale[j] * scaled.coefficient_scale[k];
+        }
+    }
+    for v in fit.residuals.iter_mut().chain(fit.fitted.iter_mut()) {
+        *v *= y_scale;
+    }
+    fit.ss_residual = scaled.ss_residual * y_scale * y_scale;
+    fit.ss_total = scaled.ss_total * y_scale * y_scale;
+    fit.ss_regression = scaled.ss_regression * y_scale * y_scale;
+    fit.raw = raw;
+    fit.y = y.to_vec();
+    fit.scaled = scaled;
+    Ok(fit)
+}
+
+fn fit_scaled(basis: Basis, raw: Vec<f64>, y: &[f64]) -> Result<LinearFit, StatsError> {
     let n = y.len();
     let q = basis.regressor_count();
     let p = basis.parameter_count();
@@ -626,21 +801,8 @@ fn fit(basis: Basis, raw: Vec<f64>, y: &[f64]) -> Result<LinearFit, StatsError> 
         .collect();
     let residuals: Vec<f64> = res.iter().map(|r| r.to_f64()).collect();
     let ss_residual = res.iter().fold(Dd::ZERO, |acc, &r| acc + r * r).to_f64();
-    let intercept = basis.has_intercept();
-    let y_mean = if intercept {
-        y.iter()
-            .fold(Dd::ZERO, |acc, &v| acc.add_f64(v))
-            .div_f64(n as f64)
-    } else {
-        Dd::ZERO
-    };
-    let ss_total = y
-        .iter()
-        .fold(Dd::ZERO, |acc, &v| {
-            let d = Dd::from_f64(v) - y_mean;
-            acc + d * d
-        })
-        .to_f64();
+    let y_mean = y_centre(y, basis.has_intercept());
+    let ss_total = ss_total_about(y, y_mean);
     let ss_regression = res
         .iter()
         .zip(y)
@@ -676,6 +838,8 @@ fn fit(basis: Basis, raw: Vec<f64>, y: &[f64]) -> Result<LinearFit, StatsError> 
         pivot,
         working,
         basis,
+        // Filled in by `fit`, which knows the scales.
+        scaled: Scaled::default(),
     })
 }
 
@@ -758,30 +922,39 @@ impl LinearFit {
 
     /// Residual variance `SS_res / (n - p)`.
     pub fn residual_variance(&self) -> f64 {
-        self.ss_residual / self.df_residual() as f64
+        self.scaled_residual_variance() * self.scaled.y_scale * self.scaled.y_scale
+    }
+
+    /// The residual variance in the scaled units of the fit (never overflows).
+    fn scaled_residual_variance(&self) -> f64 {
+        self.scaled.ss_residual / self.df_residual() as f64
     }
 
     /// Residual standard deviation (standard error of regression) `sqrt(SS_res / (n - p))`.
     pub fn residual_sd(&self) -> f64 {
-        self.residual_variance().sqrt()
+        self.scaled_residual_variance().sqrt() * self.scaled.y_scale
     }
 
     /// The dissertation's "average error" `sqrt(SS_res) / n` (its Eq. 7.4), reported under that
     /// name because it is not a standard statistic: it shrinks like `1/sqrt(n)` even when the
     /// residual standard deviation does not.
     pub fn seed_average_error(&self) -> f64 {
-        self.ss_residual.sqrt() / self.n() as f64
+        self.scaled.ss_residual.sqrt() * self.scaled.y_scale / self.n() as f64
     }
 
     /// `R^2 = 1 - SS_res / SS_tot` (uncentred without an intercept, as NIST and statsmodels).
     pub fn r_squared(&self) -> f64 {
-        1.0 - self.ss_residual / self.ss_total
+        1.0 - self.scaled.ss_residual / self.scaled.ss_total
     }
 
     /// Adjusted `R^2 = 1 - (1 - R^2) (n - k) / (n - p)`, `k = 1` with an intercept, else 0.
     pub fn adj_r_squared(&self) -> f64 {
-        let k = usize::from(self.basis.has_intercept());
-        1.0 - (1.0 - self.r_squared()) * (self.n() - k) as f64 / self.df_residual() as f64
+        adjusted_r_squared(
+            self.r_squared(),
+            self.n(),
+            self.parameter_count(),
+            self.basis.has_intercept(),
+        )
     }
 
     /// `(X^T X)^-1`, row-major `p x p`.
@@ -791,17 +964,52 @@ impl LinearFit {
 
     /// Coefficient covariance `s^2 (X^T X)^-1`, row-major `p x p`.
     pub fn covariance(&self) -> Vec<f64> {
-        let s2 = self.residual_variance();
-        self.unscaled_covariance.iter().map(|c| c * s2).collect()
+        let p = self.parameter_count();
+        let s2 = self.scaled_residual_variance();
+        let factor: Vec<f64> = (0..p).map(|k| self.coefficient_factor(k)).collect();
+        (0..p * p)
+            .map(|i| self.scaled.unscaled_covariance[i] * s2 * factor[i / p] * factor[i % p])
+            .collect()
     }
 
     /// Standard errors of the coefficients.
     pub fn std_errors(&self) -> Vec<f64> {
         let p = self.parameter_count();
-        let s2 = self.residual_variance();
+        let s2 = self.scaled_residual_variance();
         (0..p)
-            .map(|k| (self.unscaled_covariance[k * p + k] * s2).sqrt())
+            .map(|k| {
+                (self.scaled.unscaled_covariance[k * p + k] * s2).sqrt()
+                    * self.coefficient_factor(k)
+            })
             .collect()
+    }
+
+    /// The power of two from coefficient `k` in scaled units to its value.
+    fn coefficient_factor(&self, k: usize) -> f64 {
+        self.scaled.coefficient_scale[k] * self.scaled.y_scale
+    }
+
+    /// The residuals in the scaled units of the fit, where their squares and higher powers
+    /// cannot overflow; statistics that do not depend on the scale use these.
+    pub(crate) fn scaled_residuals(&self) -> &[f64] {
+        &self.scaled.residuals
+    }
+
+    /// `SS_reg / SS_res` in scaled units (finite where the sums themselves overflow).
+    pub(crate) fn ss_ratio(&self) -> f64 {
+        self.scaled.ss_regression / self.scaled.ss_residual
+    }
+
+    /// Whether the sums of squares are representable in `f64`: false for y near 1e308, where
+    /// they overflow, or near 1e-300, where they underflow to 0.
+    pub(crate) fn sums_of_squares_representable(&self) -> bool {
+        [
+            (self.ss_residual, self.scaled.ss_residual),
+            (self.ss_total, self.scaled.ss_total),
+            (self.ss_regression, self.scaled.ss_regression),
+        ]
+        .iter()
+        .all(|&(ss, scaled)| ss.is_finite() && (ss > 0.0 || scaled == 0.0))
     }
 
     /// 2-norm condition number of the raw design `X` (largest over smallest singular value,
@@ -819,40 +1027,39 @@ impl LinearFit {
     /// PRESS: the sum of squared leave-one-out prediction errors `(r_i / (1 - h_i))^2`
     /// (infinite when an observation has leverage 1).
     pub fn press(&self) -> f64 {
-        self.residuals
-            .iter()
-            .zip(&self.leverage)
-            .map(|(r, h)| {
-                let d = 1.0 - h;
-                if d > 0.0 {
-                    (r / d).powi(2)
-                } else {
-                    f64::INFINITY
-                }
-            })
-            .sum()
+        self.scaled_press() * self.scaled.y_scale * self.scaled.y_scale
+    }
+
+    fn scaled_press(&self) -> f64 {
+        press_term_sum(&self.scaled.residuals, &self.leverage)
     }
 
     /// Leave-one-out root-mean-square prediction error `sqrt(PRESS / n)`.
     pub fn loo_rmse(&self) -> f64 {
-        (self.press() / self.n() as f64).sqrt()
+        (self.scaled_press() / self.n() as f64).sqrt() * self.scaled.y_scale
     }
 
     /// Gaussian log-likelihood at the maximum-likelihood variance `SS_res / n`
     /// (`+inf` for an exact fit).
     pub fn log_likelihood(&self) -> f64 {
-        let n = self.n() as f64;
-        -0.5 * n * ((2.0 * std::f64::consts::PI).ln() + (self.ss_residual / n).ln() + 1.0)
+        let scaled_ms = self.scaled.ss_residual / self.n() as f64;
+        let ms = scaled_ms * self.scaled.y_scale * self.scaled.y_scale;
+        let ln_ms = if ms.is_normal() || ms == 0.0 && scaled_ms == 0.0 {
+            ms.ln()
+        } else {
+            scaled_ms.ln() + 2.0 * self.scaled.y_scale.ln()
+        };
+        gaussian_log_likelihood(self.n(), ln_ms)
     }
 
     /// Akaike information criterion `-2 ln L + 2 p`, as statsmodels.
     pub fn aic(&self) -> f64 {
-        -2.0 * self.log_likelihood() + 2.0 * self.parameter_count() as f64
+        information_criteria(self.log_likelihood(), self.parameter_count(), self.n()).0
     }
 
     /// Bayesian information criterion `-2 ln L + p ln n`, as statsmodels.
     pub fn bic(&self) -> f64 {
-        -2.0 * self.log_likelihood() + self.parameter_count() as f64 * (self.n() as f64).ln()
+        information_criteria(self.log_likelihood(), self.parameter_count(), self.n()).1
     }
 
     /// The fitted mean at new regressors (one value for a polynomial), and the leverage-like
@@ -871,10 +1078,20 @@ impl LinearFit {
             });
         }
         check_finite("regressors of a prediction", regressors)?;
-        let row = self.basis.exact_row(regressors);
-        let b: Vec<Dd> = self.coefficients.iter().map(|&v| Dd::from_f64(v)).collect();
-        let mean = dd::dot(&row, &b).to_f64();
-        let w = self.working.row(&self.basis, regressors);
+        let regressors: Vec<f64> = regressors
+            .iter()
+            .zip(&self.scaled.regressor_scale)
+            .map(|(v, s)| v / s)
+            .collect();
+        let row = self.basis.exact_row(&regressors);
+        let b: Vec<Dd> = self
+            .scaled
+            .coefficients
+            .iter()
+            .map(|&v| Dd::from_f64(v))
+            .collect();
+        let mean = dd::dot(&row, &b).to_f64() * self.scaled.y_scale;
+        let w = self.working.row(&self.basis, &regressors);
         let mut v: Vec<f64> = self.pivot.iter().map(|&j| w[j]).collect();
         let factor = Factor {
             r: &self.r,
@@ -985,6 +1202,96 @@ mod tests {
                 "{h} {}",
                 fit.leverage()[i]
             );
+        }
+    }
+
+    fn rel(a: f64, b: f64) -> f64 {
+        ((a - b) / b).abs()
+    }
+
+    /// A quadratic on [0, 2] with alternating noise, at unit scale.
+    fn unit_quadratic() -> (Vec<f64>, Vec<f64>) {
+        let x: Vec<f64> = (0..21).map(|i| f64::from(i) / 10.0).collect();
+        let y = x
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| 3.0 - 2.0 * v + 0.5 * v * v + if i % 2 == 0 { 1e-3 } else { -1e-3 })
+            .collect();
+        (x, y)
+    }
+
+    /// y near 1e307, where sums of y and of squares overflow: the coefficients, their
+    /// standard errors, the residual SD and R^2 are those of the unit-scale fit, scaled.
+    #[test]
+    fn y_near_the_top_of_the_range_fits_like_unit_y_scaled() {
+        let (x, y) = unit_quadratic();
+        let unit = fit_polynomial(&x, &y, 2, true).unwrap();
+        let big: Vec<f64> = y.iter().map(|v| v * 1e307).collect();
+        let fit = fit_polynomial(&x, &big, 2, true).unwrap();
+        for (k, (b, se)) in fit.coefficients().iter().zip(fit.std_errors()).enumerate() {
+            assert!(
+                rel(*b, unit.coefficients()[k] * 1e307) < 1e-12,
+                "b{k} = {b:e}"
+            );
+            assert!(
+                rel(se, unit.std_errors()[k] * 1e307) < 1e-9,
+                "se{k} = {se:e}"
+            );
+        }
+        assert!(rel(fit.residual_sd(), unit.residual_sd() * 1e307) < 1e-9);
+        assert!(rel(fit.loo_rmse(), unit.loo_rmse() * 1e307) < 1e-9);
+        assert!((fit.r_squared() - unit.r_squared()).abs() < 1e-12);
+        assert!(rel(fit.aic(), unit.aic() + 2.0 * 21.0 * 1e307f64.ln()) < 1e-12);
+        let (mean, h) = fit.mean_at(&[1.5]).unwrap();
+        let (unit_mean, unit_h) = unit.mean_at(&[1.5]).unwrap();
+        assert!(rel(mean, unit_mean * 1e307) < 1e-12 && rel(h, unit_h) < 1e-12);
+        // An exact polynomial times 1e307: the exact coefficients, scaled.
+        let exact: Vec<f64> = x
+            .iter()
+            .map(|v| 1e307 * (3.0 - 2.0 * v + 0.5 * v * v))
+            .collect();
+        let fit = fit_polynomial(&x, &exact, 2, true).unwrap();
+        for (b, want) in fit.coefficients().iter().zip([3.0, -2.0, 0.5]) {
+            assert!(rel(*b, want * 1e307) < 1e-12, "{b:e}");
+        }
+        // The sums of squares (about 1e615) have no f64 value: the table says so.
+        let err = fit.table(0.95, &[]).unwrap_err();
+        assert!(err.to_string().contains("sums of squares"), "{err}");
+    }
+
+    /// x near 1e-300: a straight line's slope near 1e300 is representable and fitted like
+    /// the unit-scale one; a quadratic's x^2 coefficient (about 1e600) is an error.
+    #[test]
+    fn x_near_the_bottom_of_the_range_fits_like_unit_x_scaled() {
+        let (x, y) = unit_quadratic();
+        let unit = fit_polynomial(&x, &y, 1, true).unwrap();
+        let tiny: Vec<f64> = x.iter().map(|v| v * 1e-300).collect();
+        let fit = fit_polynomial(&tiny, &y, 1, true).unwrap();
+        assert!(rel(fit.coefficients()[0], unit.coefficients()[0]) < 1e-12);
+        assert!(rel(fit.coefficients()[1], unit.coefficients()[1] * 1e300) < 1e-12);
+        assert!(rel(fit.std_errors()[1], unit.std_errors()[1] * 1e300) < 1e-9);
+        assert!(rel(fit.residual_sd(), unit.residual_sd()) < 1e-12);
+        let (mean, _) = fit.mean_at(&[1.5e-300]).unwrap();
+        assert!(rel(mean, unit.mean_at(&[1.5]).unwrap().0) < 1e-12);
+        let table = fit.table(0.95, &[vec![1.5e-300]]).unwrap();
+        assert!(
+            table
+                .coefficients
+                .iter()
+                .all(|c| c.std_error.is_finite() && c.p.is_finite())
+        );
+        assert!(table.f.is_finite() && table.condition_number.is_finite());
+        let err = fit_polynomial(&tiny, &y, 2, true).unwrap_err();
+        assert!(err.to_string().contains("'x^2'"), "{err}");
+        // Several columns, one of them tiny, one huge.
+        let huge: Vec<f64> = x.iter().map(|v| (v * 7.0).sin() * 1e300).collect();
+        let fit = fit_linear(&[("tiny", &tiny), ("huge", &huge)], &y, true).unwrap();
+        let unit_huge: Vec<f64> = huge.iter().map(|v| v * 1e-300).collect();
+        let unit = fit_linear(&[("tiny", &x), ("huge", &unit_huge)], &y, true).unwrap();
+        let scale = [1.0, 1e300, 1e-300];
+        for k in 0..3 {
+            assert!(rel(fit.coefficients()[k], unit.coefficients()[k] * scale[k]) < 1e-12);
+            assert!(rel(fit.std_errors()[k], unit.std_errors()[k] * scale[k]) < 1e-9);
         }
     }
 }

@@ -6,6 +6,7 @@ use serde::Serialize;
 use crate::StatsError;
 use crate::dist;
 use crate::json;
+use crate::lsq::power_of_two_inverse;
 
 /// A symmetric interval `centre +/- half_width`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -47,7 +48,8 @@ pub struct Summary {
 }
 
 impl Summary {
-    /// Summarises `values` (two-pass mean and variance).
+    /// Summarises `values` (two-pass mean and variance, scaled so that values near the
+    /// limits of `f64`, 1e308 or 1e-300, give finite, correctly rounded results).
     ///
     /// # Errors
     /// [`StatsError::TooFewPoints`] for fewer than 2 values; [`StatsError::NonFinite`] for NaN
@@ -68,9 +70,18 @@ impl Summary {
             });
         }
         let n = values.len();
-        let mean = values.iter().sum::<f64>() / n as f64;
-        let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
-        let sd = var.sqrt();
+        // Two passes on values scaled by a power of two (exact) to a largest magnitude near
+        // 1: neither the sum near f64::MAX nor the squares of tiny values leave the range.
+        let largest = values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let inverse = power_of_two_inverse(largest);
+        let scaled_mean = values.iter().map(|v| v * inverse).sum::<f64>() / n as f64;
+        let scaled_var = values
+            .iter()
+            .map(|v| (v * inverse - scaled_mean).powi(2))
+            .sum::<f64>()
+            / (n - 1) as f64;
+        let mean = scaled_mean / inverse;
+        let sd = scaled_var.sqrt() / inverse;
         Ok(Summary {
             n,
             mean,
@@ -176,5 +187,37 @@ mod tests {
         let s = Summary::of(&[1.0, 2.0, 3.0]).unwrap();
         assert_eq!((s.mean, s.sd, s.min, s.max), (2.0, 1.0, 1.0, 3.0));
         assert!(s.mean_ci_t(1.0).is_err());
+    }
+
+    /// Values near the top and bottom of the f64 range: the mean and SD are those of the
+    /// same sample at unit scale, times the scale (exact for a power-of-two scale).
+    #[test]
+    fn values_near_the_float_limits_give_finite_results() {
+        let unit: Vec<f64> = (0..1000).map(|i| 1.0 + (i % 7) as f64 * 0.125).collect();
+        let reference = Summary::of(&unit).unwrap();
+        for scale in [2f64.powi(1020), 2f64.powi(-1000), 2f64.powi(-1060)] {
+            let values: Vec<f64> = unit.iter().map(|v| v * scale).collect();
+            let s = Summary::of(&values).unwrap();
+            assert!(s.mean.is_finite() && s.sd.is_finite(), "{s:?}");
+            let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+            // Subnormal values (2^-1060) carry fewer digits: 2^-1074 absolute.
+            let tolerance = if scale < f64::MIN_POSITIVE {
+                1e-3
+            } else {
+                1e-15
+            };
+            assert!(rel(s.mean, reference.mean * scale) < tolerance, "{s:?}");
+            assert!(rel(s.sd, reference.sd * scale) < tolerance, "{s:?}");
+            assert!(s.mean_ci_t(0.95).unwrap().high.is_finite());
+        }
+        // About 1e307, where a plain sum of 1000 values overflows.
+        let big: Vec<f64> = unit.iter().map(|v| v * 1e307).collect();
+        let s = Summary::of(&big).unwrap();
+        assert!(
+            (s.mean / 1e307 - reference.mean).abs() < 1e-14,
+            "{}",
+            s.mean
+        );
+        assert!((s.sd / 1e307 - reference.sd).abs() < 1e-14, "{}", s.sd);
     }
 }

@@ -196,7 +196,8 @@ impl LinearFit {
     /// The regression F statistic `(SS_reg / df_model) / (SS_res / df_residual)`.
     pub fn f_statistic(&self) -> f64 {
         // An exact fit divides by zero: F is +inf, as NIST certifies for Wampler1/2.
-        (self.ss_regression() / self.df_model() as f64) / self.residual_variance()
+        // The ratio in the fit's scaled units: finite where the sums of squares overflow.
+        self.ss_ratio() * self.df_residual() as f64 / self.df_model() as f64
     }
 
     /// True when every residual is exactly zero.
@@ -239,6 +240,14 @@ impl LinearFit {
         predict_at: &[Vec<f64>],
     ) -> Result<RegressionTable, StatsError> {
         let t_crit = self.t_crit(confidence)?;
+        if !self.sums_of_squares_representable() {
+            let largest = self.y().iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            return Err(StatsError::InvalidArgument(format!(
+                "the sums of squares of y (largest |y| = {largest:e}) overflow or underflow \
+                 f64; the coefficients and their standard errors are fine, but a full \
+                 regression table needs y rescaled to within about 1e-150..1e150"
+            )));
+        }
         let df_res = self.df_residual() as f64;
         let df_model = self.df_model();
         let se = self.std_errors();
@@ -267,7 +276,8 @@ impl LinearFit {
             (f64::NAN, f64::NAN, f64::NAN)
         };
 
-        let r = self.residuals();
+        // Scale-free statistics from the residuals in the fit's scaled units.
+        let r = self.scaled_residuals();
         let n = r.len() as f64;
         let ss: f64 = r.iter().map(|v| v * v).sum();
         let durbin_watson = r.windows(2).map(|w| (w[1] - w[0]).powi(2)).sum::<f64>() / ss;
@@ -285,12 +295,13 @@ impl LinearFit {
         let observations = (0..self.n())
             .map(|i| {
                 let h = self.leverage()[i];
-                let studentized = r[i] / (s * (1.0 - h).sqrt());
+                let residual = self.residuals()[i];
+                let studentized = residual / (s * (1.0 - h).sqrt());
                 Observation {
                     x: self.regressors(i).to_vec(),
                     y: self.y()[i],
                     fitted: self.fitted()[i],
-                    residual: r[i],
+                    residual,
                     leverage: h,
                     studentized,
                     cooks_d: studentized * studentized * h / (p * (1.0 - h)),
