@@ -36,7 +36,7 @@ def at_target(sf, target, guess):
 
 def row(name, stat, dofs, p):
     dof_text = ", ".join(f"{d:.1f}" for d in dofs)
-    print(f"    // {name}\n    ({stat!r}, {dof_text}, {mp.nstr(p, 17, min_fixed=0, max_fixed=0)}),")
+    print(f"    // {name}\n    ({stat!r}, {dof_text}, {float(p)!r}),")
 
 
 TARGETS = [mp.mpf("1e-5"), mp.mpf("1e-50"), mp.mpf("1e-160"), mp.mpf("1e-300")]

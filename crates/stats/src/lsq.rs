@@ -303,8 +303,8 @@ pub struct LinearFit {
 
 /// Data near the ends of the `f64` range (y near 1e308, x near 1e-300) are fitted after
 /// scaling by powers of two, which is exact: `y' = y / y_scale`, each regressor
-/// `x'_j = x_j / regressor_scale[j]`, so coefficient `k` is `b_k = b'_k * coefficient_scale[k]
-/// * y_scale`. Sums of squares and covariances are kept in those units, where they cannot
+/// `x'_j = x_j / regressor_scale[j]`, so coefficient `k` is
+/// `b_k = b'_k * coefficient_scale[k] * y_scale`. Sums of squares and covariances are kept in those units, where they cannot
 /// overflow or underflow, and the statistics built from them are scaled once at the end.
 #[derive(Debug, Clone, Default)]
 struct Scaled {
@@ -1289,9 +1289,9 @@ mod tests {
         let unit_huge: Vec<f64> = huge.iter().map(|v| v * 1e-300).collect();
         let unit = fit_linear(&[("tiny", &x), ("huge", &unit_huge)], &y, true).unwrap();
         let scale = [1.0, 1e300, 1e-300];
-        for k in 0..3 {
-            assert!(rel(fit.coefficients()[k], unit.coefficients()[k] * scale[k]) < 1e-12);
-            assert!(rel(fit.std_errors()[k], unit.std_errors()[k] * scale[k]) < 1e-9);
+        for (k, s) in scale.iter().enumerate() {
+            assert!(rel(fit.coefficients()[k], unit.coefficients()[k] * s) < 1e-12);
+            assert!(rel(fit.std_errors()[k], unit.std_errors()[k] * s) < 1e-9);
         }
     }
 }
