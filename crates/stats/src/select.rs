@@ -191,7 +191,13 @@ fn nested_rows(
         smallest_pivot = smallest_pivot.min(pivot);
         let p = k + 1;
         let degree = lowest + k;
-        let ss = residuals.iter().map(|r| r * r).sum::<f64>();
+        // The intercept-only model's residual sum of squares is SS_tot by definition; taken
+        // so, its R^2 is exactly 0, as the refined fit gives.
+        let ss = if intercept && k == 0 {
+            ss_total
+        } else {
+            residuals.iter().map(|r| r * r).sum::<f64>()
+        };
         // Near-exact fits (a tiny |r|) go to the refined fit too, which decides whether the
         // residuals are rounding (and then zero) as it always has.
         let error_estimate = f64::EPSILON * largest_pivot / smallest_pivot * y_norm / ss.sqrt();
