@@ -11,6 +11,13 @@ use crate::unit::Unit;
 /// cannot peak unseen between two of them.
 const RANGE_SAMPLES: usize = 401;
 
+/// Whether `value` is worse than the worst so far: larger, or not finite where the worst so far
+/// is finite (an infinite leave-one-out error, from a refit that failed, or a NaN interval is
+/// worse than any finite one), or the first value seen.
+fn is_worse(value: f64, worst: Option<&Worst>) -> bool {
+    worst.is_none_or(|w| value > w.value || (!value.is_finite() && w.value.is_finite()))
+}
+
 /// Where a certification figure is worst.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Worst {
@@ -108,7 +115,9 @@ impl Certification {
 /// PASS when (1) the prediction interval's half-width `t_{(1+C)/2, dof} * u(pixel)` stays within
 /// the tolerance over the whole valid pixel range, (2) no calibration residual exceeds it, and
 /// (3) no leave-one-out error exceeds it. Otherwise FAIL, with one reason per broken rule naming
-/// the worst place.
+/// the worst place. A model with no calibration points, or any figure that is NaN or infinite
+/// (an interval, a residual, a leave-one-out error, the t value, the residual statistics), is
+/// FAIL.
 ///
 /// # Errors
 /// [`JigError::InvalidArgument`] for a tolerance that is not positive or a confidence outside
@@ -135,50 +144,56 @@ pub fn certify(
         .map(|i| r.pixel_min + (r.pixel_max - r.pixel_min) * i as f64 / (RANGE_SAMPLES - 1) as f64)
         .collect();
     pixels.extend(model.calibration.iter().map(|p| p.pixel));
-    let mut band = Worst {
-        value: f64::NEG_INFINITY,
-        pixel: f64::NAN,
-        distance: f64::NAN,
-        image: None,
-    };
+    let mut band: Option<Worst> = None;
     for &p in &pixels {
         let est = model.distance_at(p)?;
-        let half = t_critical * est.u;
-        if half > band.value {
-            band = Worst {
+        // A distance that is not finite makes the interval there meaningless: the worst case.
+        let half = if est.distance.is_finite() {
+            t_critical * est.u
+        } else {
+            f64::NAN
+        };
+        if is_worse(half, band.as_ref()) {
+            band = Some(Worst {
                 value: half,
                 pixel: p,
                 distance: est.distance,
                 image: None,
-            };
+            });
         }
     }
-    let worst_point = |value: &dyn Fn(&crate::CalibrationPoint) -> f64| -> Worst {
-        let mut w = Worst {
-            value: f64::NEG_INFINITY,
-            pixel: f64::NAN,
-            distance: f64::NAN,
-            image: None,
-        };
+    let worst_point = |value: &dyn Fn(&crate::CalibrationPoint) -> f64| -> Option<Worst> {
+        let mut w: Option<Worst> = None;
         for p in &model.calibration {
             let v = value(p).abs();
-            // An infinite LOO error (a refit that failed) is worse than any finite one.
-            if v > w.value || (v.is_nan() && !w.value.is_nan()) {
-                w = Worst {
+            if is_worse(v, w.as_ref()) {
+                w = Some(Worst {
                     value: v,
                     pixel: p.pixel,
                     distance: p.distance,
                     image: p.image.clone(),
-                };
+                });
             }
         }
         w
     };
-    let residual = worst_point(&|p| p.residual);
-    let loo = worst_point(&|p| p.loo_error);
     let unit = model.unit;
     let mut reasons = Vec::new();
-    if band.value.is_nan() || band.value > tolerance {
+    if model.calibration.is_empty() {
+        reasons.push("the model holds no calibration points".to_string());
+    }
+    let nowhere = || Worst {
+        value: f64::NAN,
+        pixel: f64::NAN,
+        distance: f64::NAN,
+        image: None,
+    };
+    let band = band.unwrap_or_else(nowhere);
+    let residual = worst_point(&|p| p.residual).unwrap_or_else(nowhere);
+    let loo = worst_point(&|p| p.loo_error).unwrap_or_else(nowhere);
+    // Every comparison below is written so that NaN or infinity breaks the rule: a verdict
+    // resting on a figure that is not finite is FAIL, never PASS.
+    if !(band.value.is_finite() && band.value <= tolerance) {
         reasons.push(format!(
             "the {:.0} % prediction interval's half-width reaches {:.6} {unit} > tolerance {tolerance} {unit}, worst at {}",
             confidence * 100.0,
@@ -186,19 +201,29 @@ pub fn certify(
             band.place(unit)
         ));
     }
-    if residual.value.is_nan() || residual.value > tolerance {
+    if !(residual.value.is_finite() && residual.value <= tolerance) {
         reasons.push(format!(
             "residual {:.6} {unit} exceeds the tolerance {tolerance} {unit} at {}",
             residual.value,
             residual.place(unit)
         ));
     }
-    if loo.value.is_nan() || loo.value > tolerance {
+    if !(loo.value.is_finite() && loo.value <= tolerance) {
         reasons.push(format!(
             "leave-one-out error {:.6} {unit} exceeds the tolerance {tolerance} {unit} at {}",
             loo.value,
             loo.place(unit)
         ));
+    }
+    let s = &model.statistics;
+    for (name, v) in [
+        ("t critical value", t_critical),
+        ("seed average error", s.seed_average_error),
+        ("standard error of regression", s.residual_sd),
+    ] {
+        if !v.is_finite() {
+            reasons.push(format!("the {name} is {v}, not a finite number"));
+        }
     }
     Ok(Certification {
         pass: reasons.is_empty(),

@@ -66,6 +66,7 @@ mod fit;
 mod jig_peaks;
 pub mod jigset;
 mod model;
+mod model_check;
 mod model_spec;
 pub mod pinhole1d;
 pub mod pinhole_model;

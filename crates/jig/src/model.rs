@@ -7,6 +7,7 @@ use laserprof_camera::PinholeRaster;
 use serde::{Deserialize, Serialize};
 
 use crate::JigError;
+use crate::model_check::check_model;
 use crate::model_spec::ModelSpec;
 use crate::pinhole1d::Pinhole1d;
 use crate::unit::Unit;
@@ -250,14 +251,19 @@ pub struct CandidateSummary {
     /// Parameters.
     pub n_params: usize,
     /// Standard error of regression.
+    #[serde(deserialize_with = "nan_if_null")]
     pub residual_sd: f64,
     /// Leave-one-out RMSE.
+    #[serde(deserialize_with = "nan_if_null")]
     pub loo_rmse: f64,
     /// Largest absolute leave-one-out error.
+    #[serde(deserialize_with = "nan_if_null")]
     pub max_abs_loo: f64,
     /// BIC.
+    #[serde(deserialize_with = "nan_if_null")]
     pub bic: f64,
     /// AIC.
+    #[serde(deserialize_with = "nan_if_null")]
     pub aic: f64,
     /// Why it could not be fitted, if it could not (then the figures are NaN).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -310,7 +316,11 @@ impl JigModel {
     ///
     /// # Errors
     /// [`JigError::Io`] when the file cannot be read; [`JigError::ModelFile`] when it is not
-    /// JSON, not a `laserprof/jig-model`, of another version, or inconsistent.
+    /// JSON, not a `laserprof/jig-model`, of another version, or inconsistent (the message
+    /// names the field): a parameter count that does not match the kind and degree, a scale
+    /// that is not finite and positive, a covariance of the wrong size or not symmetric
+    /// positive semi-definite, an empty calibration list, a valid range out of order, or a
+    /// number that is not finite.
     pub fn from_json_file(path: &Path) -> Result<Self, JigError> {
         let text = std::fs::read_to_string(path).map_err(|source| JigError::Io {
             path: path.to_path_buf(),
@@ -343,14 +353,13 @@ impl JigModel {
                 "\"version\" is {version:?}, this build reads version {MODEL_VERSION}"
             )));
         }
-        let model: Self = serde_json::from_value(value).map_err(|e| bad(e.to_string()))?;
-        let k = model.model.n_params();
-        if model.covariance.len() != k || model.covariance.iter().any(|r| r.len() != k) {
+        if let Some(field) = first_null_number(&value, "") {
             return Err(bad(format!(
-                "the covariance must be {k}x{k} for {}",
-                model.model.label()
+                "{field} is null (NaN or infinity written as JSON), expected a finite number"
             )));
         }
+        let model: Self = serde_json::from_value(value).map_err(|e| bad(e.to_string()))?;
+        check_model(&model).map_err(bad)?;
         Ok(model)
     }
 
@@ -395,6 +404,44 @@ impl JigModel {
     pub fn mean_uncertainty_at(&self, pixel: f64) -> Result<f64, JigError> {
         let (_, grad) = self.model.distance_and_gradient(pixel)?;
         Ok(quadratic_form(&self.covariance, &grad).max(0.0).sqrt())
+    }
+}
+
+/// A candidate that could not be fitted has NaN figures, which JSON writes as `null`: read them
+/// back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(deserializer)?.unwrap_or(f64::NAN))
+}
+
+/// The JSON path of the first `null` where a model file needs a number, if any: serde_json
+/// writes NaN and infinity as `null`, and its own error would not say which field it is.
+/// Skipped: the optional fields (a point's or candidate's `image`, a head's `frame`, the file's
+/// `row` and `selection`, whose failed candidates have null figures) and the free-form
+/// `peak_settings`.
+fn first_null_number(value: &serde_json::Value, path: &str) -> Option<String> {
+    use serde_json::Value;
+    match value {
+        Value::Null => Some(path.to_string()),
+        Value::Array(items) => items
+            .iter()
+            .enumerate()
+            .find_map(|(i, v)| first_null_number(v, &format!("{path}[{i}]"))),
+        Value::Object(fields) => fields
+            .iter()
+            .filter(|(key, _)| {
+                let optional_anywhere = matches!(key.as_str(), "image" | "frame");
+                let optional_at_top = matches!(key.as_str(), "row" | "selection" | "peak_settings");
+                !(optional_anywhere || (path.is_empty() && optional_at_top))
+            })
+            .find_map(|(key, v)| {
+                let field = if path.is_empty() {
+                    key.clone()
+                } else {
+                    format!("{path}.{key}")
+                };
+                first_null_number(v, &field)
+            }),
+        _ => None,
     }
 }
 

@@ -1,9 +1,15 @@
 //! Which model to fit, as given on a command line: `poly:N`, `pinhole1d`, `pinhole1d:N`, `auto`.
 
 use std::fmt;
+use std::ops::RangeInclusive;
 use std::str::FromStr;
 
 use crate::JigError;
+
+/// The polynomial degrees `poly:N` may have (on a command line and in a model file).
+pub(crate) const POLY_DEGREES: RangeInclusive<usize> = 1..=9;
+/// The numbers of distortion terms `pinhole1d:N` may have.
+pub(crate) const PINHOLE1D_TERMS: RangeInclusive<usize> = 0..=3;
 
 /// Which model to fit, as given on a command line: `poly:N`, `pinhole1d`, `pinhole1d:N`, `auto`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,8 +56,8 @@ impl FromStr for ModelSpec {
                 let (kind, n) = t.split_once(':').ok_or_else(bad)?;
                 let n: usize = n.parse().map_err(|_| bad())?;
                 match kind {
-                    "poly" if (1..=9).contains(&n) => Ok(Self::Poly(n)),
-                    "pinhole1d" if n <= 3 => Ok(Self::Pinhole1d(n)),
+                    "poly" if POLY_DEGREES.contains(&n) => Ok(Self::Poly(n)),
+                    "pinhole1d" if PINHOLE1D_TERMS.contains(&n) => Ok(Self::Pinhole1d(n)),
                     _ => Err(bad()),
                 }
             }
