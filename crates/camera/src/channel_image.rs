@@ -104,12 +104,21 @@ impl ChannelImage {
 ///
 /// # Errors
 /// [`CameraError::Io`] when the file cannot be read, [`CameraError::ImageDecode`] when it cannot
-/// be decoded.
+/// be decoded or is truncated (`image` would pad a JPEG that ends early).
 pub(crate) fn decode_image_file(path: &Path) -> Result<image::DynamicImage, CameraError> {
-    let bytes = std::fs::read(path).map_err(|source| CameraError::Io {
+    let io = |source| CameraError::Io {
         path: path.to_path_buf(),
         source,
-    })?;
+    };
+    let bytes = std::fs::read(path).map_err(io)?;
+    if let Some(message) =
+        laserprof_peak::image_truncation(&mut std::io::Cursor::new(&bytes)).map_err(io)?
+    {
+        return Err(CameraError::ImageDecode {
+            path: path.to_path_buf(),
+            message,
+        });
+    }
     image::load_from_memory(&bytes).map_err(|e| CameraError::ImageDecode {
         path: path.to_path_buf(),
         message: e.to_string(),

@@ -90,12 +90,14 @@
 mod batch;
 #[cfg(feature = "cli")]
 pub mod cli;
+mod completeness;
 mod error;
 mod fit;
 mod profile;
 mod raster;
 
 pub use batch::{PeakOptions, RowRecord, RowStatus, detect_batch, detect_file};
+pub use completeness::image_truncation;
 pub use error::PeakError;
 pub use profile::{
     Detection, DetectorOptions, Method, Peak, Polarity, Selection, detect, find_peaks, ni_peaks,

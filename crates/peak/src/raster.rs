@@ -2,7 +2,9 @@
 //!
 //! PNG (non-interlaced) is decoded row by row and decoding stops after the last row needed;
 //! uncompressed 24/32-bit BMP is read by seeking straight to the rows needed. Other PNG and
-//! BMP files, JPEG and TIFF are decoded whole through `image`; OpenEXR through `exr`.
+//! BMP files, JPEG and TIFF are decoded whole through `image`; OpenEXR through `exr`. Every
+//! PNG, JPEG, BMP and TIFF file is first checked complete ([`image_truncation`]): decoders pad
+//! a file that ends early, and a PNG read only to its last needed row is never read to its end.
 
 use std::fmt;
 use std::fs::File;
@@ -11,6 +13,7 @@ use std::path::Path;
 use std::str::FromStr;
 
 use crate::PeakError;
+use crate::completeness::{Format, image_truncation};
 
 /// Which channel of the image makes the profile.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -302,16 +305,6 @@ fn check_size(path: &Path, width: usize, height: usize) -> Result<(), PeakError>
     }
 }
 
-/// The file formats recognised by their first bytes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Format {
-    Png,
-    Bmp,
-    Jpeg,
-    Tiff,
-    Exr,
-}
-
 fn sniff(path: &Path) -> Result<Format, PeakError> {
     let io = |source| PeakError::Io {
         path: path.to_path_buf(),
@@ -333,24 +326,28 @@ fn sniff(path: &Path) -> Result<Format, PeakError> {
         });
     }
     let head = &head[..got];
-    if head.starts_with(b"\x89PNG\r\n\x1a\n") {
-        Ok(Format::Png)
-    } else if head.starts_with(b"BM") {
-        Ok(Format::Bmp)
-    } else if head.starts_with(&[0xFF, 0xD8, 0xFF]) {
-        Ok(Format::Jpeg)
-    } else if head.starts_with(b"II*\0") || head.starts_with(b"MM\0*") {
-        Ok(Format::Tiff)
-    } else if head.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
-        Ok(Format::Exr)
-    } else {
-        Err(PeakError::UnsupportedFormat {
+    Format::from_magic(head).ok_or_else(|| PeakError::UnsupportedFormat {
+        path: path.to_path_buf(),
+        detail: format!(
+            "not a PNG, JPEG, BMP, TIFF or OpenEXR file (first bytes {})",
+            head.iter().map(|b| format!("{b:02x}")).collect::<String>()
+        ),
+    })
+}
+
+/// An error naming `path` when the image in it is truncated ([`image_truncation`]).
+fn check_complete(path: &Path) -> Result<(), PeakError> {
+    let io = |source| PeakError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut file = BufReader::new(File::open(path).map_err(io)?);
+    match image_truncation(&mut file).map_err(io)? {
+        Some(detail) => Err(PeakError::Decode {
             path: path.to_path_buf(),
-            detail: format!(
-                "not a PNG, JPEG, BMP, TIFF or OpenEXR file (first bytes {})",
-                head.iter().map(|b| format!("{b:02x}")).collect::<String>()
-            ),
-        })
+            detail,
+        }),
+        None => Ok(()),
     }
 }
 
@@ -367,13 +364,16 @@ pub fn read_rows(
     rows: &RowSpec,
     band: usize,
 ) -> Result<ImageRows, PeakError> {
-    match sniff(path)? {
+    let format = sniff(path)?;
+    // A decoder pads an image that ends early, and the row-by-row readers stop before the end.
+    check_complete(path)?;
+    match format {
         Format::Png => read_png_streaming(path, channel, rows, band),
         Format::Bmp => match read_bmp_seeking(path, channel, rows, band)? {
             Some(found) => Ok(found),
-            None => read_decoded(path, channel, rows, band),
+            None => decode_whole(path, channel, rows, band),
         },
-        Format::Jpeg | Format::Tiff => read_decoded(path, channel, rows, band),
+        Format::Jpeg | Format::Tiff => decode_whole(path, channel, rows, band),
         Format::Exr => read_exr(path, channel, rows, band),
     }
 }
@@ -383,6 +383,17 @@ pub fn read_rows(
 /// # Errors
 /// As [`read_rows`].
 pub fn read_decoded(
+    path: &Path,
+    channel: Channel,
+    rows: &RowSpec,
+    band: usize,
+) -> Result<ImageRows, PeakError> {
+    check_complete(path)?;
+    decode_whole(path, channel, rows, band)
+}
+
+/// [`read_decoded`] on a file already checked complete.
+fn decode_whole(
     path: &Path,
     channel: Channel,
     rows: &RowSpec,
@@ -478,7 +489,7 @@ fn read_png_streaming(
     let mut reader = decoder.read_info().map_err(|e| png_error(path, e))?;
     if reader.info().interlaced {
         // Adam7 rows arrive out of order: decode the whole image.
-        return read_decoded(path, channel, rows, band);
+        return decode_whole(path, channel, rows, band);
     }
     let (color, depth) = reader.output_color_type();
     let layout = Layout {
