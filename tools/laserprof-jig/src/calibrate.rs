@@ -20,7 +20,8 @@ use crate::common::{jig_unit, parse_unit, utc_now_rfc3339};
 /// Give one image set per head: `--images` (a folder or a file-name glob) with `--distances`
 /// (CSV `image,distance_in` / `image,distance_mm` / `image,distance` + `--unit`) and `--head`;
 /// repeat the three for a second head. Peaks come from laserprof-peak with all its options
-/// (centre row by default). Images that cannot be read or show no peak are reported and skipped.
+/// (centre row by default). Images that cannot be read or show no peak, and images and table
+/// rows that do not match, are reported and skipped (errors with --strict).
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Examples:\n  \
 laserprof-jig calibrate --images calib-data/jig/front --distances calib-data/jig/front/distances.csv --head front \\\n    \
@@ -28,7 +29,8 @@ laserprof-jig calibrate --images calib-data/jig/front --distances calib-data/jig
 --model pinhole1d:2 --method gauss-fit --band 2 --threshold 60 --tolerance 0.002in --confidence 0.95 \\\n    \
 --out out/ --report out/jig-report.html\n  \
 laserprof-jig calibrate --images 'jig/img*.jpg' --base-name img --first 1 --last 27 --start 4.5in --step 0.1in --out front.json\n\n\
-Exit status: 0 all images used (and PASS when --tolerance is given), 1 some images skipped or a FAIL, 2 fatal.")]
+Exit status: 0 every head fitted (and PASS when --tolerance is given; skipped images are warnings), \
+1 a FAIL, or with --strict an image skipped or without a distance, 2 fatal.")]
 pub struct Args {
     /// Images of one head: a folder (its image files) or a glob like 'dir/front_*.jpg' (repeat per head)
     #[arg(long, required = true)]
@@ -81,6 +83,10 @@ pub struct Args {
     /// No progress bar
     #[arg(long, short)]
     pub quiet: bool,
+    /// Make every skipped image (unreadable, no peak, no distance row) and every table row
+    /// without an image an error: exit 1
+    #[arg(long)]
+    pub strict: bool,
 }
 
 /// One head's image set as given on the command line.
@@ -210,11 +216,17 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let outs = out_paths(args, &heads)?;
     let created = utc_now_rfc3339();
     let mut some_failed = false;
+    let mut not_used = 0;
     let mut reports = Vec::new();
     for (spec, out) in heads.iter().zip(&outs) {
-        let (cal, skipped, row, warnings) =
-            calibrate_head(args, spec, &options, fixed_row, &created)?;
-        some_failed |= skipped > 0;
+        let HeadOutcome {
+            cal,
+            skipped,
+            unmatched,
+            row,
+            warnings,
+        } = calibrate_head(args, spec, &options, fixed_row, &created)?;
+        not_used += skipped + unmatched;
         let verdict = match args.tolerance {
             Some(t) => Some(certify(
                 &cal.model,
@@ -250,6 +262,12 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             .with_context(|| format!("writing {}", path.display()))?;
         eprintln!("report: {}", path.display());
     }
+    if args.strict && not_used > 0 {
+        eprintln!(
+            "error: --strict: {not_used} image(s) or distances row(s) skipped (see the warnings)"
+        );
+        some_failed = true;
+    }
     Ok(if some_failed {
         ExitCode::from(laserprof_cli::EXIT_SOME_FAILED)
     } else {
@@ -257,19 +275,33 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     })
 }
 
-/// Detects the peaks of one head's images and fits its model; returns the calibration, the
-/// number of images skipped, the row used and every warning.
+/// One head's calibration and what was left out of it.
+struct HeadOutcome {
+    cal: JigCalibration,
+    /// Images matched to a distance but not used (unreadable, no peak, another row).
+    skipped: usize,
+    /// Images without a distances row and rows without an image.
+    unmatched: usize,
+    /// The image row the peaks were taken on.
+    row: Option<usize>,
+    /// Every warning, in order.
+    warnings: Vec<String>,
+}
+
+/// Detects the peaks of one head's images and fits its model.
 fn calibrate_head(
     args: &Args,
     spec: &HeadSpec,
     options: &laserprof_peak::PeakOptions,
     fixed_row: Option<usize>,
     created: &str,
-) -> anyhow::Result<(JigCalibration, usize, Option<usize>, Vec<String>)> {
+) -> anyhow::Result<HeadOutcome> {
     let head = &spec.name;
     let mut warnings: Vec<String> = spec.table.warnings.clone();
     let images = list_images(&spec.images)?;
     let (matched, match_warnings) = match_images(&spec.table, &images);
+    // One warning per image without a row and per row without an image.
+    let unmatched = match_warnings.len();
     warnings.extend(match_warnings);
     if matched.is_empty() {
         bail!(
@@ -303,5 +335,11 @@ fn calibrate_head(
         eprintln!("warning: {head}: {w}");
     }
     warnings.extend(cal.warnings.iter().cloned());
-    Ok((cal, peaks.skipped, peaks.row, warnings))
+    Ok(HeadOutcome {
+        cal,
+        skipped: peaks.skipped,
+        unmatched,
+        row: peaks.row,
+        warnings,
+    })
 }

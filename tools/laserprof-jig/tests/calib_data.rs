@@ -100,9 +100,16 @@ fn calib_data_models_against_the_true_geometry() {
                 "| {} | {model_spec} | {:.6} | {:.6} | {:.6} | {:.6} | {verdict} |",
                 head.name, inside.0, inside.1, beyond.0, beyond.1
             );
-            // Exit 1 for the front head: its corrupt image is reported and skipped.
+            // Exit 1 on a FAIL only: the front head's corrupt image is reported and skipped
+            // with a warning.
+            let expected_code = if verdict == "FAIL" { 1 } else { 0 };
+            assert_eq!(
+                code,
+                Some(expected_code),
+                "{}",
+                String::from_utf8_lossy(&status.stderr)
+            );
             if head.name == "front" {
-                assert_eq!(code, Some(1), "{}", String::from_utf8_lossy(&status.stderr));
                 assert!(String::from_utf8_lossy(&status.stderr).contains("front_14.jpg"));
                 assert_eq!(model.statistics.n, 26);
             } else {

@@ -191,7 +191,8 @@ fn bad_images_are_reported_and_skipped_and_the_fit_goes_on() {
         &[out.to_str().unwrap()],
     );
     let (stdout, stderr) = text(&o);
-    assert_eq!(o.status.code(), Some(1), "{stdout}\n{stderr}");
+    // Skipped images are warnings; with --strict they are errors.
+    assert_eq!(o.status.code(), Some(0), "{stdout}\n{stderr}");
     assert!(
         stderr.contains("front_03.png") && stderr.contains("skipped"),
         "{stderr}"
@@ -209,6 +210,39 @@ fn bad_images_are_reported_and_skipped_and_the_fit_goes_on() {
         JigModel::from_json_file(&out).unwrap().calibration.len(),
         10
     );
+    let strict = calibrate(
+        &["--model", "pinhole1d", "--strict", "--out"],
+        &[(&f, &table, "front")],
+        &[out.to_str().unwrap()],
+    );
+    let (stdout, stderr) = text(&strict);
+    assert_eq!(strict.status.code(), Some(1), "{stdout}\n{stderr}");
+    assert!(
+        stderr.contains("--strict: 3 image(s) or distances row(s) skipped"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn an_image_without_a_distance_is_a_warning_and_an_error_with_strict() {
+    let tmp = tempfile::tempdir().unwrap();
+    let f = tmp.path().join("front");
+    let rows = write_set(&f, 0);
+    // The table leaves out the first image.
+    let table = tmp.path().join("d.csv");
+    write_table(&table, &rows[1..]);
+    let out = tmp.path().join("m.json");
+    for (flags, code) in [(&["--out"][..], 0), (&["--strict", "--out"][..], 1)] {
+        let mut args = vec!["--model", "pinhole1d"];
+        args.extend(flags);
+        let o = calibrate(&args, &[(&f, &table, "front")], &[out.to_str().unwrap()]);
+        let (stdout, stderr) = text(&o);
+        assert_eq!(o.status.code(), Some(code), "{flags:?}: {stdout}\n{stderr}");
+        assert!(
+            stderr.contains(&rows[0].0) && stderr.contains("no distance in the table"),
+            "{stderr}"
+        );
+    }
 }
 
 #[test]
