@@ -98,11 +98,16 @@ fn check_pinhole1d(p: &Pinhole1d) -> Result<(), String> {
             PINHOLE1D_TERMS.end()
         ));
     }
-    finite("model.parameters.a", p.a)?;
-    finite("model.parameters.b", p.b)?;
-    finite("model.parameters.c", p.c)?;
+    finite_fields(
+        "model.parameters",
+        &[
+            ("a", p.a),
+            ("b", p.b),
+            ("c", p.c),
+            ("pixel_centre", p.pixel_centre),
+        ],
+    )?;
     finite_all("model.parameters.distortion", p.distortion.iter())?;
-    finite("model.parameters.pixel_centre", p.pixel_centre)?;
     positive_scale("model.parameters.pixel_scale", p.pixel_scale)
 }
 
@@ -146,14 +151,15 @@ fn check_covariance(c: &[Vec<f64>], k: usize, label: &str) -> Result<(), String>
 }
 
 fn check_range(r: &ValidRange) -> Result<(), String> {
-    for (field, v) in [
-        ("pixel_min", r.pixel_min),
-        ("pixel_max", r.pixel_max),
-        ("distance_min", r.distance_min),
-        ("distance_max", r.distance_max),
-    ] {
-        finite(&format!("valid_range.{field}"), v)?;
-    }
+    finite_fields(
+        "valid_range",
+        &[
+            ("pixel_min", r.pixel_min),
+            ("pixel_max", r.pixel_max),
+            ("distance_min", r.distance_min),
+            ("distance_max", r.distance_max),
+        ],
+    )?;
     if r.pixel_min >= r.pixel_max {
         return Err(format!(
             "valid_range: pixel_min {} must be below pixel_max {}",
@@ -176,14 +182,15 @@ fn check_calibration(points: &[CalibrationPoint]) -> Result<(), String> {
         );
     }
     for (i, p) in points.iter().enumerate() {
-        for (field, v) in [
-            ("pixel", p.pixel),
-            ("distance", p.distance),
-            ("residual", p.residual),
-            ("loo_error", p.loo_error),
-        ] {
-            finite(&format!("calibration[{i}].{field}"), v)?;
-        }
+        finite_fields(
+            &format!("calibration[{i}]"),
+            &[
+                ("pixel", p.pixel),
+                ("distance", p.distance),
+                ("residual", p.residual),
+                ("loo_error", p.loo_error),
+            ],
+        )?;
     }
     Ok(())
 }
@@ -194,6 +201,14 @@ fn finite(field: &str, v: f64) -> Result<(), String> {
     } else {
         Err(format!("{field} is {v}, expected a finite number"))
     }
+}
+
+/// [`finite`] on each `(name, value)` of the object at `path`.
+fn finite_fields(path: &str, fields: &[(&str, f64)]) -> Result<(), String> {
+    for (name, v) in fields {
+        finite(&format!("{path}.{name}"), *v)?;
+    }
+    Ok(())
 }
 
 fn finite_all<'a>(field: &str, values: impl Iterator<Item = &'a f64>) -> Result<(), String> {
