@@ -39,22 +39,36 @@ fn sorted(dir: &Path, prefix: &str) -> Vec<String> {
     v
 }
 
-/// (image name, true distance in inches) from the jig set's truth.csv.
-fn true_distances(path: &Path) -> Vec<(String, f64)> {
+/// One image of a jig set's truth.csv: its name, true distance in inches, and whether the set
+/// made it corrupt on purpose (its note says so).
+struct TruthRow {
+    image: String,
+    distance: f64,
+    corrupt: bool,
+}
+
+fn truth_rows(path: &Path) -> Vec<TruthRow> {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = header
-        .iter()
-        .position(|c| *c == "true_distance_in")
-        .unwrap();
+    let column = |name: &str| header.iter().position(|c| *c == name).unwrap();
+    let (distance, note) = (column("true_distance_in"), column("note"));
     lines
         .map(|l| {
             let f: Vec<&str> = l.split(',').collect();
-            (f[0].to_string(), f[col].parse().unwrap())
+            TruthRow {
+                image: f[0].to_string(),
+                distance: f[distance].parse().unwrap(),
+                corrupt: f[note].contains("corrupt"),
+            }
         })
         .collect()
 }
+
+/// Fewest laser pixels a readable jig image may give: the line crosses most of the 768 rows.
+const MIN_SAMPLES_PER_IMAGE: usize = 300;
+/// Fewest rows of exact line pixels the model is checked on over a set.
+const MIN_EXACT_ROWS: usize = 200;
 
 #[test]
 fn full_pinhole_head_gives_the_jig_distance_on_any_row() {
@@ -128,12 +142,26 @@ fn full_pinhole_head_gives_the_jig_distance_on_any_row() {
         let lasers = sorted(&boards, "laser_");
         args.extend(lasers.iter().map(String::as_str));
         let out = jig_tool(&args);
-        // Exit 1 is allowed: calib-data has a corrupt jig image that must be reported and skipped.
-        assert!(
-            matches!(out.status.code(), Some(0 | 1)),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+        // Exit 1 exactly when the set holds a corrupt jig image, which must be reported as
+        // truncated and skipped.
+        let truth = truth_rows(&jig_dir.join("truth.csv"));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let corrupt: Vec<&str> = truth
+            .iter()
+            .filter(|t| t.corrupt)
+            .map(|t| t.image.as_str())
+            .collect();
+        assert_eq!(
+            out.status.code(),
+            Some(if corrupt.is_empty() { 0 } else { 1 }),
+            "{stderr}"
         );
+        for image in &corrupt {
+            assert!(
+                stderr.contains(image) && stderr.contains("truncated"),
+                "{image}: {stderr}"
+            );
+        }
         let model = HeadFile::open(&head_file).unwrap().head;
         // The `pinhole` kind works where a jig model does: apply and certify.
         let out = jig_tool(&[
@@ -170,17 +198,36 @@ fn full_pinhole_head_gives_the_jig_distance_on_any_row() {
         let (mut ss_detected, mut n_detected, mut ss_exact, mut n_exact) =
             (0.0, 0usize, 0.0, 0usize);
         let mut worst_band = [0.0f64; 3];
-        for (image, d) in true_distances(&jig_dir.join("truth.csv")) {
-            if let Ok(samples) = laserprof_camera::laser_points::jig_samples_from_image(
+        for TruthRow {
+            image,
+            distance: d,
+            corrupt,
+        } in truth
+        {
+            let samples = laserprof_camera::laser_points::jig_samples_from_image(
                 &jig_dir.join(&image),
                 d,
                 0.05,
-            ) {
-                for (p, _) in samples {
-                    let r = model.radius_at(&p).unwrap();
-                    ss_detected += (r.radius - d).powi(2);
-                    n_detected += 1;
+            );
+            // The set's corrupt image must be refused as truncated; every other one must read.
+            let samples = match (samples, corrupt) {
+                (Err(e), true) => {
+                    assert!(e.to_string().contains("truncated"), "{image}: {e}");
+                    Vec::new()
                 }
+                (Ok(_), true) => panic!("{image} is corrupt but was read"),
+                (Err(e), false) => panic!("{image}: {e}"),
+                (Ok(samples), false) => samples,
+            };
+            assert!(
+                corrupt || samples.len() >= MIN_SAMPLES_PER_IMAGE,
+                "{image}: {} laser pixels, expected at least {MIN_SAMPLES_PER_IMAGE}",
+                samples.len()
+            );
+            for (p, _) in samples {
+                let r = model.radius_at(&p).unwrap();
+                ss_detected += (r.radius - d).powi(2);
+                n_detected += 1;
             }
             for v in (0..768).step_by(32) {
                 let Ok(u) = head.column_at_row(d, f64::from(v)) else {
@@ -197,6 +244,10 @@ fn full_pinhole_head_gives_the_jig_distance_on_any_row() {
                 worst_band[band] = worst_band[band].max(e);
             }
         }
+        assert!(
+            n_exact >= MIN_EXACT_ROWS,
+            "{name}: {n_exact} exact line pixels, expected at least {MIN_EXACT_ROWS}"
+        );
         let rms_detected = (ss_detected / n_detected as f64).sqrt();
         let rms_exact = (ss_exact / n_exact as f64).sqrt();
         eprintln!(
