@@ -5,7 +5,9 @@
 //! Conventions (see docs/ARCHITECTURE.md):
 //! - exit code 0 on success, 1 when some items failed, 2 on a usage or fatal error;
 //! - a closed pipe on stdout (`laserprof-peak detect ... | head`) ends the tool quietly with 0;
-//! - files are written atomically: into a temporary file beside the target, then renamed;
+//! - a regular output file is written atomically (a temporary file beside it, then a rename),
+//!   through symbolic links to their target; FIFOs and devices are written in place; SIGINT and
+//!   SIGTERM remove live temporary files (see [`output`]);
 //! - progress bars go to stderr and draw nothing when stderr is not a terminal;
 //! - a length on the command line carries its unit (`32.358in`, `821.9mm`); a bare number is
 //!   inches, the dissertation's unit.
@@ -21,11 +23,13 @@
 
 use std::fmt;
 use std::io::{self, Write};
-use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::str::FromStr;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+pub mod output;
+pub use output::{AtomicFile, CommitError, Output, OutputSet, write_atomic};
 
 /// Exit code for a run in which every item succeeded.
 pub const EXIT_OK: u8 = 0;
@@ -38,8 +42,15 @@ pub const EXIT_FATAL: u8 = 2;
 ///
 /// An error whose cause is a broken pipe (the reader of stdout went away) is not a failure:
 /// the tool stops quietly with [`EXIT_OK`]. Any other error is printed to stderr with its
-/// whole chain of causes and gives [`EXIT_FATAL`].
+/// whole chain of causes and gives [`EXIT_FATAL`]. SIGINT and SIGTERM remove the run's
+/// temporary files and exit with 130 and 143.
 pub fn run_main(run: impl FnOnce() -> anyhow::Result<ExitCode>) -> ExitCode {
+    if let Err(err) = output::remove_temporaries_on_signals() {
+        let _ = writeln!(
+            io::stderr(),
+            "warning: temporary files will not be removed on a signal: {err}"
+        );
+    }
     match run() {
         Ok(code) => code,
         Err(err) if is_broken_pipe(&err) => ExitCode::from(EXIT_OK),
@@ -67,133 +78,6 @@ pub fn is_broken_pipe(err: &anyhow::Error) -> bool {
             false
         }
     })
-}
-
-/// Writes `bytes` to `path` atomically: a temporary file in the same directory, then a rename.
-///
-/// # Errors
-/// Fails when the directory does not exist or is not writable, or the rename fails.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let mut out = AtomicFile::create(path)?;
-    out.write_all(bytes)?;
-    out.commit()
-}
-
-/// A file being written atomically: nothing appears at the target path until
-/// [`AtomicFile::commit`]; dropping it uncommitted removes the temporary file.
-pub struct AtomicFile {
-    target: PathBuf,
-    temp: io::BufWriter<tempfile::NamedTempFile>,
-}
-
-impl AtomicFile {
-    /// Starts writing `path` through a temporary file beside it.
-    ///
-    /// # Errors
-    /// Fails when the temporary file cannot be created in the target's directory.
-    pub fn create(path: &Path) -> io::Result<Self> {
-        let dir = match path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p,
-            _ => Path::new("."),
-        };
-        let temp = tempfile::Builder::new()
-            .prefix(".laserprof-")
-            .suffix(".tmp")
-            .tempfile_in(dir)?;
-        Ok(Self {
-            target: path.to_path_buf(),
-            temp: io::BufWriter::new(temp),
-        })
-    }
-
-    /// Flushes and renames the temporary file onto the target path.
-    ///
-    /// # Errors
-    /// Fails when flushing or renaming fails.
-    pub fn commit(self) -> io::Result<()> {
-        let temp = self
-            .temp
-            .into_inner()
-            .map_err(io::IntoInnerError::into_error)?;
-        // The temporary file is created private (0600); the result is an ordinary file that
-        // keeps the mode of the file it replaces, or gets rw-r--r-- when it is new.
-        let permissions = match std::fs::metadata(&self.target) {
-            Ok(meta) => meta.permissions(),
-            Err(_) => default_permissions(temp.as_file().metadata()?.permissions()),
-        };
-        temp.as_file().set_permissions(permissions)?;
-        temp.as_file().sync_all()?;
-        temp.persist(&self.target).map_err(|e| e.error)?;
-        Ok(())
-    }
-}
-
-#[cfg(unix)]
-fn default_permissions(mut permissions: std::fs::Permissions) -> std::fs::Permissions {
-    use std::os::unix::fs::PermissionsExt;
-    permissions.set_mode(0o644);
-    permissions
-}
-
-#[cfg(not(unix))]
-fn default_permissions(permissions: std::fs::Permissions) -> std::fs::Permissions {
-    permissions
-}
-
-impl Write for AtomicFile {
-    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        self.temp.write(buf)
-    }
-    fn flush(&mut self) -> io::Result<()> {
-        self.temp.flush()
-    }
-}
-
-/// Where a table goes: stdout, or a file (`-o FILE`) written atomically.
-pub enum Output {
-    /// Standard output, buffered.
-    Stdout(io::BufWriter<io::Stdout>),
-    /// A file that appears only when [`Output::finish`] succeeds.
-    File(AtomicFile),
-}
-
-impl Output {
-    /// Opens `path` (atomically) or stdout when `path` is `None` or `-`.
-    ///
-    /// # Errors
-    /// Fails when the file's temporary twin cannot be created.
-    pub fn open(path: Option<&Path>) -> io::Result<Self> {
-        match path {
-            Some(p) if p != Path::new("-") => Ok(Self::File(AtomicFile::create(p)?)),
-            _ => Ok(Self::Stdout(io::BufWriter::new(io::stdout()))),
-        }
-    }
-
-    /// Flushes stdout, or commits the file.
-    ///
-    /// # Errors
-    /// Fails when flushing or renaming fails (a broken pipe included).
-    pub fn finish(self) -> io::Result<()> {
-        match self {
-            Self::Stdout(mut w) => w.flush(),
-            Self::File(f) => f.commit(),
-        }
-    }
-}
-
-impl Write for Output {
-    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        match self {
-            Self::Stdout(w) => w.write(buf),
-            Self::File(f) => f.write(buf),
-        }
-    }
-    fn flush(&mut self) -> io::Result<()> {
-        match self {
-            Self::Stdout(w) => w.flush(),
-            Self::File(f) => f.flush(),
-        }
-    }
 }
 
 /// A progress bar on stderr for `len` items; it draws nothing when stderr is not a terminal
@@ -327,28 +211,6 @@ mod tests {
         );
         assert!("nanmm".parse::<Length>().is_err());
         assert!("5ft".parse::<Length>().is_err());
-    }
-
-    #[test]
-    fn atomic_write_replaces_the_file_whole() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("model.json");
-        write_atomic(&path, b"first").unwrap();
-        write_atomic(&path, b"second").unwrap();
-        assert_eq!(std::fs::read(&path).unwrap(), b"second");
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let mode = std::fs::metadata(&path).unwrap().permissions().mode() & 0o777;
-            assert_eq!(mode, 0o644, "a new file is readable by others, not private");
-        }
-        // An uncommitted file leaves nothing behind.
-        drop(AtomicFile::create(&dir.path().join("never.json")).unwrap());
-        let names: Vec<_> = std::fs::read_dir(dir.path())
-            .unwrap()
-            .map(|e| e.unwrap().file_name())
-            .collect();
-        assert_eq!(names.len(), 1);
     }
 
     #[test]
