@@ -28,6 +28,7 @@ use std::str::FromStr;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
+pub mod args;
 pub mod output;
 pub use output::{AtomicFile, CommitError, Output, OutputSet, write_atomic};
 
@@ -78,6 +79,24 @@ pub fn is_broken_pipe(err: &anyhow::Error) -> bool {
             false
         }
     })
+}
+
+/// A path as text, losslessly: unchanged when it is valid UTF-8; otherwise each byte that is
+/// not UTF-8 is written `\xNN` and each backslash `\\`, so that the exact name can be
+/// recovered (`Path::display` would put U+FFFD in place of the bytes, losing them).
+pub fn path_text(path: &std::path::Path) -> std::borrow::Cow<'_, str> {
+    if let Some(text) = path.to_str() {
+        return text.into();
+    }
+    let bytes = path.as_os_str().as_encoded_bytes();
+    let mut text = String::with_capacity(bytes.len() + 8);
+    for chunk in bytes.utf8_chunks() {
+        text.push_str(&chunk.valid().replace('\\', "\\\\"));
+        for byte in chunk.invalid() {
+            text.push_str(&format!("\\x{byte:02X}"));
+        }
+    }
+    text.into()
 }
 
 /// A progress bar on stderr for `len` items; it draws nothing when stderr is not a terminal
@@ -151,6 +170,19 @@ impl Length {
         }
     }
 
+    /// Warns on stderr when the length lies outside `plausible_in` (inches): a value that
+    /// is legal but most likely a typo or the wrong unit (`--pq 32.358mm`).
+    pub fn warn_unless_plausible(self, flag: &str, plausible_in: std::ops::RangeInclusive<f64>) {
+        if !plausible_in.contains(&self.to_inches()) {
+            let _ = writeln!(
+                io::stderr(),
+                "warning: {flag} {self} is outside the plausible {}in to {}in: check the value and its unit",
+                plausible_in.start(),
+                plausible_in.end()
+            );
+        }
+    }
+
     /// The length in `unit`.
     pub fn to_unit(self, unit: LengthUnit) -> f64 {
         match unit {
@@ -211,6 +243,16 @@ mod tests {
         );
         assert!("nanmm".parse::<Length>().is_err());
         assert!("5ft".parse::<Length>().is_err());
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn non_utf8_paths_are_escaped_not_lost() {
+        use std::os::unix::ffi::OsStrExt;
+        let plain = std::path::Path::new("scan/img 01.png");
+        assert_eq!(path_text(plain), "scan/img 01.png");
+        let odd = std::path::Path::new(std::ffi::OsStr::from_bytes(b"scan/a\\b\xffc.png"));
+        assert_eq!(path_text(odd), "scan/a\\\\b\\xFFc.png");
     }
 
     #[test]

@@ -19,14 +19,24 @@
 //! assert_eq!(options.detector.method, Method::GaussFit);
 //! ```
 
+use laserprof_cli::args::{finite, positive, usize_in};
+
 use crate::{Channel, DetectorOptions, Method, PeakOptions, Polarity, RowSpec, Selection};
+
+/// The largest row index accepted (no camera has a million rows).
+pub const MAX_ROW: usize = 999_999;
+/// The largest `--band` half-width accepted.
+pub const MAX_BAND: usize = 100_000;
+/// The largest ni window `--width` accepted.
+pub const MAX_WIDTH: usize = 10_000;
 
 /// Where to look for the laser and how to find it (flatten into a tool's `Args`).
 #[derive(Debug, Clone, clap::Args)]
 pub struct PeakArgs {
     /// Analyse this row (0-based; repeat or comma-separate for several) [default: the centre
     /// row, height / 2]
-    #[arg(long, value_delimiter = ',', conflicts_with_all = ["rows", "all_rows"])]
+    #[arg(long, value_delimiter = ',', conflicts_with_all = ["rows", "all_rows"],
+          value_parser = usize_in(0..=MAX_ROW))]
     pub row: Vec<usize>,
 
     /// Analyse the rows A-B (inclusive), e.g. 100-200
@@ -38,7 +48,7 @@ pub struct PeakArgs {
     pub all_rows: bool,
 
     /// Average rows row-K..=row+K (clipped to the image) into each profile
-    #[arg(long, value_name = "K", default_value_t = 0)]
+    #[arg(long, value_name = "K", default_value_t = 0, value_parser = usize_in(0..=MAX_BAND))]
     pub band: usize,
 
     /// Channel: red, green, blue, luma (Rec. 601) or an index
@@ -63,11 +73,11 @@ pub struct DetectorArgs {
     pub method: MethodArg,
 
     /// Window width of the ni detector (coerced to >= 3)
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = usize_in(0..=MAX_WIDTH))]
     pub width: usize,
 
     /// Ignore peaks whose amplitude is below this (valleys: above it)
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = finite)]
     pub threshold: f64,
 
     /// Look for valleys (dark lines) instead of peaks
@@ -80,7 +90,7 @@ pub struct DetectorArgs {
 
     /// Samples at or above this level are clipped (gauss-fit leaves them out) [default: the
     /// full scale of an integer image, 255 or 65535; none for EXR and series]
-    #[arg(long, value_name = "LEVEL")]
+    #[arg(long, value_name = "LEVEL", value_parser = positive)]
     pub saturation: Option<f64>,
 }
 
@@ -133,11 +143,15 @@ impl DetectorArgs {
 }
 
 fn parse_row_range(s: &str) -> Result<(usize, usize), String> {
-    let bad = || format!("'{s}' is not a row range: expected A-B with A <= B, like 100-200");
+    let bad = || {
+        format!(
+            "'{s}' is not a row range: expected A-B with 0 <= A <= B <= {MAX_ROW}, like 100-200"
+        )
+    };
     let (a, b) = s.split_once('-').ok_or_else(bad)?;
     let a: usize = a.trim().parse().map_err(|_| bad())?;
     let b: usize = b.trim().parse().map_err(|_| bad())?;
-    if a > b {
+    if a > b || b > MAX_ROW {
         return Err(bad());
     }
     Ok((a, b))
@@ -236,5 +250,20 @@ mod tests {
         assert!(Cli::try_parse_from(["t", "--rows", "20-10"]).is_err());
         assert!(Cli::try_parse_from(["t", "--row", "3", "--all-rows"]).is_err());
         assert!(Cli::try_parse_from(["t", "--method", "bogus"]).is_err());
+    }
+
+    #[test]
+    fn out_of_range_numbers_are_refused_with_their_range() {
+        let refused = |args: &[&str]| {
+            let mut argv = vec!["t"];
+            argv.extend_from_slice(args);
+            Cli::try_parse_from(argv).err().unwrap().to_string()
+        };
+        assert!(refused(&["--band", "18446744073709551615"]).contains("0..=100000"));
+        assert!(refused(&["--row", "1000000"]).contains("0..=999999"));
+        assert!(refused(&["--rows", "0-1000000"]).contains("B <= 999999"));
+        assert!(refused(&["--width", "10001"]).contains("0..=10000"));
+        assert!(refused(&["--threshold", "NaN"]).contains("finite"));
+        assert!(refused(&["--saturation", "0"]).contains("> 0"));
     }
 }

@@ -32,14 +32,14 @@ pub struct Args {
     #[arg(long)]
     reference: Vec<PathBuf>,
     /// The tilt of each reference, deg (pitch positive nose down, roll positive left side up).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = laserprof_cli::args::f64_in(-180.0..=180.0))]
     tilt_deg: Vec<f64>,
     /// The axis of the reference tilts: y (pitch) or x (roll); one for all or one each.
     #[arg(long, value_enum)]
     axis: Vec<AxisArg>,
     /// A direction-cosine matrix in the dissertation's layout 'a,b,c;d,e,f;g,h,i', applied as the
     /// seed does (V' = v M); it is kept as given, its nearest rotation is only reported.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["level", "reference", "tilt_deg", "axis"])]
     matrix: Option<String>,
     /// A calibration file to apply to the readings first (its normalisation is used).
     #[arg(long)]

@@ -52,10 +52,10 @@ pub struct Args {
     #[command(flatten)]
     reading: ReadingArgs,
     /// Static detection (logs without a 'pose' column): moving-variance window, samples.
-    #[arg(long, default_value_t = 21)]
+    #[arg(long, default_value_t = 21, value_parser = laserprof_cli::args::usize_in(1..=1_000_000))]
     window: usize,
     /// Static detection: shortest static interval, samples.
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = 50, value_parser = laserprof_cli::args::usize_in(1..=100_000_000))]
     min_samples: usize,
     /// Six-position from a log: the order of the six detected intervals.
     #[arg(long, default_value = "+x,-x,+y,-y,+z,-z", allow_hyphen_values = true)]
@@ -67,7 +67,7 @@ pub struct Args {
     #[arg(long, requires = "level")]
     reference: Vec<PathBuf>,
     /// The tilt of each reference, deg.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = laserprof_cli::args::f64_in(-180.0..=180.0))]
     tilt_deg: Vec<f64>,
     /// The axis of the reference tilts.
     #[arg(long, value_enum)]

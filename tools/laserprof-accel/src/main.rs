@@ -15,7 +15,13 @@ mod simulate;
 
 /// Accelerometer mounting alignment, multi-position calibration, pitch and roll.
 #[derive(Debug, Parser)]
-#[command(name = "laserprof-accel", version, about)]
+#[command(
+    name = "laserprof-accel",
+    version,
+    about = "Accelerometer mounting alignment, multi-position calibration, pitch and roll.",
+    long_about = "laserprof-accel calibrates the robot's accelerometer from readings in several static poses (or a continuous log), finds how it is mounted on the robot, and turns scan readings into pitch and roll with their uncertainties.",
+    after_help = "Examples:\n  laserprof-accel calibrate poses.csv --model 9 --out accel.json\n  laserprof-accel align --level level.csv --reference pitched.csv --tilt-deg 30 --axis y \\\n      --cal accel.json --out align.json\n  laserprof-accel angles --cal accel.json --align align.json readings.csv -o angles.csv\n\nExit status: 0 success, 1 some readings failed (written as error rows), 2 usage or fatal error."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

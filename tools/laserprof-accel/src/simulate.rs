@@ -5,7 +5,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
-use laserprof_cli::Output;
 use laserprof_sim::accel::{
     AccelSample, AccelSensor, Adc, continuous_log, random_attitudes, random_directions,
     specific_force, static_set,
@@ -45,26 +44,26 @@ pub struct Args {
     #[arg(long)]
     truth: Option<PathBuf>,
     /// Number of random poses.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, default_value_t = 30, value_parser = laserprof_cli::args::usize_in(1..=100_000))]
     poses: usize,
     /// Random attitudes with pitch and roll uniform within +/- this (deg) instead of
     /// directions uniform on the sphere.
-    #[arg(long)]
+    #[arg(long, value_parser = laserprof_cli::args::f64_in(0.0..=180.0))]
     max_tilt_deg: Option<f64>,
     /// A given attitude 'pitch_deg,roll_deg' (repeatable) instead of random poses.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["poses", "max_tilt_deg"])]
     attitude: Vec<String>,
     /// The six known poses +x,-x,+y,-y,+z,-z (that sensor axis up).
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["poses", "max_tilt_deg", "attitude"])]
     six_position: bool,
     /// Samples per static pose.
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, default_value_t = 200, value_parser = laserprof_cli::args::usize_in(1..=1_000_000))]
     samples_per_pose: usize,
     /// White noise per axis, mg.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = laserprof_cli::args::non_negative)]
     noise_mg: f64,
     /// ADC resolution over +/-10 V (0: no quantisation).
-    #[arg(long, default_value_t = 14)]
+    #[arg(long, default_value_t = 14, value_parser = clap::value_parser!(u32).range(0..=32))]
     bits: u32,
     /// Write whole ADC codes instead of volts.
     #[arg(long)]
@@ -79,13 +78,13 @@ pub struct Args {
     #[arg(long)]
     log: bool,
     /// Continuous log: seconds at each pose.
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = 3.0, value_parser = laserprof_cli::args::positive, requires = "log")]
     static_s: f64,
     /// Continuous log: seconds per move.
-    #[arg(long, default_value_t = 1.5)]
+    #[arg(long, default_value_t = 1.5, value_parser = laserprof_cli::args::non_negative, requires = "log")]
     move_s: f64,
     /// Sample rate, Hz.
-    #[arg(long, default_value_t = 100.0)]
+    #[arg(long, default_value_t = 100.0, value_parser = laserprof_cli::args::positive)]
     rate: f64,
     /// Seed (ChaCha8).
     #[arg(long, default_value_t = 1)]
@@ -104,12 +103,6 @@ fn pair(text: &str, what: &str) -> anyhow::Result<Vec<f64>> {
 
 /// Runs the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    if !(args.noise_mg.is_finite() && args.noise_mg >= 0.0) {
-        bail!(
-            "--noise-mg {} must be finite and not negative",
-            args.noise_mg
-        );
-    }
     let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
     let mut sensor = match args.sensor {
         SensorArg::Ideal => AccelSensor::ideal(args.noise_mg * 1e-3),
@@ -200,8 +193,9 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             stream_seed,
         )?
     };
-    let mut out = Output::open(Some(&args.out))
-        .with_context(|| format!("creating {}", args.out.display()))?;
+    // The samples and the truth file are committed together, or neither.
+    let mut files = laserprof_cli::OutputSet::new();
+    let mut out = Vec::new();
     writeln!(
         out,
         "{}",
@@ -228,7 +222,8 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             _ => writeln!(out, "{:.6},{:.7},{:.7},{:.7}", s.t, s.v[0], s.v[1], s.v[2])?,
         }
     }
-    out.finish()
+    files
+        .stage(&args.out, &out)
         .with_context(|| format!("writing {}", args.out.display()))?;
     if let Some(path) = &args.truth {
         let m = sensor.calibration_matrix();
@@ -259,9 +254,11 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             "poses": poses,
         });
         let text = serde_json::to_string_pretty(&truth)?;
-        laserprof_cli::write_atomic(path, text.as_bytes())
+        files
+            .stage(path, text.as_bytes())
             .with_context(|| format!("writing {}", path.display()))?;
     }
+    files.commit()?;
     eprintln!(
         "{} samples at {} poses -> {}",
         samples.len(),

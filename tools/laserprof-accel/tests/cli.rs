@@ -375,3 +375,70 @@ fn bad_input_is_a_clear_error() {
     );
     assert!(!d.join("c.json").exists() && !d.join("a.json").exists() && !d.join("n.json").exists());
 }
+
+#[test]
+fn out_of_range_numbers_exit_2_with_the_range() {
+    let dir = tempfile::tempdir().unwrap();
+    for (args, range) in [
+        (&["simulate", "--poses", "0"][..], "1..=100000"),
+        (&["simulate", "--bits", "33"], "0..=32"),
+        (&["simulate", "--rate", "NaN"], "> 0"),
+        (&["simulate", "--noise-mg", "-1"], ">= 0"),
+        (&["simulate", "--max-tilt-deg", "400"], "0 to 180"),
+        (&["calibrate", "--window", "0"], "1..=1000000"),
+        (&["calibrate", "--tilt-deg", "inf"], "-180 to 180"),
+        (&["angles", "--noise-sd", "0"], "> 0"),
+    ] {
+        fails(args, dir.path(), range);
+    }
+}
+
+#[test]
+fn contradictory_flags_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = "1,0,0;0,1,0;0,0,1";
+    for args in [
+        &[
+            "align",
+            "--matrix",
+            m,
+            "--level",
+            "level.csv",
+            "--out",
+            "a.json",
+        ][..],
+        &[
+            "align",
+            "--matrix",
+            m,
+            "--tilt-deg",
+            "30",
+            "--out",
+            "a.json",
+        ],
+        &[
+            "simulate",
+            "--six-position",
+            "--poses",
+            "6",
+            "--out",
+            "s.csv",
+        ],
+        &[
+            "simulate",
+            "--attitude",
+            "10,5",
+            "--max-tilt-deg",
+            "20",
+            "--out",
+            "s.csv",
+        ],
+    ] {
+        fails(args, dir.path(), "cannot be used with");
+    }
+    // --move-s without --log: clap names the missing flag.
+    let out = tool(&["simulate", "--move-s", "2", "--out", "s.csv"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--log"));
+    assert!(std::fs::read_dir(dir.path()).unwrap().next().is_none());
+}

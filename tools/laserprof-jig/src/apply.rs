@@ -24,7 +24,7 @@ pub struct Args {
     #[arg(long)]
     pub model: PathBuf,
     /// A pixel to map (repeatable)
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_negative_numbers = true, value_parser = laserprof_cli::args::finite)]
     pub pixel: Vec<f64>,
     /// CSV file with a `pixel` (or `location`) column
     #[arg(conflicts_with = "pixel", required_unless_present = "pixel")]

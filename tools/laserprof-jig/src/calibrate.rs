@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
-use laserprof_cli::{Length, progress_bar, write_atomic};
+use laserprof_cli::{Length, OutputSet, progress_bar};
 use laserprof_jig::certification_report::{HeadReport, html_report};
 use laserprof_jig::jigset::{DistanceTable, default_head_name, list_images, match_images};
 use laserprof_jig::{
@@ -46,10 +46,10 @@ pub struct Args {
     #[arg(long, requires_all = ["first", "last", "start", "step"], conflicts_with = "distances")]
     pub base_name: Option<String>,
     /// First image index of a --base-name set
-    #[arg(long)]
+    #[arg(long, value_parser = laserprof_cli::args::usize_in(0..=999_999))]
     pub first: Option<usize>,
     /// Last image index of a --base-name set
-    #[arg(long)]
+    #[arg(long, value_parser = laserprof_cli::args::usize_in(0..=999_999))]
     pub last: Option<usize>,
     /// Distance of the first image of a --base-name set
     #[arg(long)]
@@ -67,7 +67,7 @@ pub struct Args {
     #[arg(long)]
     pub tolerance: Option<Length>,
     /// Confidence of the prediction interval for certification
-    #[arg(long, default_value_t = 0.95)]
+    #[arg(long, default_value_t = 0.95, value_parser = laserprof_cli::args::open_unit)]
     pub confidence: f64,
     /// Model file (one per head), or one directory for all heads (`DIR/<head>.json`)
     #[arg(long, required = true)]
@@ -76,7 +76,7 @@ pub struct Args {
     #[arg(long)]
     pub report: Option<PathBuf>,
     /// Worker threads for peak detection (0: one per core)
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = laserprof_cli::args::jobs)]
     pub jobs: usize,
     /// No progress bar
     #[arg(long, short)]
@@ -197,9 +197,6 @@ fn peak_settings(args: &Args, row: Option<usize>) -> serde_json::Value {
 
 /// Runs the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    if !(args.confidence > 0.0 && args.confidence < 1.0) {
-        bail!("--confidence must lie in (0, 1), got {}", args.confidence);
-    }
     let options = args.peak.to_options();
     let fixed_row = match &options.rows {
         RowSpec::Centre => None,
@@ -211,6 +208,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let created = utc_now_rfc3339();
     let mut some_failed = false;
     let mut reports = Vec::new();
+    // Every model and the report are staged and committed together at the end: a head that
+    // fails to calibrate leaves no model file of the heads before it.
+    let mut files = OutputSet::new();
+    let mut summaries = String::new();
     for (spec, out) in heads.iter().zip(&outs) {
         let (cal, skipped, row, warnings) =
             calibrate_head(args, spec, &options, fixed_row, &created)?;
@@ -226,17 +227,19 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         if verdict.as_ref().is_some_and(|v| !v.pass) {
             some_failed = true;
         }
-        write_atomic(out, cal.model.to_json_string()?.as_bytes())
+        files
+            .stage(out, cal.model.to_json_string()?.as_bytes())
             .with_context(|| format!("writing {}", out.display()))?;
-        print!(
-            "{}",
-            crate::common::text_summary(&cal.model, Some(&cal.comparison), verdict.as_ref())
-        );
-        println!(
-            "  images skipped: {skipped}; row {}; model file {}\n",
+        summaries.push_str(&crate::common::text_summary(
+            &cal.model,
+            Some(&cal.comparison),
+            verdict.as_ref(),
+        ));
+        summaries.push_str(&format!(
+            "  images skipped: {skipped}; row {}; model file {}\n\n",
             row.map_or("?".into(), |r| r.to_string()),
             out.display()
-        );
+        ));
         reports.push(HeadReport {
             model: cal.model,
             comparison: cal.comparison,
@@ -246,8 +249,13 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     if let Some(path) = &args.report {
         let html = html_report(&reports)?;
-        write_atomic(path, html.as_bytes())
+        files
+            .stage(path, html.as_bytes())
             .with_context(|| format!("writing {}", path.display()))?;
+    }
+    files.commit()?;
+    print!("{summaries}");
+    if let Some(path) = &args.report {
         eprintln!("report: {}", path.display());
     }
     Ok(if some_failed {

@@ -203,13 +203,18 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         file.extra = m;
     }
     let text = serde_json::to_string_pretty(&file)? + "\n";
-    laserprof_cli::write_atomic(&args.out, text.as_bytes())
+    // The model and its report are written together, or neither.
+    let mut files = laserprof_cli::OutputSet::new();
+    files
+        .stage(&args.out, text.as_bytes())
         .with_context(|| format!("writing {}", args.out.display()))?;
     if let Some(r) = &args.report {
         let html = intrinsics_report(&cal, cv.as_ref());
-        laserprof_cli::write_atomic(r, html.as_bytes())
+        files
+            .stage(r, html.as_bytes())
             .with_context(|| format!("writing {}", r.display()))?;
     }
+    files.commit()?;
     let c = &cal.camera;
     println!(
         "{} views, {} corners rejected: fx {:.3} ± {:.3}, fy {:.3} ± {:.3}, cx {:.3} ± {:.3}, cy {:.3} ± {:.3} px; RMS {:.4} px; worst corner {:.4} px (view {}, corner {})",

@@ -42,10 +42,10 @@ pub struct Args {
     #[arg(long)]
     pub jig: Option<PathBuf>,
     /// Laser threshold (red minus green), fraction of full scale.
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.05, value_parser = laserprof_cli::args::non_negative)]
     pub threshold: f64,
     /// Standard uncertainty of a laser pixel (px) for the propagated radius uncertainty.
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.05, value_parser = laserprof_cli::args::positive)]
     pub pixel_sigma: f64,
     /// Head file to write.
     #[arg(long)]
@@ -58,7 +58,7 @@ pub struct Args {
     #[arg(long, default_value = "head")]
     pub head: String,
     /// Image row the model file's pixels are columns of; default the centre row (height / 2).
-    #[arg(long)]
+    #[arg(long, value_parser = laserprof_cli::args::f64_in(0.0..=999_999.0))]
     pub row: Option<f64>,
 }
 
@@ -227,7 +227,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         jig_images,
     };
     let text = serde_json::to_string_pretty(&file)? + "\n";
-    laserprof_cli::write_atomic(&args.out, text.as_bytes())
+    // The head file and the pinhole model are written together, or neither.
+    let mut files = laserprof_cli::OutputSet::new();
+    files
+        .stage(&args.out, text.as_bytes())
         .with_context(|| format!("writing {}", args.out.display()))?;
     if let Some(model_out) = &args.model_out {
         let row = args.row.unwrap_or(f64::from(file.head.camera.height / 2));
@@ -241,7 +244,8 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             &crate::common::utc_now_rfc3339(),
             env!("CARGO_PKG_VERSION"),
         )?;
-        laserprof_cli::write_atomic(model_out, model.to_json_string()?.as_bytes())
+        files
+            .stage(model_out, model.to_json_string()?.as_bytes())
             .with_context(|| format!("writing {}", model_out.display()))?;
         println!(
             "pinhole model on row {row}: residual SD {:.6} {}, LOO RMSE {:.6} {}, seed average error {:.6} {}",
@@ -253,6 +257,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             file.unit
         );
     }
+    files.commit()?;
     let p = &file.head.plane;
     println!(
         "laser plane from {} points ({} rejected): normal ({:.6}, {:.6}, {:.6}), distance {:.6} {}, residual SD {:.2e} {}",

@@ -19,7 +19,13 @@ mod laser_plane;
 
 /// Calibrate and certify camera-laser heads on a one-axis jig.
 #[derive(Debug, Parser)]
-#[command(name = "laserprof-jig", version, about)]
+#[command(
+    name = "laserprof-jig",
+    version,
+    about = "Calibrate and certify camera-laser heads on a one-axis jig.",
+    long_about = "laserprof-jig turns the bench jig's images and caliper distances into a head model (pixel -> distance), certifies it against a tolerance, compares it with an earlier calibration, and calibrates pinhole cameras and laser planes from chessboard views.",
+    after_help = "Examples:\n  laserprof-jig calibrate --images jig/front --distances jig/front/distances.csv --head front \\\n      --model auto --tolerance 0.002in --out out/ --report out/jig-report.html\n  laserprof-jig certify --model out/front.json --tolerance 0.001in\n  laserprof-jig apply --model out/front.json --pixel 412.7\n\nExit status: 0 success (PASS), 1 some images skipped or a certification FAIL, 2 usage or fatal\nerror."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

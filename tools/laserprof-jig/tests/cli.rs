@@ -328,3 +328,56 @@ fn seed_style_base_name_sequence() {
     assert_eq!(m.valid_range.distance_max, 7.25);
     assert!(m.statistics.residual_sd < 0.001);
 }
+
+#[test]
+fn calibrate_writes_every_model_and_the_report_or_none() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (f, r) = (tmp.path().join("front"), tmp.path().join("rear"));
+    write_table(&tmp.path().join("front.csv"), &write_set(&f, 0));
+    write_table(&tmp.path().join("rear.csv"), &write_set(&r, 1));
+    let out = tmp.path().join("models");
+    // The report, the last output, cannot be written: its folder does not exist.
+    let report = tmp.path().join("missing").join("report.html");
+    let o = calibrate(
+        &["--model", "poly:1", "--out"],
+        &[
+            (&f, &tmp.path().join("front.csv"), "front"),
+            (&r, &tmp.path().join("rear.csv"), "rear"),
+        ],
+        &[out.to_str().unwrap(), "--report", report.to_str().unwrap()],
+    );
+    let (stdout, stderr) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{stdout}\n{stderr}");
+    assert!(stderr.contains("report.html"), "{stderr}");
+    let left: Vec<_> = std::fs::read_dir(&out).unwrap().collect();
+    assert!(left.is_empty(), "no model file and no temporary: {left:?}");
+}
+
+#[test]
+fn out_of_range_numbers_exit_2_with_the_range() {
+    for (args, range) in [
+        (
+            &["calibrate", "--jobs", "5000"][..],
+            "0 (one per core) to 4096",
+        ),
+        (
+            &["calibrate", "--band", "18446744073709551615"],
+            "0..=100000",
+        ),
+        (&["calibrate", "--threshold", "NaN"], "finite"),
+        (&["calibrate", "--row", "1000000"], "0..=999999"),
+        (&["calibrate", "--width", "20000"], "0..=10000"),
+        (&["calibrate", "--confidence", "1"], "(0, 1)"),
+        (&["certify", "--confidence", "-0.5"], "(0, 1)"),
+        (&["apply", "--pixel", "NaN"], "finite"),
+        (&["laser-plane", "--pixel-sigma", "0"], "> 0"),
+    ] {
+        let o = jig().args(args).output().unwrap();
+        let (_, stderr) = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains(range),
+            "{args:?}: expected '{range}' in: {stderr}"
+        );
+    }
+}

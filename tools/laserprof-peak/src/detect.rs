@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
-use laserprof_cli::{EXIT_OK, EXIT_SOME_FAILED, Output, progress_bar};
+use laserprof_cli::{EXIT_OK, EXIT_SOME_FAILED, Output, path_text, progress_bar};
 use laserprof_peak::cli::PeakArgs;
 use laserprof_peak::{RowRecord, RowStatus, Selection, detect_batch};
 use serde::Serialize;
@@ -37,8 +37,9 @@ pub enum Format {
   laserprof-peak detect --all-rows --band 1 --format jsonl image.png
   find scan -name '*.png' | laserprof-peak detect -")]
 pub struct Args {
-    /// Image files, directories (their image files, sorted by name), or `-` to read one path
-    /// per line from stdin
+    /// Image files, directories (their image files, sorted by name; a dangling link or an
+    /// unreadable file there is an error record), or `-` to read one path per line from stdin.
+    /// A file name that is not UTF-8 is written with its odd bytes as `\xNN`
     #[arg(required = true, value_name = "INPUT")]
     pub inputs: Vec<PathBuf>,
 
@@ -50,7 +51,7 @@ pub struct Args {
     pub format: Format,
 
     /// Worker threads (0: one per core)
-    #[arg(long, short = 'j', default_value_t = 0)]
+    #[arg(long, short = 'j', default_value_t = 0, value_parser = laserprof_cli::args::jobs)]
     pub jobs: usize,
 
     /// Write the table here (atomically) instead of stdout
@@ -87,7 +88,9 @@ fn collect_paths(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
                     .extension()
                     .and_then(|e| e.to_str())
                     .is_some_and(|e| IMAGE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()));
-                if is_image && path.is_file() {
+                // Anything but a folder is kept: a dangling link or an unreadable file becomes
+                // its own error record, in order, instead of vanishing.
+                if is_image && !path.is_dir() {
                     found.push(path);
                 }
             }
@@ -167,7 +170,7 @@ impl Table {
         let opt = |v: Option<usize>| v.map(|v| v.to_string()).unwrap_or_default();
         match self {
             Table::Csv(w) => w.write_record([
-                record.path.display().to_string(),
+                path_text(&record.path).into_owned(),
                 opt(record.row),
                 record.status.as_str().to_string(),
                 record.peaks_found.to_string(),
@@ -179,7 +182,7 @@ impl Table {
             ])?,
             Table::Jsonl(w) => {
                 let line = JsonRecord {
-                    path: record.path.display().to_string(),
+                    path: path_text(&record.path).into_owned(),
                     row: record.row,
                     status: record.status.as_str(),
                     peaks_found: record.peaks_found,
@@ -219,12 +222,8 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             "no input images: the directories hold no .png/.jpg/.bmp/.tif/.exr files and stdin gave no paths"
         );
     }
-    let out = Output::open(args.output.as_deref()).with_context(|| {
-        format!(
-            "opening {}",
-            args.output.as_deref().unwrap_or(Path::new("-")).display()
-        )
-    })?;
+    let shown = args.output.as_deref().unwrap_or(Path::new("-")).display();
+    let out = Output::open(args.output.as_deref()).with_context(|| format!("opening {shown}"))?;
     let mut table = match args.format {
         Format::Csv => {
             let mut w = csv::Writer::from_writer(out);
@@ -250,7 +249,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         },
     )?;
     bar.finish_and_clear();
-    table.finish()?;
+    table.finish().with_context(|| format!("writing {shown}"))?;
     Ok(ExitCode::from(if all_ok {
         EXIT_OK
     } else {

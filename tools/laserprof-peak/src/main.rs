@@ -11,7 +11,13 @@ mod series;
 
 /// Find the laser line in images with sub-pixel accuracy, in bulk, or the peaks of a series.
 #[derive(Debug, Parser)]
-#[command(name = "laserprof-peak", version, about)]
+#[command(
+    name = "laserprof-peak",
+    version,
+    about = "Find the laser line in images with sub-pixel accuracy, in bulk, or the peaks of a series.",
+    long_about = "laserprof-peak finds where the laser stripe crosses each image row, to a fraction of a pixel, for whole folders of bench or scan images: the same detectors the jig calibration and the scan processing use, with one record per image row (ok, no_peak, or an error naming the file).",
+    after_help = "Examples:\n  laserprof-peak detect scan/ -o peaks.csv\n  laserprof-peak detect --method gauss-fit --threshold 40 --all-rows --band 1 --format jsonl image.png\n  laserprof-peak series raster.csv --column red --width 7 --threshold 50\n\nExit status: 0 every record ok, 1 some records failed (written as error records), 2 usage or\nfatal error."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -312,3 +312,237 @@ fn a_closed_stdout_ends_detect_quietly_with_exit_0() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// The names in `dir`, sorted.
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+/// Makes a FIFO with the system's `mkfifo` (no unsafe code in tests).
+fn mkfifo(path: &Path) {
+    let made = Command::new("mkfifo").arg(path).status().unwrap();
+    assert!(made.success(), "mkfifo {}", path.display());
+}
+
+#[test]
+fn output_through_a_symlink_writes_its_target_and_keeps_the_link() {
+    let dir = tempfile::tempdir().unwrap();
+    write_images(dir.path(), 1);
+    let image = dir.path().join("img000.png");
+    let target = dir.path().join("peaks.csv");
+    std::fs::write(&target, "old").unwrap();
+    let link = dir.path().join("link.csv");
+    std::os::unix::fs::symlink("peaks.csv", &link).unwrap();
+    let o = run(
+        &[
+            "detect",
+            "-q",
+            "-o",
+            link.to_str().unwrap(),
+            image.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    let written = std::fs::read_to_string(&target).unwrap();
+    assert!(written.starts_with(HEADER), "{written}");
+    assert_eq!(
+        names_in(dir.path()),
+        ["img000.png", "link.csv", "peaks.csv"]
+    );
+}
+
+#[test]
+fn output_to_a_fifo_is_written_in_place_and_it_stays_a_fifo() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = tempfile::tempdir().unwrap();
+    write_images(dir.path(), 1);
+    let fifo = dir.path().join("peaks.fifo");
+    mkfifo(&fifo);
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
+    };
+    let image = dir.path().join("img000.png");
+    let o = run(
+        &[
+            "detect",
+            "-q",
+            "-o",
+            fifo.to_str().unwrap(),
+            image.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let read = reader.join().unwrap();
+    assert!(
+        read.starts_with(HEADER) && read.contains("img000.png"),
+        "{read}"
+    );
+    assert!(
+        std::fs::symlink_metadata(&fifo)
+            .unwrap()
+            .file_type()
+            .is_fifo()
+    );
+    assert_eq!(names_in(dir.path()), ["img000.png", "peaks.fifo"]);
+}
+
+#[test]
+fn output_to_devices_and_stdout_never_replaces_them() {
+    use std::os::unix::fs::{FileTypeExt, MetadataExt};
+    let dir = tempfile::tempdir().unwrap();
+    write_images(dir.path(), 1);
+    let image = dir.path().join("img000.png");
+    let image = image.to_str().unwrap();
+
+    let null = Path::new("/dev/null");
+    let before = std::fs::symlink_metadata(null).unwrap();
+    let o = run(&["detect", "-q", "-o", "/dev/null", image], None);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let after = std::fs::symlink_metadata(null).unwrap();
+    assert!(after.file_type().is_char_device());
+    assert_eq!((before.ino(), before.rdev()), (after.ino(), after.rdev()));
+
+    let full = Path::new("/dev/full");
+    let before = std::fs::symlink_metadata(full).unwrap();
+    let o = run(&["detect", "-q", "-o", "/dev/full", image], None);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("/dev/full"));
+    let after = std::fs::symlink_metadata(full).unwrap();
+    assert!(after.file_type().is_char_device());
+    assert_eq!(before.ino(), after.ino());
+
+    // /dev/stdout is the process's stdout (here a pipe), written in place.
+    let stdout_link = std::fs::symlink_metadata("/dev/stdout").unwrap();
+    let o = run(&["detect", "-q", "-o", "/dev/stdout", image], None);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(rows(&o).len(), 1);
+    let after = std::fs::symlink_metadata("/dev/stdout").unwrap();
+    assert_eq!(stdout_link.file_type(), after.file_type());
+    assert_eq!(stdout_link.ino(), after.ino());
+}
+
+#[test]
+fn a_failed_output_leaves_no_temporary_file() {
+    let dir = tempfile::tempdir().unwrap();
+    write_images(dir.path(), 1);
+    let image = dir.path().join("img000.png");
+    // The target is a directory: refused by name, nothing created beside it.
+    let taken = dir.path().join("taken");
+    std::fs::create_dir(&taken).unwrap();
+    let o = run(
+        &[
+            "detect",
+            "-q",
+            "-o",
+            taken.to_str().unwrap(),
+            image.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is a directory"));
+    assert_eq!(names_in(dir.path()), ["img000.png", "taken"]);
+    assert!(names_in(&taken).is_empty());
+}
+
+#[test]
+fn sigterm_removes_the_temporary_output_and_exits_143() {
+    let dir = tempfile::tempdir().unwrap();
+    // An input that never ends: reading a FIFO nobody writes blocks the run.
+    let stalled = dir.path().join("stalled.png");
+    mkfifo(&stalled);
+    let out = dir.path().join("peaks.csv");
+    let mut child = Command::new(BIN)
+        .args([
+            "detect",
+            "-q",
+            "-o",
+            out.to_str().unwrap(),
+            stalled.to_str().unwrap(),
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let temporary = || {
+        names_in(dir.path())
+            .into_iter()
+            .any(|n| n.starts_with(".laserprof-") && n.ends_with(".tmp"))
+    };
+    // Wait (a bounded number of polls, not a timing assertion) for the temporary to exist.
+    let mut polls = 0;
+    while !temporary() {
+        polls += 1;
+        assert!(polls < 6000, "no temporary output appeared");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(143));
+    assert_eq!(names_in(dir.path()), ["stalled.png"]);
+}
+
+#[test]
+fn out_of_range_numbers_exit_2_with_the_range() {
+    for (args, range) in [
+        (
+            &["detect", "--jobs", "10000", "x.png"][..],
+            "0 (one per core) to 4096",
+        ),
+        (
+            &["detect", "--band", "18446744073709551615", "x.png"],
+            "0..=100000",
+        ),
+        (&["detect", "--rows", "5-1000000", "x.png"], "B <= 999999"),
+        (&["detect", "--threshold", "NaN", "x.png"], "finite"),
+        (&["detect", "--saturation", "0", "x.png"], "> 0"),
+        (&["series", "--width", "10001", "x.csv"], "0..=10000"),
+    ] {
+        let o = run(args, None);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains(range),
+            "{args:?}: expected '{range}' in: {stderr}"
+        );
+    }
+}

@@ -13,9 +13,19 @@ mod process;
 mod ring;
 mod simulate;
 
+/// Head-to-head distances (PQ) outside this range, in inches, are warned about: legal, but
+/// most likely a typo or the wrong unit.
+const PLAUSIBLE_PQ_IN: std::ops::RangeInclusive<f64> = 1.0..=400.0;
+
 /// Pipe-profile post-processing: rings, pose, corrected wireframes and ASTM ovality.
 #[derive(Debug, Parser)]
-#[command(name = "laserprof-pipe", version, about)]
+#[command(
+    name = "laserprof-pipe",
+    version,
+    about = "Pipe-profile post-processing: rings, pose, corrected wireframes and ASTM ovality.",
+    long_about = "laserprof-pipe turns a pipe-profiling scan (raw file, laser images, head models and the accelerometer) into pose-corrected rings, ASTM F1216 ovality with its uncertainty, flow area, and the report; it also estimates the robot's pose from two rings and predicts the ovality error of a tilted robot.",
+    after_help = "Examples:\n  laserprof-pipe process --raw scan/scan_raw.csv --images scan/images --front front.json \\\n      --rear rear.json --pq 32.358in --out results/\n  laserprof-pipe pose --front sim/front.csv --rear sim/rear.csv --pq 32.358in\n  laserprof-pipe predict --theta-h-deg 20 --format json\n\nExit status: 0 success, 1 some readings failed (reported, the rest processed), 2 usage or fatal\nerror."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -51,6 +51,8 @@ struct Report {
 
 /// Runs the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    args.pq
+        .warn_unless_plausible("--pq", crate::PLAUSIBLE_PQ_IN);
     let rear = read_ring(&args.rear)?;
     let front = read_ring(&args.front)?;
     let pq = if args.unit == "mm" {

@@ -24,10 +24,10 @@ the dissertation's Eq. 3.32 as printed). Lengths are reported in inches."
 )]
 pub struct Args {
     /// Meander (yaw) angle, degrees.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = laserprof_cli::args::f64_in(-90.0..=90.0))]
     pub theta_h_deg: f64,
     /// Pitch relative to the pipe, degrees (not with --bump).
-    #[arg(long, allow_hyphen_values = true, conflicts_with = "bump")]
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "bump", value_parser = laserprof_cli::args::f64_in(-90.0..=90.0))]
     pub theta_v_deg: Option<f64>,
     /// Bump height h under one end of the robot (needs --length).
     #[arg(long, requires = "length")]

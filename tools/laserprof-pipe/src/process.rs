@@ -58,19 +58,19 @@ pub struct Args {
     #[arg(long, default_value = "0in")]
     pub tactile_zero_rear: Length,
     /// Leave the tactile probe readings out.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["tactile_zero_front", "tactile_zero_rear"])]
     pub no_tactile: bool,
     /// Angular stops per revolution [default: one more than the largest in the file].
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
     pub stops_per_rev: Option<u32>,
     /// Angle of angular stop 0, degrees counter-clockwise from the robot's right.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = laserprof_cli::args::f64_in(-360.0..=360.0))]
     pub angle_offset_deg: f64,
     /// Also flag outliers with the robust median/MAD detector before repair.
     #[arg(long)]
     pub robust: bool,
     /// Threshold of the robust detector, in robust standard deviations.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = laserprof_cli::args::positive, requires = "robust")]
     pub robust_threshold: f64,
     /// Transform chain: `exact`, or `seed` (Eq. 4.40 and 4.43 as printed).
     #[arg(long, default_value = "exact", value_parser = ["exact", "seed"])]
@@ -95,7 +95,7 @@ pub struct Args {
     #[arg(long)]
     pub bumps: Option<PathBuf>,
     /// Worker threads for peak extraction (0: one per core).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = laserprof_cli::args::jobs)]
     pub jobs: usize,
     /// No progress bar.
     #[arg(long)]
@@ -170,6 +170,8 @@ impl Progress for PeakBar {
 
 /// Runs the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    args.pq
+        .warn_unless_plausible("--pq", crate::PLAUSIBLE_PQ_IN);
     let started = Instant::now();
     let records = ScanRecords::read(&args.raw, args.stops_per_rev)?;
     let accelerometer = match (&args.accel, &args.accel_readings) {
@@ -205,7 +207,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         bumps: args.bumps.clone(),
         run_started: started,
     };
-    let written = write_outputs(&result, &output, laserprof_cli::write_atomic)?;
+    // Every output is staged, then all are committed together: a failure on one leaves none.
+    let mut files = laserprof_cli::OutputSet::new();
+    let written = write_outputs(&result, &output, |path, bytes| files.stage(path, bytes))?;
+    files.commit()?;
     for warning in &written.warnings {
         eprintln!("warning: {warning}");
     }

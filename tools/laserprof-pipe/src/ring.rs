@@ -23,7 +23,7 @@ pub struct Args {
     #[arg(long, default_value = "polar", value_parser = parse_method)]
     pub centroid: CentroidMethod,
     /// Directions over half a turn for the diameters.
-    #[arg(long, default_value_t = laserprof_pipe::ovality::DEFAULT_DIAMETER_DIRECTIONS)]
+    #[arg(long, default_value_t = laserprof_pipe::ovality::DEFAULT_DIAMETER_DIRECTIONS, value_parser = laserprof_cli::args::usize_in(1..=100_000))]
     pub directions: usize,
     /// Output format.
     #[arg(long, default_value = "text", value_parser = ["text", "json"])]

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
-use laserprof_cli::Length;
+use laserprof_cli::{Length, OutputSet};
 use laserprof_pipe::{RadialSample, ring_csv};
 use laserprof_sim::pipe::{
     OffsetEllipse, PipeShape, RobotPose, ScanSpec, SimNoise, simulate_scan, simulate_stop,
@@ -37,7 +37,7 @@ pub struct Args {
     #[arg(long, default_value = "3,3.5", value_parser = parse_offset, allow_hyphen_values = true)]
     pub front: (f64, f64),
     /// Samples per ring, evenly spaced from 0 deg.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, default_value_t = 30, value_parser = laserprof_cli::args::usize_in(3..=100_000))]
     pub points: usize,
     /// Ring model: `seed` (closed form) or `raycast`.
     #[arg(long, default_value = "seed", value_parser = ["seed", "raycast"])]
@@ -78,13 +78,16 @@ struct RingsTruth {
     h_front: f64,
 }
 
-fn write(path: &Path, text: &str) -> anyhow::Result<()> {
-    laserprof_cli::write_atomic(path, text.as_bytes())
+fn stage(files: &mut OutputSet, path: &Path, text: &str) -> anyhow::Result<()> {
+    files
+        .stage(path, text.as_bytes())
         .with_context(|| format!("writing {}", path.display()))
 }
 
 /// Runs the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    args.pq
+        .warn_unless_plausible("--pq", crate::PLAUSIBLE_PQ_IN);
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     if let Some(spec_path) = &args.scan {
@@ -93,7 +96,11 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         let spec: ScanSpec = serde_json::from_str(&text)
             .with_context(|| format!("{}: not a ScanSpec", spec_path.display()))?;
         let scan = simulate_scan(&spec)?;
-        write(&args.out.join("scan.json"), &serde_json::to_string(&scan)?)?;
+        laserprof_cli::write_atomic(
+            &args.out.join("scan.json"),
+            serde_json::to_string(&scan)?.as_bytes(),
+        )
+        .context("writing scan.json")?;
         return Ok(ExitCode::SUCCESS);
     }
     let (radius, pq) = (args.radius.to_inches(), args.pq.to_inches());
@@ -131,8 +138,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         };
         (conv(&stop.rear), conv(&stop.front))
     };
-    write(&args.out.join("rear.csv"), &ring_csv(&rear))?;
-    write(&args.out.join("front.csv"), &ring_csv(&front))?;
+    // The two rings and their truth are committed together, or none of them.
+    let mut files = OutputSet::new();
+    stage(&mut files, &args.out.join("rear.csv"), &ring_csv(&rear))?;
+    stage(&mut files, &args.out.join("front.csv"), &ring_csv(&front))?;
     let truth = RingsTruth {
         model: args.model.clone(),
         radius_in: radius,
@@ -149,9 +158,11 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         k_front: model.k_front,
         h_front: model.h_front,
     };
-    write(
+    stage(
+        &mut files,
         &args.out.join("truth.json"),
         &(serde_json::to_string_pretty(&truth)? + "\n"),
     )?;
+    files.commit()?;
     Ok(ExitCode::SUCCESS)
 }

@@ -531,3 +531,68 @@ fn bump_scans_become_the_bump_plot_table() {
     assert_eq!(code, 2);
     assert!(stderr.contains("no laser ring"), "{stderr}");
 }
+
+#[test]
+fn outputs_are_all_written_or_none() {
+    let dir = tempfile::tempdir().unwrap();
+    let raw = dir.path().join("raw.csv");
+    std::fs::write(&raw, tactile_raw(3)).unwrap();
+    let out = dir.path().join("out");
+    // The second output's name is taken by a folder: staging it fails.
+    std::fs::create_dir_all(out.join("scan_points.csv")).unwrap();
+    let (code, stdout, stderr) = process_tactile(&raw, &out, "32.358in", &[]);
+    assert_eq!(code, 2, "{stdout}{stderr}");
+    assert!(stderr.contains("scan_points.csv"), "{stderr}");
+    let names: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["scan_points.csv"], "no first output, no temporary");
+
+    // With the name free, every output appears.
+    std::fs::remove_dir(out.join("scan_points.csv")).unwrap();
+    let (code, stdout, stderr) = process_tactile(&raw, &out, "32.358in", &[]);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    for name in ["rings.csv", "scan_points.csv", "summary.json"] {
+        assert!(out.join(name).is_file(), "{name}");
+    }
+}
+
+#[test]
+fn out_of_range_numbers_exit_2_with_the_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let raw = dir.path().join("raw.csv");
+    std::fs::write(&raw, tactile_raw(1)).unwrap();
+    let out = dir.path().join("out");
+    for (flag, value, range) in [
+        ("--stops-per-rev", "1000000000", "1..=100000"),
+        ("--jobs", "100000", "0 (one per core) to 4096"),
+        ("--robust-threshold", "-1", "> 0"),
+        ("--angle-offset-deg", "NaN", "-360 to 360"),
+    ] {
+        let (code, _, stderr) = process_tactile(&raw, &out, "32.358in", &[flag, value]);
+        assert_eq!(code, 2, "{flag} {value}");
+        assert!(stderr.contains(range), "{flag} {value}: {stderr}");
+    }
+    let (code, _, stderr) = run(&["ring", "--directions", "1000000000", s(&raw)]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("1..=100000"), "{stderr}");
+    // An absurd head-to-head distance is legal but warned about.
+    let (_, _, stderr) = process_tactile(&raw, &out, "3mm", &[]);
+    assert!(stderr.contains("warning: --pq 3mm"), "{stderr}");
+}
+
+#[test]
+fn contradictory_flags_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let raw = dir.path().join("raw.csv");
+    std::fs::write(&raw, tactile_raw(1)).unwrap();
+    let out = dir.path().join("out");
+    let (code, _, stderr) = process_tactile(&raw, &out, "32.358in", &["--no-tactile"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("cannot be used with"), "{stderr}");
+    let (code, _, stderr) = process_tactile(&raw, &out, "32.358in", &["--robust-threshold", "3"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("--robust"), "{stderr}");
+    assert!(!out.exists(), "a refused command creates nothing");
+}

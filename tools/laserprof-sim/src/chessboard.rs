@@ -26,37 +26,37 @@ pub struct Args {
     #[arg(long, default_value = "front")]
     pub camera: String,
     /// Plain chessboard views.
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = 20, value_parser = laserprof_cli::args::usize_in(1..=10_000))]
     pub views: usize,
     /// Views with the laser line on the board (front and rear only).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = laserprof_cli::args::usize_in(0..=10_000))]
     pub laser_views: usize,
     /// Inner corners COLSxROWS.
     #[arg(long, default_value = "9x6")]
     pub board: String,
     /// Square side in the camera's unit (inches for front/rear, mm for test); default 0.25 in or 20 mm.
-    #[arg(long)]
+    #[arg(long, value_parser = laserprof_cli::args::positive)]
     pub square: Option<f64>,
     /// Gaussian noise sigma in counts of the bit depth's full scale.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, value_parser = laserprof_cli::args::non_negative)]
     pub noise: f64,
     /// Optical blur sigma, px.
-    #[arg(long, default_value_t = 0.8)]
+    #[arg(long, default_value_t = 0.8, value_parser = laserprof_cli::args::non_negative)]
     pub blur: f64,
     /// Vignetting: brightness loss at the corners (0..1).
-    #[arg(long, default_value_t = 0.2)]
+    #[arg(long, default_value_t = 0.2, value_parser = laserprof_cli::args::f64_in(0.0..=1.0))]
     pub vignetting: f64,
     /// Bits per sample: 8 or 16.
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u8).range(1..=16))]
     pub bit_depth: u8,
     /// png or jpg.
     #[arg(long, default_value = "png")]
     pub format: String,
     /// JPEG quality.
-    #[arg(long, default_value_t = 95)]
+    #[arg(long, default_value_t = 95, value_parser = clap::value_parser!(u8).range(1..=100))]
     pub quality: u8,
     /// Largest board tilt, degrees.
-    #[arg(long, default_value_t = 40.0)]
+    #[arg(long, default_value_t = 40.0, value_parser = laserprof_cli::args::f64_in(0.0..=89.0))]
     pub max_tilt_deg: f64,
     /// Seed of every random stream.
     #[arg(long, default_value_t = 2026)]
@@ -144,17 +144,22 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     truth.unit = unit.into();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
+    // The images and truth.json are committed together, or none of them.
+    let mut staged = laserprof_cli::OutputSet::new();
     let mut bytes = 0;
     for (name, data) in &files {
         let path = args.out.join(name);
-        laserprof_cli::write_atomic(&path, data)
+        staged
+            .stage(&path, data)
             .with_context(|| format!("writing {}", path.display()))?;
         bytes += data.len();
     }
     let path = args.out.join("truth.json");
     let text = serde_json::to_string_pretty(&truth)? + "\n";
-    laserprof_cli::write_atomic(&path, text.as_bytes())
+    staged
+        .stage(&path, text.as_bytes())
         .with_context(|| format!("writing {}", path.display()))?;
+    staged.commit()?;
     eprintln!(
         "{} images ({} bytes) and truth.json in {}",
         files.len(),

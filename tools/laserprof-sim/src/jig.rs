@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
-use laserprof_cli::{Length, progress_bar, write_atomic};
+use laserprof_cli::{Length, OutputSet, progress_bar};
 use laserprof_sim::encode::{ImageFormat, encode_raster};
 use laserprof_sim::jig::{JigHead, JigSet, seed_like_heads};
 use laserprof_sim::stripes::{Reflection, StripeStyle};
@@ -50,28 +50,28 @@ pub struct Args {
     #[arg(long, default_value = "jpg")]
     pub format: String,
     /// JPEG quality 1..=100
-    #[arg(long, default_value_t = 95)]
+    #[arg(long, default_value_t = 95, value_parser = clap::value_parser!(u8).range(1..=100))]
     pub jpeg_quality: u8,
     /// Beam standard deviation across the line (px)
-    #[arg(long, default_value_t = 2.2)]
+    #[arg(long, default_value_t = 2.2, value_parser = laserprof_cli::args::positive)]
     pub sigma: f64,
     /// Beam peak (8-bit DN)
-    #[arg(long, default_value_t = 180.0)]
+    #[arg(long, default_value_t = 180.0, value_parser = laserprof_cli::args::non_negative)]
     pub amplitude: f64,
     /// Ambient level (DN)
-    #[arg(long, default_value_t = 12.0)]
+    #[arg(long, default_value_t = 12.0, value_parser = laserprof_cli::args::non_negative)]
     pub background: f64,
     /// Read noise standard deviation (DN)
-    #[arg(long, default_value_t = 1.5)]
+    #[arg(long, default_value_t = 1.5, value_parser = laserprof_cli::args::non_negative)]
     pub read_noise: f64,
     /// Shot noise gain (DN per electron)
-    #[arg(long, default_value_t = 0.25)]
+    #[arg(long, default_value_t = 0.25, value_parser = laserprof_cli::args::non_negative)]
     pub shot_gain: f64,
     /// Speckle contrast on the laser light
-    #[arg(long, default_value_t = 0.04)]
+    #[arg(long, default_value_t = 0.04, value_parser = laserprof_cli::args::non_negative)]
     pub speckle: f64,
     /// Red light leaking into green and blue (fraction)
-    #[arg(long, default_value_t = 0.12)]
+    #[arg(long, default_value_t = 0.12, value_parser = laserprof_cli::args::non_negative)]
     pub crosstalk: f64,
     /// Put a reflection (a weaker second line 60 px to the right over rows 300-470) in image
     /// HEAD:INDEX (repeatable)
@@ -182,6 +182,8 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         }),
         ..StripeStyle::default()
     };
+    // Every head's files are staged and committed together: a failure leaves no partial set.
+    let mut files = OutputSet::new();
     for (k, head) in heads.into_iter().enumerate() {
         let dir = args.out.join(&head.name);
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -198,8 +200,9 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             seed: args.seed.wrapping_add(k as u64 * 1000),
             head,
         };
-        write_head(&set, &dir, format, &corrupt, args.quiet)?;
+        write_head(&set, &dir, format, &corrupt, args.quiet, &mut files)?;
     }
+    files.commit()?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -209,6 +212,7 @@ fn write_head(
     format: ImageFormat,
     corrupt: &[(String, usize)],
     quiet: bool,
+    files: &mut OutputSet,
 ) -> anyhow::Result<()> {
     let name = &set.head.name;
     let recorded = set.recorded_distances();
@@ -232,7 +236,9 @@ fn write_head(
             bytes.truncate(bytes.len().min(300));
             note = "corrupt (truncated)".into();
         }
-        write_atomic(&dir.join(&file), &bytes).with_context(|| format!("writing {file}"))?;
+        files
+            .stage(&dir.join(&file), &bytes)
+            .with_context(|| format!("writing {file}"))?;
         table.push_str(&format!("{file},{reading:.4}\n"));
         let column = set.head.column_at_row(image.true_distance, centre_row)?;
         truth.push_str(&format!(
@@ -242,8 +248,8 @@ fn write_head(
         bar.inc(1);
     }
     bar.finish_and_clear();
-    write_atomic(&dir.join("distances.csv"), table.as_bytes())?;
-    write_atomic(&dir.join("truth.csv"), truth.as_bytes())?;
+    files.stage(&dir.join("distances.csv"), table.as_bytes())?;
+    files.stage(&dir.join("truth.csv"), truth.as_bytes())?;
     let geometry = serde_json::json!({
         "format": "laserprof/sim-jig-geometry",
         "version": 1,
@@ -260,7 +266,7 @@ fn write_head(
         "caliper_resolution_in": set.caliper_resolution,
         "seed": set.seed,
     });
-    write_atomic(
+    files.stage(
         &dir.join("geometry.json"),
         serde_json::to_string_pretty(&geometry)?.as_bytes(),
     )?;

@@ -13,7 +13,13 @@ mod values;
 
 /// Generate ground-truth data: stripe images, jig image sets, chessboards.
 #[derive(Debug, Parser)]
-#[command(name = "laserprof-sim", version, about)]
+#[command(
+    name = "laserprof-sim",
+    version,
+    about = "Generate ground-truth data: stripe images, jig image sets, chessboards.",
+    long_about = "laserprof-sim makes test data with a known answer: laser-stripe images with their true centre line, complete jig image sets of simulated heads with distance tables, and chessboard views of a known camera, to check detectors, calibrations and the whole chain.",
+    after_help = "Examples:\n  laserprof-sim stripes --count 2000 --out stripes --width-px 2 --amplitude 200 --noise 3 --seed 1\n  laserprof-sim jig --out jig/\n  laserprof-sim chessboard --out boards/ --views 20\n\nExit status: 0 success, 1 some images could not be written (stripes), 2 usage or fatal error."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

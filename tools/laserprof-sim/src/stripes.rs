@@ -4,9 +4,10 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use crate::values::{Interval, Size, finite, non_negative, parse_rows, positive};
+use crate::values::{Interval, Size, parse_rows};
 use anyhow::{Context, bail};
 use clap::ValueEnum;
+use laserprof_cli::args::{finite, non_negative, positive};
 use laserprof_cli::{AtomicFile, EXIT_OK, EXIT_SOME_FAILED, progress_bar, write_atomic};
 use laserprof_sim::encode::{ImageFormat, encode_raster};
 use laserprof_sim::stripes::{
@@ -46,7 +47,7 @@ pub enum FormatArg {
 #[command(after_help = EXAMPLE, allow_negative_numbers = true)]
 pub struct Args {
     /// How many images to write.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = laserprof_cli::args::usize_in(1..=1_000_000))]
     pub count: usize,
     /// Output directory (created if missing).
     #[arg(long, value_name = "DIR")]
@@ -67,7 +68,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = FormatArg::Png)]
     pub format: FormatArg,
     /// JPEG quality, 1 to 100.
-    #[arg(long, value_name = "Q", default_value_t = 90)]
+    #[arg(long, value_name = "Q", default_value_t = 90, value_parser = clap::value_parser!(u8).range(1..=100))]
     pub quality: u8,
     /// Seed of the whole set.
     #[arg(long, value_name = "K", default_value_t = 0)]
@@ -125,7 +126,7 @@ pub struct Args {
     #[arg(long, value_name = "F", default_value_t = 0.01, value_parser = non_negative)]
     pub crosstalk_blue: f64,
     /// Worker threads; 0 = one per core.
-    #[arg(long, value_name = "N", default_value_t = 0)]
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = laserprof_cli::args::jobs)]
     pub jobs: usize,
     /// No progress bar.
     #[arg(long, short)]

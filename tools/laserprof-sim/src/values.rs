@@ -1,5 +1,7 @@
 //! Values of the `stripes` flags: intervals, image sizes, row bands and checked numbers.
 
+use laserprof_cli::args::finite;
+
 /// A closed interval `LO:HI`, or a single value.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Interval {
@@ -29,6 +31,9 @@ impl std::str::FromStr for Interval {
     }
 }
 
+/// The largest image side accepted, in pixels.
+pub const MAX_IMAGE_SIDE: usize = 100_000;
+
 /// An image size `WIDTHxHEIGHT`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Size {
@@ -45,37 +50,17 @@ impl std::str::FromStr for Size {
             .split_once(['x', 'X'])
             .and_then(|(w, h)| Some((w.trim().parse().ok()?, h.trim().parse().ok()?)));
         match parsed {
-            Some((width, height)) if width > 0 && height > 0 => Ok(Self { width, height }),
+            Some((width, height))
+                if (1..=MAX_IMAGE_SIDE).contains(&width)
+                    && (1..=MAX_IMAGE_SIDE).contains(&height) =>
+            {
+                Ok(Self { width, height })
+            }
             _ => Err(format!(
-                "'{s}': expected WIDTHxHEIGHT in pixels, like 1024x768"
+                "'{s}': expected WIDTHxHEIGHT in pixels, each 1 to {MAX_IMAGE_SIDE}, like 1024x768"
             )),
         }
     }
-}
-
-/// A finite number.
-pub fn finite(s: &str) -> Result<f64, String> {
-    s.trim()
-        .parse::<f64>()
-        .ok()
-        .filter(|x| x.is_finite())
-        .ok_or_else(|| format!("'{s}': expected a finite number"))
-}
-
-/// A finite number >= 0.
-pub fn non_negative(s: &str) -> Result<f64, String> {
-    finite(s)
-        .ok()
-        .filter(|&x| x >= 0.0)
-        .ok_or_else(|| format!("'{s}': expected a number >= 0"))
-}
-
-/// A finite number > 0.
-pub fn positive(s: &str) -> Result<f64, String> {
-    finite(s)
-        .ok()
-        .filter(|&x| x > 0.0)
-        .ok_or_else(|| format!("'{s}': expected a number > 0"))
 }
 
 /// Row band `A:B` (rows A to B-1).

@@ -233,3 +233,25 @@ fn bad_arguments_exit_2_with_a_message() {
     let help = sim(&["stripes", "--help"]);
     assert!(String::from_utf8_lossy(&help.stdout).contains("laserprof-sim stripes --count 2000"));
 }
+
+#[test]
+fn out_of_range_numbers_exit_2_with_the_range() {
+    for (args, range) in [
+        (&["stripes", "--count", "0"][..], "1..=1000000"),
+        (&["stripes", "--jobs", "10000"], "0 (one per core) to 4096"),
+        (&["stripes", "--quality", "0"], "1..=100"),
+        (&["stripes", "--noise", "NaN"], ">= 0"),
+        (&["stripes", "--size", "1000000x10"], "each 1 to 100000"),
+        (&["chessboard", "--views", "0"], "1..=10000"),
+        (&["chessboard", "--vignetting", "2"], "0 to 1"),
+        (&["jig", "--sigma", "-1"], "> 0"),
+    ] {
+        let out = sim(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(range),
+            "{args:?}: expected '{range}' in: {err}"
+        );
+    }
+}

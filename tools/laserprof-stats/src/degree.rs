@@ -25,7 +25,7 @@ pub struct Args {
     #[arg(long, value_name = "COL")]
     pub y: String,
     /// Highest degree to try.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = laserprof_cli::args::usize_in(0..=20))]
     pub max_degree: usize,
     /// Fit without the constant term.
     #[arg(long)]

@@ -26,13 +26,13 @@ pub struct Args {
     #[arg(long, value_name = "COL")]
     pub y: String,
     /// Polynomial degree (one x column only).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = laserprof_cli::args::usize_in(0..=20))]
     pub degree: usize,
     /// Fit without the constant term (R^2 is then uncentred).
     #[arg(long)]
     pub no_intercept: bool,
     /// Confidence level of the intervals and critical values.
-    #[arg(long, default_value_t = 0.95)]
+    #[arg(long, default_value_t = 0.95, value_parser = laserprof_cli::args::open_unit)]
     pub confidence: f64,
     /// Predict at these x values (comma separated). With several x columns, one point per
     /// flag, its values comma separated in column order; repeat the flag for more points.

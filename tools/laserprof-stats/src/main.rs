@@ -16,7 +16,13 @@ mod summary;
 
 /// Regression tables, model selection, summaries and uncertainty propagation.
 #[derive(Debug, Parser)]
-#[command(name = "laserprof-stats", version, about)]
+#[command(
+    name = "laserprof-stats",
+    version,
+    about = "Regression tables, model selection, summaries and uncertainty propagation.",
+    long_about = "laserprof-stats gives the statistics of certification from CSV files: polynomial fits with their regression tables and prediction intervals, the choice of a polynomial degree, summaries of a column, and GUM propagation of uncertainty through formulas (first, second order or Monte Carlo).",
+    after_help = "Examples:\n  laserprof-stats fit jig.csv --x pixel --y distance_in --degree 3 --confidence 0.99\n  laserprof-stats degree jig.csv --x pixel --y distance_in --max-degree 6\n  laserprof-stats summary tactile.csv --col radius_in\n\nExit status: 0 success, 2 usage or fatal error."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -43,13 +43,13 @@ pub struct Args {
     #[arg(long)]
     pub second_order: bool,
     /// Monte Carlo check with this many draws (GUM Supplement 1).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = laserprof_cli::args::usize_in(2..=100_000_000))]
     pub monte_carlo: Option<usize>,
     /// Seed of the Monte Carlo generator.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Coverage probability of the expanded uncertainty.
-    #[arg(long, default_value_t = 0.95)]
+    #[arg(long, default_value_t = 0.95, value_parser = laserprof_cli::args::open_unit)]
     pub coverage: f64,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Text)]

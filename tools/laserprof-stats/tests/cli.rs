@@ -380,3 +380,20 @@ fn output_file_is_written() {
     let v: Value = serde_json::from_str(&std::fs::read_to_string(&target).unwrap()).unwrap();
     assert_eq!(v["format"], "laserprof-stats/summary");
 }
+
+#[test]
+fn out_of_range_numbers_exit_2_with_the_range() {
+    for (args, range) in [
+        (&["propagate", "--monte-carlo", "1"][..], "2..=100000000"),
+        (&["propagate", "--coverage", "1.5"], "(0, 1)"),
+        (&["fit", "--degree", "21"], "0..=20"),
+        (&["fit", "--confidence", "NaN"], "(0, 1)"),
+        (
+            &["degree", "--max-degree", "18446744073709551615"],
+            "0..=20",
+        ),
+        (&["summary", "--confidence", "0"], "(0, 1)"),
+    ] {
+        fails_with(args, range);
+    }
+}
