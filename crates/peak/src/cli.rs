@@ -90,7 +90,7 @@ pub struct DetectorArgs {
 
     /// Samples at or above this level are clipped (gauss-fit leaves them out) [default: the
     /// full scale of an integer image, 255 or 65535; none for EXR and series]
-    #[arg(long, value_name = "LEVEL", value_parser = positive)]
+    #[arg(long, value_name = "LEVEL", value_parser = positive, allow_negative_numbers = true)]
     pub saturation: Option<f64>,
 }
 

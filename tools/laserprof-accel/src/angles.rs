@@ -52,7 +52,7 @@ pub struct Args {
     reading: ReadingArgs,
     /// Noise of one raw reading (standard deviation, raw units, all axes); default: the
     /// calibration file's pooled static noise, else 0.
-    #[arg(long, value_parser = laserprof_cli::args::positive)]
+    #[arg(long, value_parser = laserprof_cli::args::positive, allow_negative_numbers = true)]
     noise_sd: Option<f64>,
     /// Output file (default stdout), written atomically.
     #[arg(short = 'o', long)]

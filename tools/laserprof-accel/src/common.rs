@@ -33,10 +33,10 @@ pub struct ReadingArgs {
     #[arg(long, default_value = "1", allow_hyphen_values = true)]
     pub vmax: String,
     /// Ratiometric correction: the supply voltage Vmin/Vmax refer to.
-    #[arg(long, requires = "supply_measured", value_parser = laserprof_cli::args::positive)]
+    #[arg(long, requires = "supply_measured", value_parser = laserprof_cli::args::positive, allow_negative_numbers = true)]
     pub supply_nominal: Option<f64>,
     /// Ratiometric correction: the supply voltage measured with the readings.
-    #[arg(long, requires = "supply_nominal", value_parser = laserprof_cli::args::positive)]
+    #[arg(long, requires = "supply_nominal", value_parser = laserprof_cli::args::positive, allow_negative_numbers = true)]
     pub supply_measured: Option<f64>,
 }
 

@@ -48,7 +48,7 @@ pub struct Args {
     poses: usize,
     /// Random attitudes with pitch and roll uniform within +/- this (deg) instead of
     /// directions uniform on the sphere.
-    #[arg(long, value_parser = laserprof_cli::args::f64_in(0.0..=180.0))]
+    #[arg(long, value_parser = laserprof_cli::args::f64_in(0.0..=180.0), allow_negative_numbers = true)]
     max_tilt_deg: Option<f64>,
     /// A given attitude 'pitch_deg,roll_deg' (repeatable) instead of random poses.
     #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["poses", "max_tilt_deg"])]
@@ -60,7 +60,7 @@ pub struct Args {
     #[arg(long, default_value_t = 200, value_parser = laserprof_cli::args::usize_in(1..=1_000_000))]
     samples_per_pose: usize,
     /// White noise per axis, mg.
-    #[arg(long, default_value_t = 1.0, value_parser = laserprof_cli::args::non_negative)]
+    #[arg(long, default_value_t = 1.0, value_parser = laserprof_cli::args::non_negative, allow_negative_numbers = true)]
     noise_mg: f64,
     /// ADC resolution over +/-10 V (0: no quantisation).
     #[arg(long, default_value_t = 14, value_parser = clap::value_parser!(u32).range(0..=32))]
@@ -78,13 +78,13 @@ pub struct Args {
     #[arg(long)]
     log: bool,
     /// Continuous log: seconds at each pose.
-    #[arg(long, default_value_t = 3.0, value_parser = laserprof_cli::args::positive, requires = "log")]
+    #[arg(long, default_value_t = 3.0, value_parser = laserprof_cli::args::positive, requires = "log", allow_negative_numbers = true)]
     static_s: f64,
     /// Continuous log: seconds per move.
-    #[arg(long, default_value_t = 1.5, value_parser = laserprof_cli::args::non_negative, requires = "log")]
+    #[arg(long, default_value_t = 1.5, value_parser = laserprof_cli::args::non_negative, requires = "log", allow_negative_numbers = true)]
     move_s: f64,
     /// Sample rate, Hz.
-    #[arg(long, default_value_t = 100.0, value_parser = laserprof_cli::args::positive)]
+    #[arg(long, default_value_t = 100.0, value_parser = laserprof_cli::args::positive, allow_negative_numbers = true)]
     rate: f64,
     /// Seed (ChaCha8).
     #[arg(long, default_value_t = 1)]

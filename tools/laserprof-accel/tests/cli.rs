@@ -383,7 +383,7 @@ fn out_of_range_numbers_exit_2_with_the_range() {
         (&["simulate", "--poses", "0"][..], "1..=100000"),
         (&["simulate", "--bits", "33"], "0..=32"),
         (&["simulate", "--rate", "NaN"], "> 0"),
-        (&["simulate", "--noise-mg", "-1"], ">= 0"),
+        (&["simulate", "--noise-mg", "NaN"], ">= 0"),
         (&["simulate", "--max-tilt-deg", "400"], "0 to 180"),
         (&["calibrate", "--window", "0"], "1..=1000000"),
         (&["calibrate", "--tilt-deg", "inf"], "-180 to 180"),
@@ -441,4 +441,20 @@ fn contradictory_flags_are_refused() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--log"));
     assert!(std::fs::read_dir(dir.path()).unwrap().next().is_none());
+}
+
+#[test]
+fn top_level_help_says_what_the_tool_is_for_with_examples() {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_laserprof-accel"))
+        .arg("--help")
+        .output()
+        .unwrap();
+    let help = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(
+        help.contains("Examples:") && help.contains("laserprof-accel "),
+        "{help}"
+    );
+    assert!(help.contains("Exit status"), "{help}");
+    assert!(!help.contains("Command-line tool over"), "{help}");
 }

@@ -67,7 +67,7 @@ pub struct Args {
     #[arg(long)]
     pub tolerance: Option<Length>,
     /// Confidence of the prediction interval for certification
-    #[arg(long, default_value_t = 0.95, value_parser = laserprof_cli::args::open_unit)]
+    #[arg(long, default_value_t = 0.95, value_parser = laserprof_cli::args::open_unit, allow_negative_numbers = true)]
     pub confidence: f64,
     /// Model file (one per head), or one directory for all heads (`DIR/<head>.json`)
     #[arg(long, required = true)]
@@ -76,7 +76,7 @@ pub struct Args {
     #[arg(long)]
     pub report: Option<PathBuf>,
     /// Worker threads for peak detection (0: one per core)
-    #[arg(long, default_value_t = 0, value_parser = laserprof_cli::args::jobs)]
+    #[arg(long, default_value_t = 0, value_parser = laserprof_cli::args::jobs, allow_negative_numbers = true)]
     pub jobs: usize,
     /// No progress bar
     #[arg(long, short)]

@@ -25,7 +25,7 @@ pub struct Args {
     #[arg(long)]
     pub tolerance: Length,
     /// Confidence of the prediction interval
-    #[arg(long, default_value_t = 0.95, value_parser = laserprof_cli::args::open_unit)]
+    #[arg(long, default_value_t = 0.95, value_parser = laserprof_cli::args::open_unit, allow_negative_numbers = true)]
     pub confidence: f64,
     /// Output format: text or json
     #[arg(long, default_value = "text", value_parser = ["text", "json"])]

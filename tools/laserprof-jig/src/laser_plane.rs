@@ -42,10 +42,10 @@ pub struct Args {
     #[arg(long)]
     pub jig: Option<PathBuf>,
     /// Laser threshold (red minus green), fraction of full scale.
-    #[arg(long, default_value_t = 0.05, value_parser = laserprof_cli::args::non_negative)]
+    #[arg(long, default_value_t = 0.05, value_parser = laserprof_cli::args::non_negative, allow_negative_numbers = true)]
     pub threshold: f64,
     /// Standard uncertainty of a laser pixel (px) for the propagated radius uncertainty.
-    #[arg(long, default_value_t = 0.05, value_parser = laserprof_cli::args::positive)]
+    #[arg(long, default_value_t = 0.05, value_parser = laserprof_cli::args::positive, allow_negative_numbers = true)]
     pub pixel_sigma: f64,
     /// Head file to write.
     #[arg(long)]
@@ -58,7 +58,7 @@ pub struct Args {
     #[arg(long, default_value = "head")]
     pub head: String,
     /// Image row the model file's pixels are columns of; default the centre row (height / 2).
-    #[arg(long, value_parser = laserprof_cli::args::f64_in(0.0..=999_999.0))]
+    #[arg(long, value_parser = laserprof_cli::args::f64_in(0.0..=999_999.0), allow_negative_numbers = true)]
     pub row: Option<f64>,
 }
 

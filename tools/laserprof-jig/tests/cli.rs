@@ -381,3 +381,19 @@ fn out_of_range_numbers_exit_2_with_the_range() {
         );
     }
 }
+
+#[test]
+fn top_level_help_says_what_the_tool_is_for_with_examples() {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_laserprof-jig"))
+        .arg("--help")
+        .output()
+        .unwrap();
+    let help = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(
+        help.contains("Examples:") && help.contains("laserprof-jig "),
+        "{help}"
+    );
+    assert!(help.contains("Exit status"), "{help}");
+    assert!(!help.contains("Command-line tool over"), "{help}");
+}

@@ -51,7 +51,7 @@ pub struct Args {
     pub format: Format,
 
     /// Worker threads (0: one per core)
-    #[arg(long, short = 'j', default_value_t = 0, value_parser = laserprof_cli::args::jobs)]
+    #[arg(long, short = 'j', default_value_t = 0, value_parser = laserprof_cli::args::jobs, allow_negative_numbers = true)]
     pub jobs: usize,
 
     /// Write the table here (atomically) instead of stdout

@@ -323,6 +323,22 @@ fn names_in(dir: &Path) -> Vec<String> {
     names
 }
 
+/// Writes one stripe image into `dir` and runs `detect -q -o out` on it.
+fn detect_one_into(dir: &Path, out: &Path) -> Output {
+    write_images(dir, 1);
+    let image = dir.join("img000.png");
+    run(
+        &[
+            "detect",
+            "-q",
+            "-o",
+            out.to_str().unwrap(),
+            image.to_str().unwrap(),
+        ],
+        None,
+    )
+}
+
 /// Makes a FIFO with the system's `mkfifo` (no unsafe code in tests).
 fn mkfifo(path: &Path) {
     let made = Command::new("mkfifo").arg(path).status().unwrap();
@@ -332,22 +348,11 @@ fn mkfifo(path: &Path) {
 #[test]
 fn output_through_a_symlink_writes_its_target_and_keeps_the_link() {
     let dir = tempfile::tempdir().unwrap();
-    write_images(dir.path(), 1);
-    let image = dir.path().join("img000.png");
     let target = dir.path().join("peaks.csv");
     std::fs::write(&target, "old").unwrap();
     let link = dir.path().join("link.csv");
     std::os::unix::fs::symlink("peaks.csv", &link).unwrap();
-    let o = run(
-        &[
-            "detect",
-            "-q",
-            "-o",
-            link.to_str().unwrap(),
-            image.to_str().unwrap(),
-        ],
-        None,
-    );
+    let o = detect_one_into(dir.path(), &link);
     assert_eq!(
         o.status.code(),
         Some(0),
@@ -372,24 +377,13 @@ fn output_through_a_symlink_writes_its_target_and_keeps_the_link() {
 fn output_to_a_fifo_is_written_in_place_and_it_stays_a_fifo() {
     use std::os::unix::fs::FileTypeExt;
     let dir = tempfile::tempdir().unwrap();
-    write_images(dir.path(), 1);
     let fifo = dir.path().join("peaks.fifo");
     mkfifo(&fifo);
     let reader = {
         let fifo = fifo.clone();
         std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
     };
-    let image = dir.path().join("img000.png");
-    let o = run(
-        &[
-            "detect",
-            "-q",
-            "-o",
-            fifo.to_str().unwrap(),
-            image.to_str().unwrap(),
-        ],
-        None,
-    );
+    let o = detect_one_into(dir.path(), &fifo);
     assert_eq!(
         o.status.code(),
         Some(0),
@@ -414,13 +408,9 @@ fn output_to_a_fifo_is_written_in_place_and_it_stays_a_fifo() {
 fn output_to_devices_and_stdout_never_replaces_them() {
     use std::os::unix::fs::{FileTypeExt, MetadataExt};
     let dir = tempfile::tempdir().unwrap();
-    write_images(dir.path(), 1);
-    let image = dir.path().join("img000.png");
-    let image = image.to_str().unwrap();
-
     let null = Path::new("/dev/null");
     let before = std::fs::symlink_metadata(null).unwrap();
-    let o = run(&["detect", "-q", "-o", "/dev/null", image], None);
+    let o = detect_one_into(dir.path(), null);
     assert_eq!(
         o.status.code(),
         Some(0),
@@ -433,7 +423,7 @@ fn output_to_devices_and_stdout_never_replaces_them() {
 
     let full = Path::new("/dev/full");
     let before = std::fs::symlink_metadata(full).unwrap();
-    let o = run(&["detect", "-q", "-o", "/dev/full", image], None);
+    let o = detect_one_into(dir.path(), full);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/dev/full"));
     let after = std::fs::symlink_metadata(full).unwrap();
@@ -442,7 +432,7 @@ fn output_to_devices_and_stdout_never_replaces_them() {
 
     // /dev/stdout is the process's stdout (here a pipe), written in place.
     let stdout_link = std::fs::symlink_metadata("/dev/stdout").unwrap();
-    let o = run(&["detect", "-q", "-o", "/dev/stdout", image], None);
+    let o = detect_one_into(dir.path(), Path::new("/dev/stdout"));
     assert_eq!(
         o.status.code(),
         Some(0),
@@ -458,21 +448,10 @@ fn output_to_devices_and_stdout_never_replaces_them() {
 #[test]
 fn a_failed_output_leaves_no_temporary_file() {
     let dir = tempfile::tempdir().unwrap();
-    write_images(dir.path(), 1);
-    let image = dir.path().join("img000.png");
     // The target is a directory: refused by name, nothing created beside it.
     let taken = dir.path().join("taken");
     std::fs::create_dir(&taken).unwrap();
-    let o = run(
-        &[
-            "detect",
-            "-q",
-            "-o",
-            taken.to_str().unwrap(),
-            image.to_str().unwrap(),
-        ],
-        None,
-    );
+    let o = detect_one_into(dir.path(), &taken);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("is a directory"));
     assert_eq!(names_in(dir.path()), ["img000.png", "taken"]);
@@ -545,4 +524,46 @@ fn out_of_range_numbers_exit_2_with_the_range() {
             "{args:?}: expected '{range}' in: {stderr}"
         );
     }
+}
+
+#[test]
+fn a_directory_s_dangling_link_and_non_utf8_name_are_records_in_order() {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = tempfile::tempdir().unwrap();
+    write_images(dir.path(), 2);
+    std::os::unix::fs::symlink("gone.png", dir.path().join("img000b.png")).unwrap();
+    let odd = dir
+        .path()
+        .join(std::ffi::OsStr::from_bytes(b"img001\xff.png"));
+    std::fs::copy(dir.path().join("img001.png"), &odd).unwrap();
+    let o = run(&["detect", "-q", dir.path().to_str().unwrap()], None);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let records = rows(&o);
+    let names: Vec<&str> = records
+        .iter()
+        .map(|r| r[0].rsplit('/').next().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        ["img000.png", "img000b.png", "img001.png", "img001\\xFF.png"]
+    );
+    let status: Vec<&str> = records.iter().map(|r| &r[2]).collect();
+    assert_eq!(status, ["ok", "error", "ok", "ok"]);
+}
+
+#[test]
+fn top_level_help_says_what_the_tool_is_for_with_examples() {
+    let o = run(&["--help"], None);
+    let help = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        help.contains("Examples:") && help.contains("laserprof-peak detect"),
+        "{help}"
+    );
+    assert!(help.contains("Exit status"), "{help}");
+    assert!(!help.contains("Command-line tool over"), "{help}");
 }

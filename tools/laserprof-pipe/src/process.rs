@@ -70,7 +70,7 @@ pub struct Args {
     #[arg(long)]
     pub robust: bool,
     /// Threshold of the robust detector, in robust standard deviations.
-    #[arg(long, default_value_t = 5.0, value_parser = laserprof_cli::args::positive, requires = "robust")]
+    #[arg(long, default_value_t = 5.0, value_parser = laserprof_cli::args::positive, requires = "robust", allow_negative_numbers = true)]
     pub robust_threshold: f64,
     /// Transform chain: `exact`, or `seed` (Eq. 4.40 and 4.43 as printed).
     #[arg(long, default_value = "exact", value_parser = ["exact", "seed"])]
@@ -95,7 +95,7 @@ pub struct Args {
     #[arg(long)]
     pub bumps: Option<PathBuf>,
     /// Worker threads for peak extraction (0: one per core).
-    #[arg(long, default_value_t = 0, value_parser = laserprof_cli::args::jobs)]
+    #[arg(long, default_value_t = 0, value_parser = laserprof_cli::args::jobs, allow_negative_numbers = true)]
     pub jobs: usize,
     /// No progress bar.
     #[arg(long)]

@@ -219,3 +219,19 @@ fn whole_scan_mode_writes_the_simulation_as_json() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("not a ScanSpec"));
 }
+
+#[test]
+fn top_level_help_says_what_the_tool_is_for_with_examples() {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_laserprof-pipe"))
+        .arg("--help")
+        .output()
+        .unwrap();
+    let help = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(
+        help.contains("Examples:") && help.contains("laserprof-pipe "),
+        "{help}"
+    );
+    assert!(help.contains("Exit status"), "{help}");
+    assert!(!help.contains("Command-line tool over"), "{help}");
+}

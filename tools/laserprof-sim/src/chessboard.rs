@@ -35,16 +35,16 @@ pub struct Args {
     #[arg(long, default_value = "9x6")]
     pub board: String,
     /// Square side in the camera's unit (inches for front/rear, mm for test); default 0.25 in or 20 mm.
-    #[arg(long, value_parser = laserprof_cli::args::positive)]
+    #[arg(long, value_parser = laserprof_cli::args::positive, allow_negative_numbers = true)]
     pub square: Option<f64>,
     /// Gaussian noise sigma in counts of the bit depth's full scale.
-    #[arg(long, default_value_t = 2.0, value_parser = laserprof_cli::args::non_negative)]
+    #[arg(long, default_value_t = 2.0, value_parser = laserprof_cli::args::non_negative, allow_negative_numbers = true)]
     pub noise: f64,
     /// Optical blur sigma, px.
-    #[arg(long, default_value_t = 0.8, value_parser = laserprof_cli::args::non_negative)]
+    #[arg(long, default_value_t = 0.8, value_parser = laserprof_cli::args::non_negative, allow_negative_numbers = true)]
     pub blur: f64,
     /// Vignetting: brightness loss at the corners (0..1).
-    #[arg(long, default_value_t = 0.2, value_parser = laserprof_cli::args::f64_in(0.0..=1.0))]
+    #[arg(long, default_value_t = 0.2, value_parser = laserprof_cli::args::f64_in(0.0..=1.0), allow_negative_numbers = true)]
     pub vignetting: f64,
     /// Bits per sample: 8 or 16.
     #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u8).range(1..=16))]
@@ -56,7 +56,7 @@ pub struct Args {
     #[arg(long, default_value_t = 95, value_parser = clap::value_parser!(u8).range(1..=100))]
     pub quality: u8,
     /// Largest board tilt, degrees.
-    #[arg(long, default_value_t = 40.0, value_parser = laserprof_cli::args::f64_in(0.0..=89.0))]
+    #[arg(long, default_value_t = 40.0, value_parser = laserprof_cli::args::f64_in(0.0..=89.0), allow_negative_numbers = true)]
     pub max_tilt_deg: f64,
     /// Seed of every random stream.
     #[arg(long, default_value_t = 2026)]

@@ -53,25 +53,25 @@ pub struct Args {
     #[arg(long, default_value_t = 95, value_parser = clap::value_parser!(u8).range(1..=100))]
     pub jpeg_quality: u8,
     /// Beam standard deviation across the line (px)
-    #[arg(long, default_value_t = 2.2, value_parser = laserprof_cli::args::positive)]
+    #[arg(long, default_value_t = 2.2, value_parser = laserprof_cli::args::positive, allow_negative_numbers = true)]
     pub sigma: f64,
     /// Beam peak (8-bit DN)
-    #[arg(long, default_value_t = 180.0, value_parser = laserprof_cli::args::non_negative)]
+    #[arg(long, default_value_t = 180.0, value_parser = laserprof_cli::args::non_negative, allow_negative_numbers = true)]
     pub amplitude: f64,
     /// Ambient level (DN)
-    #[arg(long, default_value_t = 12.0, value_parser = laserprof_cli::args::non_negative)]
+    #[arg(long, default_value_t = 12.0, value_parser = laserprof_cli::args::non_negative, allow_negative_numbers = true)]
     pub background: f64,
     /// Read noise standard deviation (DN)
-    #[arg(long, default_value_t = 1.5, value_parser = laserprof_cli::args::non_negative)]
+    #[arg(long, default_value_t = 1.5, value_parser = laserprof_cli::args::non_negative, allow_negative_numbers = true)]
     pub read_noise: f64,
     /// Shot noise gain (DN per electron)
-    #[arg(long, default_value_t = 0.25, value_parser = laserprof_cli::args::non_negative)]
+    #[arg(long, default_value_t = 0.25, value_parser = laserprof_cli::args::non_negative, allow_negative_numbers = true)]
     pub shot_gain: f64,
     /// Speckle contrast on the laser light
-    #[arg(long, default_value_t = 0.04, value_parser = laserprof_cli::args::non_negative)]
+    #[arg(long, default_value_t = 0.04, value_parser = laserprof_cli::args::non_negative, allow_negative_numbers = true)]
     pub speckle: f64,
     /// Red light leaking into green and blue (fraction)
-    #[arg(long, default_value_t = 0.12, value_parser = laserprof_cli::args::non_negative)]
+    #[arg(long, default_value_t = 0.12, value_parser = laserprof_cli::args::non_negative, allow_negative_numbers = true)]
     pub crosstalk: f64,
     /// Put a reflection (a weaker second line 60 px to the right over rows 300-470) in image
     /// HEAD:INDEX (repeatable)

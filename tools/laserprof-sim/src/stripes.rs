@@ -53,16 +53,16 @@ pub struct Args {
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Beam standard deviation across the line (px).
-    #[arg(long, value_name = "S", default_value_t = 2.0, value_parser = positive)]
+    #[arg(long, value_name = "S", default_value_t = 2.0, value_parser = positive, allow_negative_numbers = true)]
     pub width_px: f64,
     /// Peak of the beam profile (DN of --full-scale); above full scale the stripe saturates.
-    #[arg(long, value_name = "A", default_value_t = 200.0, value_parser = non_negative)]
+    #[arg(long, value_name = "A", default_value_t = 200.0, value_parser = non_negative, allow_negative_numbers = true)]
     pub amplitude: f64,
     /// Read noise, Gaussian standard deviation (DN).
-    #[arg(long, value_name = "S", default_value_t = 2.0, value_parser = non_negative)]
+    #[arg(long, value_name = "S", default_value_t = 2.0, value_parser = non_negative, allow_negative_numbers = true)]
     pub noise: f64,
     /// Shot noise gain, DN per photo-electron (variance = gain * signal); 0 = none.
-    #[arg(long, value_name = "G", default_value_t = 0.0, value_parser = non_negative)]
+    #[arg(long, value_name = "G", default_value_t = 0.0, value_parser = non_negative, allow_negative_numbers = true)]
     pub shot_gain: f64,
     /// Image file format.
     #[arg(long, value_enum, default_value_t = FormatArg::Png)]
@@ -96,37 +96,37 @@ pub struct Args {
     )]
     pub curvature: Interval,
     /// Ambient background level (DN).
-    #[arg(long, value_name = "B", default_value_t = 10.0, value_parser = finite)]
+    #[arg(long, value_name = "B", default_value_t = 10.0, value_parser = finite, allow_negative_numbers = true)]
     pub background: f64,
     /// Amplitude of a smooth background texture (DN); 0 = none.
-    #[arg(long, value_name = "T", default_value_t = 0.0, value_parser = non_negative)]
+    #[arg(long, value_name = "T", default_value_t = 0.0, value_parser = non_negative, allow_negative_numbers = true)]
     pub texture: f64,
     /// Typical wavelength of the background texture (px).
-    #[arg(long, value_name = "PX", default_value_t = 300.0, value_parser = positive)]
+    #[arg(long, value_name = "PX", default_value_t = 300.0, value_parser = positive, allow_negative_numbers = true)]
     pub texture_wavelength_px: f64,
     /// Saturation level (DN): values clip here; PNG/BMP/JPEG map it to their maximum.
-    #[arg(long, value_name = "DN", default_value_t = 255.0, value_parser = positive)]
+    #[arg(long, value_name = "DN", default_value_t = 255.0, value_parser = positive, allow_negative_numbers = true)]
     pub full_scale: f64,
     /// Speckle contrast (standard deviation of the multiplicative speckle, mean 1); 0 = none.
-    #[arg(long, value_name = "C", default_value_t = 0.0, value_parser = non_negative)]
+    #[arg(long, value_name = "C", default_value_t = 0.0, value_parser = non_negative, allow_negative_numbers = true)]
     pub speckle: f64,
     /// Amplitude of a reflection (secondary stripe) relative to the stripe; 0 = none.
-    #[arg(long, value_name = "REL", default_value_t = 0.0, value_parser = non_negative)]
+    #[arg(long, value_name = "REL", default_value_t = 0.0, value_parser = non_negative, allow_negative_numbers = true)]
     pub reflection: f64,
     /// Offset of the reflection from the stripe (px, + to the right).
-    #[arg(long, value_name = "PX", default_value_t = 40.0, value_parser = finite)]
+    #[arg(long, value_name = "PX", default_value_t = 40.0, value_parser = finite, allow_negative_numbers = true)]
     pub reflection_offset_px: f64,
     /// Rows FIRST:END (END excluded) holding the reflection [default: the middle third].
     #[arg(long, value_name = "FIRST:END", value_parser = parse_rows)]
     pub reflection_rows: Option<(usize, usize)>,
     /// Fraction of the red laser light seen by the green channel.
-    #[arg(long, value_name = "F", default_value_t = 0.03, value_parser = non_negative)]
+    #[arg(long, value_name = "F", default_value_t = 0.03, value_parser = non_negative, allow_negative_numbers = true)]
     pub crosstalk_green: f64,
     /// Fraction of the red laser light seen by the blue channel.
-    #[arg(long, value_name = "F", default_value_t = 0.01, value_parser = non_negative)]
+    #[arg(long, value_name = "F", default_value_t = 0.01, value_parser = non_negative, allow_negative_numbers = true)]
     pub crosstalk_blue: f64,
     /// Worker threads; 0 = one per core.
-    #[arg(long, value_name = "N", default_value_t = 0, value_parser = laserprof_cli::args::jobs)]
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = laserprof_cli::args::jobs, allow_negative_numbers = true)]
     pub jobs: usize,
     /// No progress bar.
     #[arg(long, short)]

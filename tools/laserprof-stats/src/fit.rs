@@ -32,7 +32,7 @@ pub struct Args {
     #[arg(long)]
     pub no_intercept: bool,
     /// Confidence level of the intervals and critical values.
-    #[arg(long, default_value_t = 0.95, value_parser = laserprof_cli::args::open_unit)]
+    #[arg(long, default_value_t = 0.95, value_parser = laserprof_cli::args::open_unit, allow_negative_numbers = true)]
     pub confidence: f64,
     /// Predict at these x values (comma separated). With several x columns, one point per
     /// flag, its values comma separated in column order; repeat the flag for more points.

@@ -49,7 +49,7 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Coverage probability of the expanded uncertainty.
-    #[arg(long, default_value_t = 0.95, value_parser = laserprof_cli::args::open_unit)]
+    #[arg(long, default_value_t = 0.95, value_parser = laserprof_cli::args::open_unit, allow_negative_numbers = true)]
     pub coverage: f64,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Text)]

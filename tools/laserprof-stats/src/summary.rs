@@ -23,7 +23,7 @@ pub struct Args {
     #[arg(long, value_name = "C")]
     pub col: String,
     /// Confidence level of the intervals.
-    #[arg(long, default_value_t = 0.95, value_parser = laserprof_cli::args::open_unit)]
+    #[arg(long, default_value_t = 0.95, value_parser = laserprof_cli::args::open_unit, allow_negative_numbers = true)]
     pub confidence: f64,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Text)]
