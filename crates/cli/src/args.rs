@@ -5,7 +5,7 @@
 //! ```
 //! use clap::Parser;
 //!
-//! #[derive(Parser)]
+//! #[derive(Debug, Parser)]
 //! struct Cli {
 //!     #[arg(long, value_parser = laserprof_cli::args::finite)]
 //!     threshold: f64,
