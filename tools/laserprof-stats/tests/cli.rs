@@ -380,3 +380,36 @@ fn output_file_is_written() {
     let v: Value = serde_json::from_str(&std::fs::read_to_string(&target).unwrap()).unwrap();
     assert_eq!(v["format"], "laserprof-stats/summary");
 }
+
+#[test]
+fn out_of_range_numbers_exit_2_with_the_range() {
+    for (args, range) in [
+        (&["propagate", "--monte-carlo", "1"][..], "2..=100000000"),
+        (&["propagate", "--coverage", "1.5"], "(0, 1)"),
+        (&["fit", "--degree", "21"], "0..=20"),
+        (&["fit", "--confidence", "NaN"], "(0, 1)"),
+        (
+            &["degree", "--max-degree", "18446744073709551615"],
+            "0..=20",
+        ),
+        (&["summary", "--confidence", "0"], "(0, 1)"),
+    ] {
+        fails_with(args, range);
+    }
+}
+
+#[test]
+fn top_level_help_says_what_the_tool_is_for_with_examples() {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_laserprof-stats"))
+        .arg("--help")
+        .output()
+        .unwrap();
+    let help = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(
+        help.contains("Examples:") && help.contains("laserprof-stats "),
+        "{help}"
+    );
+    assert!(help.contains("Exit status"), "{help}");
+    assert!(!help.contains("Command-line tool over"), "{help}");
+}
