@@ -39,9 +39,10 @@ fn poses_of(sim: &[AccelSample], norm: &Normalisation) -> Vec<StaticPose> {
         .collect()
 }
 
-/// Per-parameter and joint coverage of |estimate - truth| <= 3 SE over `trials` seeded trials
-/// (30 poses, 1 mg noise, 14-bit ADC, 200 samples per pose).
-fn coverage(trials: u64) -> (Vec<f64>, f64) {
+/// Over `trials` seeded trials (30 poses, 1 mg noise, 14-bit ADC, 200 samples per pose): the
+/// per-parameter and joint coverage of |estimate - truth| <= 3 SE, and per parameter the RMS of
+/// the z-scores (estimate - truth) / SE.
+fn coverage(trials: u64) -> (Vec<f64>, f64, Vec<f64>) {
     let mut per = [0usize; 9];
     let mut z2 = [0.0; 9];
     let mut joint = 0usize;
@@ -74,6 +75,7 @@ fn coverage(trials: u64) -> (Vec<f64>, f64) {
     (
         per.iter().map(|&c| c as f64 / n).collect(),
         joint as f64 / n,
+        rms_z,
     )
 }
 
@@ -81,10 +83,24 @@ fn coverage(trials: u64) -> (Vec<f64>, f64) {
 /// `cargo test -p laserprof-accel --test sim_recovery within_3_se -- --nocapture`
 #[test]
 fn calibration_recovers_truth_within_3_se_in_200_trials() {
-    let (per, joint) = coverage(200);
+    let (per, joint, _) = coverage(200);
     eprintln!("200 trials: per-parameter coverage {per:?}, joint (all 9 at once) {joint}");
     assert!(per.iter().all(|&c| c >= 0.95), "{per:?}");
     assert!(joint >= 0.95, "{joint}");
+}
+
+/// Coverage alone would pass with standard errors twice too large; the RMS of the z-scores is 1
+/// when they are right. Its sampling SD over n trials is about sqrt(1 / 2n): 0.05 at 200 trials,
+/// where one parameter of nine reaches 1.20 (BENCHMARKS.md), 0.022 at the 1000 here, so
+/// 0.85-1.15 is about seven of them either way (1.5 s):
+/// `cargo test -p laserprof-accel --test sim_recovery honest -- --nocapture`
+#[test]
+fn standard_errors_are_honest_rms_z_within_0_85_to_1_15_over_1000_trials() {
+    let (_, _, rms_z) = coverage(1000);
+    assert!(
+        rms_z.iter().all(|z| (0.85..=1.15).contains(z)),
+        "RMS of the z-scores per parameter: {rms_z:.3?}"
+    );
 }
 
 /// RMS pitch and roll error (deg) over random attitudes within +/-60 deg, with and without
