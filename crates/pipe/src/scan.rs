@@ -140,6 +140,10 @@ pub struct RingResult {
     pub ovality_uncertainty_pct: Option<f64>,
     /// The ring's points.
     pub points: Vec<RingPoint>,
+    /// The fewest image rows behind one laser reading of the ring (1 with a 1-D head model;
+    /// with a pinhole model, the rows whose peaks were combined). Set by whoever read the
+    /// images (laserprof-scan); `None` for tactile rings and rings without a laser reading.
+    pub rows_used: Option<usize>,
 }
 
 /// One stop after processing.
@@ -479,6 +483,7 @@ fn process_stop(
             corrected,
             ovality_uncertainty_pct,
             points,
+            rows_used: None,
         }
     });
     let (pose, chain) = match &corrected_stop {

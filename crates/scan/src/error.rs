@@ -66,6 +66,23 @@ pub enum ScanError {
         /// Stops given with an attitude.
         given: usize,
     },
+    /// A 1-D head model (`poly:N`, `pinhole1d[:N]`) was asked for rows other than the one it
+    /// was calibrated on; only a pinhole model maps other rows to radii.
+    #[error(
+        "the {head} model is 1-D ({kind}), valid on {valid_on} only; {asked} asks for others: \
+         use a pinhole model for several rows"
+    )]
+    RowsOutsideModel {
+        /// `front` or `rear`.
+        head: &'static str,
+        /// The model's kind, e.g. `poly:3`.
+        kind: String,
+        /// Where the model is valid: `row 384`, or `its calibration row` when the model file
+        /// does not record it.
+        valid_on: String,
+        /// The rows asked for, as the peak flags say them (`--rows 300-400`).
+        asked: String,
+    },
     /// Neither laser images nor tactile readings: no series to process.
     #[error("{path}: nothing to process: no tactile readings (or they were left out) and no laser images", path = path.display())]
     NothingToProcess {

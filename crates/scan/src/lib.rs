@@ -62,8 +62,8 @@ mod process;
 pub use attitude::accelerometer_stops;
 pub use error::ScanError;
 pub use laser::{
-    ImageCounts, ImageOutcome, LaserImage, LaserInputs, Progress, peak_options_for,
-    read_laser_image, read_laser_images,
+    ImageCounts, ImageOutcome, LaserImage, LaserInputs, Progress, check_model_rows,
+    peak_options_for, read_laser_image, read_laser_images,
 };
 pub use outputs::{OutputOptions, WrittenOutputs, write_outputs};
 pub use process::{AttitudeSource, ScanInputs, ScanOptions, ScanRecords, ScanResult, process_scan};

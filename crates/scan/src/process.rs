@@ -222,6 +222,8 @@ impl ScanResult {
 /// # Errors
 /// [`ScanError::NothingToProcess`] without images and tactile readings;
 /// [`ScanError::AttitudeCount`] when the accelerometer stops do not match the records;
+/// [`ScanError::RowsOutsideModel`] when the peak options ask a 1-D head model for rows other
+/// than its calibration row (before any image is read);
 /// [`ScanError::Pipe`] for a configuration laserprof-pipe rejects (a |PQ| that is not
 /// positive); [`ScanError::Peak`] when the image threads cannot start.
 pub fn process_scan(
@@ -265,7 +267,13 @@ pub fn process_scan(
         )?;
         peak_seconds = started.elapsed().as_secs_f64();
         let config = options.series_config(layout.stops_per_rev, SEED_LASER_UNCERTAINTY_IN);
-        series.push(process_series(&stops, &attitudes, &run.readings, &config)?);
+        let mut laser = process_series(&stops, &attitudes, &run.readings, &config)?;
+        for (s, stop) in laser.stops.iter_mut().enumerate() {
+            for (ring, fewest) in stop.rings.iter_mut().zip(&run.fewest_rows) {
+                ring.rows_used = fewest[s];
+            }
+        }
+        series.push(laser);
         images = run.images;
         image_counts = run.counts;
     }

@@ -8,17 +8,21 @@
 
 use std::path::Path;
 
+use laserprof_peak::{PeakOptions, RowSpec};
 use laserprof_pipe::readings::TactileZero;
 use laserprof_pipe::repair::Defect;
 use laserprof_pipe::{Head, Source};
 use laserprof_scan::{
-    ImageOutcome, LaserInputs, OutputOptions, ScanInputs, ScanOptions, ScanRecords,
-    peak_options_for, process_scan, read_laser_image, read_laser_images, write_outputs,
+    ImageOutcome, LaserInputs, OutputOptions, ScanError, ScanInputs, ScanOptions, ScanRecords,
+    check_model_rows, peak_options_for, process_scan, read_laser_image, read_laser_images,
+    write_outputs,
 };
 
 mod support {
+    pub mod pinhole_head;
     pub mod scan_gen;
 }
+use support::pinhole_head::{laser_rows, write_pinhole_model};
 use support::scan_gen::{GenSpec, Generated, TACTILE_ZERO_IN, copy_with_two_bad_images, generate};
 
 const ANGULAR_STOPS: usize = 16;
@@ -75,6 +79,9 @@ fn a_simulated_scan_recovers_the_truth_and_bad_images_stay_with_their_records() 
             assert!((pose.theta_h - truth.theta_h).to_degrees().abs() < 0.05);
             assert!((pose.theta_v - truth.theta_v).to_degrees().abs() < 0.05);
             for ring in &stop.rings {
+                // A 1-D model reads one row; the tactile probe none.
+                let rows = (series.source == Source::Laser).then_some(1);
+                assert_eq!(ring.rows_used, rows);
                 let q = ring.corrected.as_ref().unwrap().ovality.max_based_pct;
                 assert!((q - 0.34).abs() < 0.05, "corrected ovality {q}");
                 let u = ring.ovality_uncertainty_pct.unwrap();
@@ -245,4 +252,159 @@ fn nothing_to_process_is_an_error() {
     let e = process_scan(&inputs, &ScanOptions::new(32.358), &()).unwrap_err();
     assert!(e.to_string().contains("nothing to process"), "{e}");
     assert!(e.to_string().contains("raw.csv"), "{e}");
+}
+
+#[test]
+fn a_one_dimensional_model_refuses_rows_other_than_its_own() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = generate(
+        &dir.path().join("scan"),
+        &GenSpec {
+            stops: 1,
+            angular_stops: 4,
+            threads: 2,
+            meander_deg: 0.0,
+        },
+    )
+    .unwrap();
+    let asking = |rows: RowSpec| ScanOptions {
+        peak: PeakOptions {
+            rows,
+            ..PeakOptions::default()
+        },
+        rows_from_model: false,
+        ..options(&g)
+    };
+    let e = process_scan(
+        &inputs(&g, &g.images),
+        &asking(RowSpec::Range {
+            first: 300,
+            last: 400,
+        }),
+        &(),
+    )
+    .unwrap_err();
+    assert!(matches!(e, ScanError::RowsOutsideModel { .. }), "{e:?}");
+    assert_eq!(
+        e.to_string(),
+        "the front model is 1-D (poly:3), valid on row 384 only; --rows 300-400 asks for \
+         others: use a pinhole model for several rows"
+    );
+    let laser = LaserInputs::load(&g.images, &g.front_model, &g.rear_model).unwrap();
+    let check = |rows: RowSpec| {
+        let options = PeakOptions {
+            rows,
+            ..PeakOptions::default()
+        };
+        check_model_rows(&laser.rear, Head::Rear, &options).map_err(|e| e.to_string())
+    };
+    assert!(check(RowSpec::List(vec![384])).is_ok());
+    assert!(
+        check(RowSpec::Range {
+            first: 384,
+            last: 384
+        })
+        .is_ok()
+    );
+    let e = check(RowSpec::All).unwrap_err();
+    assert!(e.contains("rear model") && e.contains("--all-rows"), "{e}");
+    let e = check(RowSpec::List(vec![200])).unwrap_err();
+    assert!(e.contains("--row 200 asks for others"), "{e}");
+    // Its own row, asked for explicitly, is what the model's default gives.
+    let own = process_scan(
+        &inputs(&g, &g.images),
+        &asking(RowSpec::List(vec![384])),
+        &(),
+    );
+    assert!(!own.unwrap().has_failures());
+}
+
+#[test]
+fn a_pinhole_model_combines_the_peaks_of_every_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = scan(dir.path());
+    let heads = laserprof_sim::jig::seed_like_heads().unwrap();
+    let model_of = |name: &str| {
+        let head = heads.iter().find(|h| h.name == name).unwrap();
+        write_pinhole_model(head, &dir.path().join("scan")).unwrap()
+    };
+    let (front, rear) = (model_of("front"), model_of("rear"));
+    let pinhole_inputs = |rows: RowSpec| {
+        let inputs = ScanInputs {
+            laser: Some(LaserInputs::load(&g.images, &front, &rear).unwrap()),
+            ..inputs(&g, &g.images)
+        };
+        let options = ScanOptions {
+            peak: PeakOptions {
+                rows,
+                ..PeakOptions::default()
+            },
+            rows_from_model: false,
+            ..options(&g)
+        };
+        process_scan(&inputs, &options, &()).unwrap()
+    };
+    // The 17 laser rows of every image, and a wider range whose outer rows see no laser.
+    let laser_row_count = 17;
+    for rows in [
+        laser_rows(),
+        RowSpec::Range {
+            first: 360,
+            last: 410,
+        },
+    ] {
+        let result = pinhole_inputs(rows.clone());
+        assert!(!result.has_failures(), "{rows:?}");
+        let mut worst: f64 = 0.0;
+        for image in &result.images {
+            let truth = &g.truth.stops[image.stop as usize - 1];
+            let samples = match image.head {
+                Head::Front => &truth.front,
+                Head::Rear => &truth.rear,
+            };
+            // The hole: no wall, no laser line.
+            let Some(true_radius) = samples[image.angular_stop as usize].radius else {
+                assert_eq!(image.outcome, ImageOutcome::NoPeak);
+                continue;
+            };
+            let ImageOutcome::Radius {
+                radius_in,
+                rows_used,
+                ..
+            } = image.outcome
+            else {
+                panic!("{image:?}");
+            };
+            assert_eq!(rows_used, laser_row_count, "{}", image.path.display());
+            worst = worst.max((radius_in - true_radius).abs());
+        }
+        // The poly:3 model on its one row does as well (a few thousandths of an inch): the
+        // head frame fitted on 17 rows carries the detector's bias no worse.
+        assert!(worst < 0.004, "worst radius error {worst} in");
+        let laser = &result.series[0];
+        assert_eq!(laser.source, Source::Laser);
+        for stop in &laser.stops {
+            let truth = &g.truth.stops[stop.info.stop as usize - 1];
+            let pose = stop.pose.as_ref().unwrap();
+            assert!((pose.theta_h - truth.theta_h).to_degrees().abs() < 0.05);
+            assert!((pose.theta_v - truth.theta_v).to_degrees().abs() < 0.05);
+            for ring in &stop.rings {
+                assert_eq!(ring.rows_used, Some(laser_row_count));
+                let q = ring.corrected.as_ref().unwrap().ovality.max_based_pct;
+                assert!((q - 0.34).abs() < 0.05, "corrected ovality {q}");
+            }
+        }
+        // The ring table carries the count in its last column, empty for tactile rings.
+        let table = laserprof_pipe::output::table::ring_table_csv(
+            &result.series.iter().collect::<Vec<_>>(),
+        )
+        .unwrap();
+        let header = table.lines().next().unwrap();
+        assert!(header.ends_with(",status,rows_used"), "{header}");
+        for line in table.lines().skip(1) {
+            let last = line.rsplit(',').next().unwrap();
+            let expected = if line.starts_with("laser") { "17" } else { "" };
+            assert_eq!(last, expected, "{line}");
+        }
+    }
 }

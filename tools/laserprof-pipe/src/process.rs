@@ -60,7 +60,8 @@ pub struct Args {
     /// Leave the tactile probe readings out.
     #[arg(long)]
     pub no_tactile: bool,
-    /// Angular stops per revolution [default: one more than the largest in the file].
+    /// Angular stops per revolution, 1 to 100000 [default: one more than the largest in the
+    /// file, when a ring of the file holds at least half that many records].
     #[arg(long)]
     pub stops_per_rev: Option<u32>,
     /// Angle of angular stop 0, degrees counter-clockwise from the robot's right.
@@ -100,7 +101,8 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
-    /// Peak detection [default row: the row the head model was calibrated on].
+    /// Peak detection [default row: the row the head model was calibrated on; a 1-D model reads
+    /// only that row, a pinhole model any rows, combined by their median radius].
     #[command(flatten)]
     pub peak: PeakArgs,
 }

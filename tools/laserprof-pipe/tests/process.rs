@@ -130,6 +130,9 @@ fn a_simulated_scan_goes_from_images_to_a_report() {
         assert!((q - 0.34).abs() < 0.05, "corrected ovality {q} {row:?}");
         let u: f64 = row["ovality_uncertainty_pct"].parse().unwrap();
         assert!(u > 0.01 && u < 0.03, "{u}");
+        // The 1-D head models read one row; the tactile probe none.
+        let rows_used = if row["source"] == "laser" { "1" } else { "" };
+        assert_eq!(row["rows_used"], rows_used, "{row:?}");
     }
     // The point clouds hold every point, the radius map one pixel per point.
     for name in [
@@ -153,6 +156,19 @@ fn a_simulated_scan_goes_from_images_to_a_report() {
     assert!(html.contains("<svg") && html.contains("data:image/png;base64,"));
     let points = read_csv(&out.join("scan_points.csv"));
     assert_eq!(points.len(), 2 * 3 * 2 * n);
+
+    // Rows a 1-D head model was not calibrated on: exit 2 before any image is read, saying why.
+    let mut args = base(&dir.path().join("out_rows"), &g.images);
+    args.extend(["--rows".to_string(), "300-400".to_string()]);
+    let (code, stdout, stderr) = run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(code, 2, "{stdout}\n{stderr}");
+    assert!(
+        stderr.contains(
+            "the front model is 1-D (poly:3), valid on row 384 only; --rows 300-400 asks for \
+             others: use a pinhole model for several rows"
+        ),
+        "{stderr}"
+    );
 
     // A missing image and a corrupt one: flagged, repaired from the ring, exit 1.
     let images = dir.path().join("images_bad");

@@ -3,12 +3,14 @@
 //! Columns: `source, stop, head, distance_in, theta_h_deg, theta_v_deg, roll_deg,
 //! pipe_pitch_deg, u_roll_deg, u_pitch_deg, ovality_uncorrected_pct, ovality_pct,
 //! ovality_min_based_pct, ovality_uncertainty_pct, d_max_in, d_min_in, d_mean_in, flow_area_in2,
-//! repaired, unrepaired, status`. `ovality_pct` is the corrected max-based ASTM F1216 ovality and
+//! repaired, unrepaired, status, rows_used`. `ovality_pct` is the corrected max-based ASTM F1216 ovality and
 //! `ovality_uncertainty_pct` its Kline-McClintock uncertainty; `flow_area_in2` the area of the
 //! corrected section. `u_roll_deg` and `u_pitch_deg` are the standard uncertainties of the
 //! stop's accelerometer roll and pitch when they come from a calibrated accelerometer
 //! ([`crate::accel`]); empty when the raw file's logged angles were used. Cells are empty where a
-//! value could not be computed, and `status` then says why (`ok` otherwise).
+//! value could not be computed, and `status` then says why (`ok` otherwise). `rows_used` is the
+//! fewest image rows behind one laser reading of the ring (1 with a 1-D head model, the rows
+//! combined with a pinhole model); empty for tactile rings.
 
 use std::path::Path;
 
@@ -64,6 +66,10 @@ pub struct RingRow {
     pub unrepaired: usize,
     /// `ok`, or why a value is missing.
     pub status: String,
+    /// The fewest image rows behind one laser reading of the ring; `None` for tactile rings.
+    /// Read as `None` from tables written before the column existed.
+    #[serde(default)]
+    pub rows_used: Option<usize>,
 }
 
 /// The rows of a series, in stop order, front before rear.
@@ -106,6 +112,7 @@ pub fn ring_rows(series: &SeriesResult) -> Vec<RingRow> {
                 repaired: ring.repaired,
                 unrepaired: ring.unrepaired,
                 status,
+                rows_used: ring.rows_used,
             });
         }
     }
