@@ -322,17 +322,83 @@ fn simulated_scan_corrected_ovality_within_0_01_pct_on_every_ring() {
     assert!(du > 1.0 && dc < 0.01 && wf < 0.01, "{du} {dc} {wf}");
 }
 
-/// The table in BENCHMARKS.md: `cargo test -p laserprof-pipe --test simulated_pose_correction
-/// -- --ignored --nocapture`.
+/// The corrected max-based ovality errors of a scan with the dissertation's camera-laser error as
+/// radius noise (0.001446 in) and accelerometer noise of 0.001 g (seed 2026): mean, sample
+/// standard deviation and largest absolute value, percent.
+fn noisy_corrected_errors(spec: &ScanSpec) -> (f64, f64, f64, usize) {
+    let mut noisy = spec.clone();
+    noisy.noise = SimNoise {
+        radius_sigma: 0.001446,
+        accel_sigma_g: 0.001,
+        seed: 2026,
+    };
+    let rings = run_scan(&noisy);
+    let n = rings.len() as f64;
+    let mean = rings.iter().map(|r| r.corrected_err_pct).sum::<f64>() / n;
+    let max_abs = rings
+        .iter()
+        .map(|r| r.corrected_err_pct.abs())
+        .fold(0.0, f64::max);
+    let sd = (rings
+        .iter()
+        .map(|r| (r.corrected_err_pct - mean).powi(2))
+        .sum::<f64>()
+        / (n - 1.0))
+        .sqrt();
+    (mean, sd, max_abs, rings.len())
+}
+
+/// The Kline-McClintock uncertainty of the corrected ovality for the dissertation's camera-laser
+/// error, percent (BENCHMARKS.md and `ovality_uncertainty_pct`).
+const KLINE_MCCLINTOCK_PCT: f64 = 0.017;
+
+/// What BENCHMARKS.md says of the noisy scan, in its own words rather than its figures, on a
+/// 24-stop scan: the scatter of the corrected ovality error is within the Kline-McClintock estimate, no ring is
+/// off by more than three of it, and the mean is biased up (D_max is the largest of 180 noisy
+/// diameters) but by less than one.
 #[test]
-#[ignore]
-fn print_pose_correction_table() {
+fn noisy_scan_corrected_ovality_scatters_within_the_kline_mcclintock_estimate() {
+    let (mean, sd, max_abs, n) = noisy_corrected_errors(&scan_spec(24, 200));
+    assert_eq!(n, 48);
+    assert!(mean > 0.0 && mean < KLINE_MCCLINTOCK_PCT, "mean {mean} %");
+    assert!(sd < KLINE_MCCLINTOCK_PCT, "sd {sd} %");
+    assert!(
+        max_abs < 3.0 * KLINE_MCCLINTOCK_PCT,
+        "max |err| {max_abs} %"
+    );
+}
+
+/// `|value - stated| <= tolerance`, or a message naming the figure.
+fn assert_figure(name: &str, value: f64, stated: f64, tolerance: f64) {
+    assert!(
+        (value - stated).abs() <= tolerance,
+        "{name}: {value} against the stated {stated} (+/- {tolerance})"
+    );
+}
+
+/// The table in BENCHMARKS.md, printed and held to the figures it states (each to one unit of
+/// its last printed digit), 1.4 s in the test profile:
+/// `cargo test -p laserprof-pipe --test simulated_pose_correction benchmark_figures -- --nocapture`.
+#[test]
+fn pose_correction_table_holds_the_benchmark_figures() {
     let spec = scan_spec(88, 200);
     let rings = run_scan(&spec);
     let truth = true_section(&spec.pipe);
     println!(
         "true section: max-based ovality {:.5} %, min-based {:.5} %",
         truth.ovality.max_based_pct, truth.ovality.min_based_pct
+    );
+    assert_figure(
+        "true max-based ovality",
+        truth.ovality.max_based_pct,
+        0.31995,
+        1e-5,
+    );
+    assert_figure(
+        "true min-based ovality",
+        truth.ovality.min_based_pct,
+        0.35989,
+        1e-5,
     );
     println!(
         "| ring | theta_h deg | theta_v deg | predicted q_e % | uncorrected err % | corrected err % (exact chain) | corrected err % (seed chain) | distance err uncorr. in | distance err corr. in | wireframe err in |"
@@ -353,35 +419,12 @@ fn print_pose_correction_table() {
             r.wireframe_err
         );
     }
-    // The same scan with the dissertation's camera-laser error as radius noise (0.001446 in) and
-    // accelerometer noise of 0.001 g.
-    let mut noisy = spec.clone();
-    noisy.noise = SimNoise {
-        radius_sigma: 0.001446,
-        accel_sigma_g: 0.001,
-        seed: 2026,
-    };
-    let noisy_rings = run_scan(&noisy);
-    let n = noisy_rings.len() as f64;
-    let mean_err = noisy_rings.iter().map(|r| r.corrected_err_pct).sum::<f64>() / n;
-    let max_abs = noisy_rings
-        .iter()
-        .map(|r| r.corrected_err_pct.abs())
-        .fold(0.0, f64::max);
-    let sd = (noisy_rings
-        .iter()
-        .map(|r| (r.corrected_err_pct - mean_err).powi(2))
-        .sum::<f64>()
-        / (n - 1.0))
-        .sqrt();
+    let (mean_err, sd, max_abs, n) = noisy_corrected_errors(&spec);
     println!(
-        "noisy: corrected error mean {mean_err:.4} %, sd {sd:.4} %, max |err| {max_abs:.4} % over {} rings",
-        noisy_rings.len()
+        "noisy: corrected error mean {mean_err:.4} %, sd {sd:.4} %, max |err| {max_abs:.4} % over {n} rings"
     );
     let max = |f: &dyn Fn(&RingError) -> f64| rings.iter().map(f).fold(0.0, f64::max);
-    println!(
-        "| max over {} rings | {:.3} | {:.3} | {:.4} | {:.4} | {:.2e} | {:.2e} | {:.3} | {:.1e} | {:.1e} |",
-        rings.len(),
+    let maxima = [
         max(&|r| r.theta_h_deg.abs()),
         max(&|r| r.theta_v_deg.abs()),
         max(&|r| r.predicted_pct),
@@ -391,5 +434,50 @@ fn print_pose_correction_table() {
         max(&|r| r.distance_err_uncorrected),
         max(&|r| r.distance_err_corrected),
         max(&|r| r.wireframe_err),
+    ];
+    println!(
+        "| max over {} rings | {:.3} | {:.3} | {:.4} | {:.4} | {:.2e} | {:.2e} | {:.3} | {:.1e} | {:.1e} |",
+        rings.len(),
+        maxima[0],
+        maxima[1],
+        maxima[2],
+        maxima[3],
+        maxima[4],
+        maxima[5],
+        maxima[6],
+        maxima[7],
+        maxima[8],
     );
+    // The "max over 176 rings" row of BENCHMARKS.md.
+    assert_eq!(rings.len(), 176);
+    for (name, value, stated, tolerance) in [
+        ("max |theta_h| deg", maxima[0], 20.000, 1e-3),
+        ("max |theta_v| deg", maxima[1], 3.175, 1e-3),
+        ("max predicted q_e %", maxima[2], 3.1091, 1e-4),
+        ("max |uncorrected err| %", maxima[3], 3.1421, 1e-4),
+        (
+            "max |corrected err| % (exact chain)",
+            maxima[4],
+            3.85e-5,
+            1e-7,
+        ),
+        (
+            "max |corrected err| % (seed chain)",
+            maxima[5],
+            2.80e-1,
+            1e-3,
+        ),
+        ("max distance err uncorrected in", maxima[6], 4.206, 1e-3),
+        ("max distance err corrected in", maxima[7], 2.7e-3, 1e-4),
+        ("max wireframe err in", maxima[8], 3.7e-3, 1e-4),
+    ] {
+        assert_figure(name, value, stated, tolerance);
+    }
+    // Its words: "corrected ovality is within 3.9e-5 % of the truth on every ring".
+    assert!(maxima[4] < 3.9e-5, "{}", maxima[4]);
+    // The noisy paragraph: mean +0.0169 %, sd 0.0094 %, largest 0.0408 % over the 176 rings.
+    assert_eq!(n, 176);
+    assert_figure("noisy mean corrected err %", mean_err, 0.0169, 1e-4);
+    assert_figure("noisy sd of corrected err %", sd, 0.0094, 1e-4);
+    assert_figure("noisy max |corrected err| %", max_abs, 0.0408, 1e-4);
 }
