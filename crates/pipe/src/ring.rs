@@ -144,15 +144,33 @@ pub struct ValidRing {
 }
 
 impl ValidRing {
-    /// Keeps the valid samples of `samples` in angular order.
+    /// Keeps the valid samples of `samples` in angular order. A zero or non-finite radius is
+    /// "no measurement" and skipped; a negative radius is no such thing (a radius from the
+    /// head's point of measurement cannot be negative: a sign or zero error upstream) and
+    /// refuses the ring.
     ///
     /// # Errors
+    /// [`Error::InvalidValue`] naming `what` and the sample for a negative radius;
     /// [`Error::TooFewPoints`] when fewer than 3 samples are valid (an all-zero ring included),
     /// naming `what`.
     pub fn new(what: &str, samples: &[RadialSample]) -> Result<Self, Error> {
         let mut valid = Vec::with_capacity(samples.len());
         let mut skipped = Vec::new();
         for (i, s) in samples.iter().enumerate() {
+            if s.radius < 0.0 {
+                return Err(Error::invalid(
+                    format!(
+                        "{what}: sample {} (angle {:.2} deg)",
+                        i + 1,
+                        s.angle_rad.to_degrees()
+                    ),
+                    format!(
+                        "radius {}: a radius from the head cannot be negative (0 or empty is \
+                         no measurement)",
+                        s.radius
+                    ),
+                ));
+            }
             if s.is_valid() {
                 valid.push(RadialSample {
                     angle_rad: s.angle_rad.rem_euclid(TAU),
@@ -292,6 +310,26 @@ mod tests {
         assert_eq!(ring.samples.len(), 3);
         // -45 deg became 315 deg and sorts last.
         assert!((ring.samples[2].angle_rad - 315f64.to_radians()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_negative_radius_refuses_the_ring_naming_the_sample() {
+        let mut s: Vec<_> = (0..8)
+            .map(|i| RadialSample::from_degrees(45.0 * f64::from(i), 6.0))
+            .collect();
+        s[3].radius = -6.0;
+        let msg = ValidRing::new("ring.csv", &s).unwrap_err().to_string();
+        assert!(
+            msg.contains("ring.csv: sample 4 (angle 135")
+                && msg.contains("radius -6")
+                && msg.contains("cannot be negative"),
+            "{msg}"
+        );
+        // Zero stays "no measurement"; the smallest positive radius is a measurement.
+        s[3].radius = 0.0;
+        s[4].radius = f64::MIN_POSITIVE;
+        let ring = ValidRing::new("ring.csv", &s).unwrap();
+        assert_eq!((ring.skipped.clone(), ring.samples.len()), (vec![3], 7));
     }
 
     #[test]

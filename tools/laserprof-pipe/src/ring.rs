@@ -13,7 +13,7 @@ use serde::Serialize;
     after_help = "Example:\n  laserprof-pipe ring rear.csv --format json\n\n\
 A ring file is CSV `angle_deg,radius`: the angle counter-clockwise from the robot's right toward \
 its top seen from behind, the radius from the head's point of measurement (an empty radius or 0 \
-is no measurement). The centroid is relative to the head; lengths are in the file's unit."
+is no measurement; a negative radius is an error). The centroid is relative to the head; lengths are in the file's unit."
 )]
 pub struct Args {
     /// The ring file.

@@ -78,6 +78,33 @@ struct RingsTruth {
     h_front: f64,
 }
 
+/// The most samples (stops x angular stops x 2 heads) a simulated scan may ask for: 100
+/// dissertation-sized scans (88 x 200 x 2 = 35,200 each); the JSON of that is already about a
+/// gigabyte, so anything larger is a typing error, not a scan.
+const MAX_SIMULATED_SAMPLES: u64 = 3_520_000;
+
+/// Checks the sizes a scan spec file asks for before anything is allocated: the ring within
+/// the limit every raw data file has, the whole scan within [`MAX_SIMULATED_SAMPLES`].
+fn check_spec_size(spec: &ScanSpec, path: &Path) -> anyhow::Result<()> {
+    let max_per_rev = laserprof_pipe::scan_layout::MAX_STOPS_PER_REV;
+    anyhow::ensure!(
+        spec.angular_stops <= max_per_rev as usize,
+        "{}: angular_stops {}: at most {max_per_rev} stops per revolution are allowed",
+        path.display(),
+        spec.angular_stops
+    );
+    let samples = (spec.stops as u64).saturating_mul(2 * spec.angular_stops as u64);
+    anyhow::ensure!(
+        samples <= MAX_SIMULATED_SAMPLES,
+        "{}: {} stops x {} angular stops x 2 heads = {samples} samples: at most \
+         {MAX_SIMULATED_SAMPLES} are allowed",
+        path.display(),
+        spec.stops,
+        spec.angular_stops
+    );
+    Ok(())
+}
+
 fn write(path: &Path, text: &str) -> anyhow::Result<()> {
     laserprof_cli::write_atomic(path, text.as_bytes())
         .with_context(|| format!("writing {}", path.display()))
@@ -92,6 +119,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             .with_context(|| format!("reading {}", spec_path.display()))?;
         let spec: ScanSpec = serde_json::from_str(&text)
             .with_context(|| format!("{}: not a ScanSpec", spec_path.display()))?;
+        check_spec_size(&spec, spec_path)?;
         let scan = simulate_scan(&spec)?;
         write(&args.out.join("scan.json"), &serde_json::to_string(&scan)?)?;
         return Ok(ExitCode::SUCCESS);

@@ -132,10 +132,17 @@ fn bad_rings_and_zero_pq_are_clear_errors() {
     std::fs::write(&two, "angle_deg,radius\n0,6\n120,6\n240,0\n").unwrap();
     let nan = dir.path().join("nan.csv");
     std::fs::write(&nan, "angle_deg,radius\n0,6\n120,abc\n").unwrap();
+    // A negative radius is not "no measurement": the ring is refused, naming the sample.
+    let negative = dir.path().join("negative.csv");
+    std::fs::write(&negative, "angle_deg,radius\n0,6\n90,6\n180,-6\n270,6\n").unwrap();
     for (file, needle) in [
         (&zero, "0 valid point"),
         (&two, "2 valid point"),
         (&nan, "line 3 column 2"),
+        (
+            &negative,
+            "negative.csv: sample 3 (angle 180.00 deg): radius -6",
+        ),
     ] {
         let out = tool().arg("ring").arg(file).output().unwrap();
         assert_eq!(out.status.code(), Some(2));
@@ -206,6 +213,26 @@ fn whole_scan_mode_writes_the_simulation_as_json() {
         scan.stops
             .iter()
             .all(|s| s.rear.len() == 24 && s.front.len() == 24)
+    );
+    // A spec asking for more than any scan (here 99,999,999 stops) is refused before anything
+    // is allocated, naming the file and the limit.
+    let huge = ScanSpec {
+        stops: 99_999_999,
+        ..spec.clone()
+    };
+    std::fs::write(&spec_path, serde_json::to_string(&huge).unwrap()).unwrap();
+    let out = tool()
+        .args(["simulate", "--scan"])
+        .arg(&spec_path)
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("spec.json: 99999999 stops x 24 angular stops") && err.contains("at most"),
+        "{err}"
     );
     // A spec that is not JSON is a clear error.
     std::fs::write(&spec_path, "{").unwrap();
