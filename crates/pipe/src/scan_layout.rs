@@ -361,7 +361,10 @@ mod tests {
         let e = ScanLayout::new(&scan, Path::new("s.csv"), None)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("s.csv:9") && e.contains("fullest ring holds 5"), "{e}");
+        assert!(
+            e.contains("s.csv:9") && e.contains("fullest ring holds 5"),
+            "{e}"
+        );
         // The same ring size given explicitly leaves 199,990 of 200,000 slots empty.
         let e = ScanLayout::new(&scan, Path::new("s.csv"), Some(100_000))
             .unwrap_err()
