@@ -107,7 +107,7 @@ proptest! {
             Ok(file) => {
                 // What loads is usable: angles of a level reading, without a panic.
                 let pipeline = TiltPipeline {
-                    normalisation: file.reading.normalisation.clone(),
+                    normalisation: file.reading.normalisation,
                     calibration: Some(file.calibration),
                     alignment: file.alignment,
                     noise_sd: Vector3::repeat(1e-3),

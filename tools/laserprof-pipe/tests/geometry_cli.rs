@@ -191,14 +191,18 @@ fn whole_scan_mode_writes_the_simulation_as_json() {
         noise: SimNoise::default(),
     };
     let spec_path = dir.path().join("spec.json");
-    std::fs::write(&spec_path, serde_json::to_string(&spec).unwrap()).unwrap();
-    let out = tool()
-        .args(["simulate", "--scan"])
-        .arg(&spec_path)
-        .arg("--out")
-        .arg(dir.path())
-        .output()
-        .unwrap();
+    // Writes `text` as the spec file and simulates it.
+    let simulate = |text: &str| {
+        std::fs::write(&spec_path, text).unwrap();
+        tool()
+            .args(["simulate", "--scan"])
+            .arg(&spec_path)
+            .arg("--out")
+            .arg(dir.path())
+            .output()
+            .unwrap()
+    };
+    let out = simulate(&serde_json::to_string(&spec).unwrap());
     assert!(
         out.status.success(),
         "{}",
@@ -220,14 +224,7 @@ fn whole_scan_mode_writes_the_simulation_as_json() {
         stops: 99_999_999,
         ..spec.clone()
     };
-    std::fs::write(&spec_path, serde_json::to_string(&huge).unwrap()).unwrap();
-    let out = tool()
-        .args(["simulate", "--scan"])
-        .arg(&spec_path)
-        .arg("--out")
-        .arg(dir.path())
-        .output()
-        .unwrap();
+    let out = simulate(&serde_json::to_string(&huge).unwrap());
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -235,14 +232,7 @@ fn whole_scan_mode_writes_the_simulation_as_json() {
         "{err}"
     );
     // A spec that is not JSON is a clear error.
-    std::fs::write(&spec_path, "{").unwrap();
-    let out = tool()
-        .args(["simulate", "--scan"])
-        .arg(&spec_path)
-        .arg("--out")
-        .arg(dir.path())
-        .output()
-        .unwrap();
+    let out = simulate("{");
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("not a ScanSpec"));
 }
