@@ -60,7 +60,8 @@ pub struct Args {
     /// Leave the tactile probe readings out.
     #[arg(long, conflicts_with_all = ["tactile_zero_front", "tactile_zero_rear"])]
     pub no_tactile: bool,
-    /// Angular stops per revolution [default: one more than the largest in the file].
+    /// Angular stops per revolution, 1 to 100000 [default: one more than the largest in the
+    /// file, when a ring of the file holds at least half that many records].
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
     pub stops_per_rev: Option<u32>,
     /// Angle of angular stop 0, degrees counter-clockwise from the robot's right.
@@ -100,7 +101,8 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
-    /// Peak detection [default row: the row the head model was calibrated on].
+    /// Peak detection [default row: the row the head model was calibrated on; a 1-D model reads
+    /// only that row, a pinhole model any rows, combined by their median radius].
     #[command(flatten)]
     pub peak: PeakArgs,
 }
