@@ -87,8 +87,8 @@ pub enum StatsError {
     Correlation(String),
     /// A data file that cannot be read, or a cell that is not what its column needs; the
     /// message names the file, and the line and column where there is one.
-    #[error("{0}")]
-    Data(String),
+    #[error(transparent)]
+    Input(#[from] crate::text_table::InputError),
     /// A nonlinear least-squares fit failed (an SVD of the Jacobian did not converge).
     #[error("nonlinear least squares: {0}")]
     Nonlinear(String),

@@ -25,6 +25,8 @@
 //!   predict_at)` -> [`RegressionTable`] (serde), the full LINEST / statsmodels table.
 //! - Data ([`csv_table`]): [`CsvTable::read`]`(path)` and [`CsvTable::column`]`(name)`, with
 //!   errors that name the file, line and column of a bad cell.
+//! - Text input ([`text_table`]): the bounded, strict reader every laserprof text table goes
+//!   through ([`TextTable`], [`InputLimits`], [`InputError`]).
 //! - Model selection ([`select`]): [`select_degree`] -> [`DegreeSelection`].
 //! - Distributions ([`dist`]): t, F, chi-square and normal CDFs and accurate quantiles.
 //! - Summaries ([`summary`]): [`Summary::of`] with [`Summary::mean_ci_z`] and
@@ -81,6 +83,7 @@ pub mod propagate;
 pub mod select;
 pub mod summary;
 pub mod table;
+pub mod text_table;
 
 pub use csv_table::CsvTable;
 pub use error::StatsError;
@@ -97,3 +100,4 @@ pub use propagate::{
 pub use select::{DegreeRow, DegreeSelection, select_degree, select_degree_par};
 pub use summary::{Interval, Summary};
 pub use table::{CoefficientRow, Observation, Prediction, RegressionTable};
+pub use text_table::{InputError, InputLimits, TextTable};
