@@ -14,18 +14,11 @@ pub enum AccelError {
         #[source]
         source: std::io::Error,
     },
-    /// A value in a readings file is missing, not a number or not finite.
-    #[error("{source_name}: line {line}, column '{column}': {message}")]
-    Parse {
-        /// The file (or `<input>` for text given directly).
-        source_name: String,
-        /// The 1-based line in the file.
-        line: u64,
-        /// The column's name.
-        column: String,
-        /// What was found and what was expected.
-        message: String,
-    },
+    /// A readings file that is not a table of readings: past a limit, not text, an
+    /// ambiguous header, a row of the wrong width, or a missing, non-numeric or non-finite
+    /// value (naming the file, line and column).
+    #[error(transparent)]
+    Input(#[from] laserprof_stats::InputError),
     /// Readings that do not look like the unit they were declared in.
     #[error("{source_name}: line {line}: {message}")]
     WrongUnit {

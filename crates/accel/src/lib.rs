@@ -65,5 +65,6 @@ pub use file::{
 pub use readings::{
     AXIS_NAMES, MAX_PLAUSIBLE_VOLTS, Normalisation, Ratiometric, ReadingUnit, Sample, StaticPose,
     average_labelled_poses, average_window, parse_readings_csv, read_readings_csv,
+    samples_from_table,
 };
 pub use tilt::{Angle, ROLL_GUARD_DEG, Tilt, TiltForm, TiltPipeline, tilt_atan2, tilt_seed};

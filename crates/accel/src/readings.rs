@@ -3,6 +3,9 @@
 
 use std::path::Path;
 
+use laserprof_stats::text_table::{
+    HeaderRow, InputLimits, TableFormat, TextTable, read_text_file,
+};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -50,108 +53,60 @@ pub struct Sample {
 /// Accepted layouts: a header naming `vx,vy,vz` (aliases `ai0,ai1,ai2`, the dissertation's three
 /// DAQ analog inputs) with optional `t` and `pose` columns in any order; or no header, with three
 /// columns `vx,vy,vz` or four columns `t,vx,vy,vz`. Without a `t` column, `t` is the sample
-/// index. `source_name` names the input in error messages.
+/// index. Lines starting with `#` are comments. The text is read strictly by
+/// [`TextTable`] (distinct column names, every row as wide as the header). `source_name`
+/// names the input in error messages.
 ///
 /// # Errors
-/// [`AccelError::Parse`] for a missing, non-numeric or non-finite value (naming line and
-/// column) or a missing column; [`AccelError::WrongUnit`] when volts exceed
-/// [`MAX_PLAUSIBLE_VOLTS`] or counts are not whole numbers; [`AccelError::TooFew`] for a file
-/// with no samples.
+/// [`AccelError::Input`] for text past a limit, a duplicated or empty column name, a row of
+/// the wrong width, a missing, non-numeric or non-finite value (naming line and column) or a
+/// missing column; as [`samples_from_table`].
 pub fn parse_readings_csv(text: &str, source_name: &str, unit: ReadingUnit) -> Result<Vec<Sample>> {
-    let mut reader = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .flexible(true)
-        .trim(csv::Trim::All)
-        .comment(Some(b'#'))
-        .from_reader(text.as_bytes());
-    let parse_err = |line: u64, column: &str, message: String| AccelError::Parse {
-        source_name: source_name.to_string(),
-        line,
-        column: column.to_string(),
-        message,
-    };
-    let mut layout: Option<Layout> = None;
-    let mut samples = Vec::new();
-    for record in reader.records() {
-        let record = record.map_err(|e| {
-            let line = e.position().map_or(0, csv::Position::line);
-            parse_err(line, "-", format!("unreadable CSV record: {e}"))
-        })?;
-        let line = record.position().map_or(0, csv::Position::line);
-        if record.iter().all(str::is_empty) {
-            continue;
-        }
-        let current = match &layout {
-            Some(l) => l.clone(),
-            None => {
-                let first_is_numeric = record.iter().all(|f| f.parse::<f64>().is_ok());
-                let l = if first_is_numeric {
-                    Layout::headerless(record.len()).ok_or_else(|| {
-                        parse_err(
-                            line,
-                            "-",
-                            format!(
-                                "{} columns without a header: expected 3 (vx,vy,vz) or 4 (t,vx,vy,vz)",
-                                record.len()
-                            ),
-                        )
-                    })?
-                } else {
-                    let l = Layout::from_header(&record)
-                        .map_err(|missing| parse_err(line, missing, "missing column: expected a header with vx,vy,vz (or ai0,ai1,ai2) and optional t, pose".into()))?;
-                    layout = Some(l);
-                    continue;
-                };
-                layout = Some(l.clone());
-                l
-            }
-        };
-        let field = |idx: usize, name: &str| -> Result<f64> {
-            let raw = record.get(idx).unwrap_or("");
-            if raw.is_empty() {
-                return Err(parse_err(
-                    line,
-                    name,
-                    "missing value: expected a number".into(),
-                ));
-            }
-            let x: f64 = raw
-                .parse()
-                .map_err(|_| parse_err(line, name, format!("'{raw}' is not a number")))?;
-            if !x.is_finite() {
-                return Err(parse_err(
-                    line,
-                    name,
-                    format!("'{raw}' is not a finite number"),
-                ));
-            }
-            Ok(x)
-        };
-        let t = match current.t {
-            Some(i) => field(i, "t")?,
+    let format = TableFormat::default()
+        .with_header(HeaderRow::UnlessNumeric)
+        .with_comments();
+    samples_from_table(&TextTable::parse(text, source_name, &format)?, unit)
+}
+
+/// The samples of a readings table (see [`parse_readings_csv`] for its layouts); other
+/// columns of the table are ignored.
+///
+/// # Errors
+/// [`AccelError::Input`] for a missing column or a missing, non-numeric or non-finite value
+/// (naming line and column); [`AccelError::WrongUnit`] when volts exceed
+/// [`MAX_PLAUSIBLE_VOLTS`] or counts are not whole numbers; [`AccelError::TooFew`] for a table
+/// with no samples.
+pub fn samples_from_table(table: &TextTable, unit: ReadingUnit) -> Result<Vec<Sample>> {
+    let layout = Layout::of(table)?;
+    let mut samples = Vec::with_capacity(table.rows().len());
+    for row in table.rows() {
+        let t = match layout.t {
+            Some(i) => table.number(row, i)?,
             None => samples.len() as f64,
         };
         let v = Vector3::new(
-            field(current.v[0], current.names[0])?,
-            field(current.v[1], current.names[1])?,
-            field(current.v[2], current.names[2])?,
+            table.number(row, layout.v[0])?,
+            table.number(row, layout.v[1])?,
+            table.number(row, layout.v[2])?,
         );
-        check_unit(&v, unit, source_name, line)?;
-        let pose = match current.pose {
-            Some(i) => {
-                let label = record.get(i).unwrap_or("");
-                if label.is_empty() {
-                    return Err(parse_err(line, "pose", "missing pose label".into()));
-                }
-                Some(label.to_string())
+        check_unit(&v, unit, table.source_name(), row.line)?;
+        let pose = match layout.pose {
+            Some(i) if row.cell(i).is_empty() => {
+                return Err(table.cell_error(row, i, "missing pose label").into());
             }
+            Some(i) => Some(row.cell(i).to_string()),
             None => None,
         };
-        samples.push(Sample { t, v, pose, line });
+        samples.push(Sample {
+            t,
+            v,
+            pose,
+            line: row.line,
+        });
     }
     if samples.is_empty() {
         return Err(AccelError::TooFew {
-            what: format!("samples in {source_name}"),
+            what: format!("samples in {}", table.source_name()),
             got: 0,
             need: 1,
         });
@@ -159,61 +114,85 @@ pub fn parse_readings_csv(text: &str, source_name: &str, unit: ReadingUnit) -> R
     Ok(samples)
 }
 
-/// Reads and parses a readings CSV file (see [`parse_readings_csv`]).
+/// Reads and parses a readings CSV file (see [`parse_readings_csv`]) within the default
+/// [`InputLimits`].
 ///
 /// # Errors
-/// [`AccelError::Io`] when the file cannot be read, else as [`parse_readings_csv`].
+/// [`AccelError::Input`] when the file cannot be read, passes a limit or is not text, else as
+/// [`parse_readings_csv`].
 pub fn read_readings_csv(path: &Path, unit: ReadingUnit) -> Result<Vec<Sample>> {
-    let text = std::fs::read_to_string(path).map_err(|source| AccelError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = read_text_file(path, &InputLimits::default())?;
     parse_readings_csv(&text, &path.display().to_string(), unit)
 }
 
+/// Where the channels, the time and the pose label are in a table.
 #[derive(Debug, Clone)]
 struct Layout {
     t: Option<usize>,
     v: [usize; 3],
-    names: [&'static str; 3],
     pose: Option<usize>,
 }
 
 impl Layout {
-    fn headerless(columns: usize) -> Option<Self> {
-        let names = ["vx", "vy", "vz"];
+    fn of(table: &TextTable) -> Result<Self> {
+        if table.header_line().is_some() {
+            return Self::from_header(table.headers())
+                .map_err(|message| table.header_error(message).into());
+        }
+        let columns = table.headers().len();
         match columns {
-            3 => Some(Self {
+            // An empty table: no columns to lay out, and no samples.
+            0 | 3 => Ok(Self {
                 t: None,
                 v: [0, 1, 2],
-                names,
                 pose: None,
             }),
-            4 => Some(Self {
+            4 => Ok(Self {
                 t: Some(0),
                 v: [1, 2, 3],
-                names,
                 pose: None,
             }),
-            _ => None,
+            _ => Err(table
+                .header_error(format!(
+                    "{columns} columns without a header: expected 3 (vx,vy,vz) or 4 (t,vx,vy,vz)"
+                ))
+                .into()),
         }
     }
 
-    /// The layout named by a header row; `Err` carries the first missing column's name.
-    fn from_header(record: &csv::StringRecord) -> std::result::Result<Self, &'static str> {
-        let find = |names: &[&str]| {
-            record
+    /// The layout named by a header row, or what is wrong with it: a missing channel, or
+    /// two columns (aliases) for one.
+    fn from_header(headers: &[String]) -> std::result::Result<Self, String> {
+        let find = |names: &[&str]| -> std::result::Result<Option<usize>, String> {
+            let mut found = headers
                 .iter()
-                .position(|h| names.iter().any(|n| h.eq_ignore_ascii_case(n)))
+                .enumerate()
+                .filter(|(_, h)| names.iter().any(|n| h.eq_ignore_ascii_case(n)));
+            match (found.next(), found.next()) {
+                (Some((i, _)), None) => Ok(Some(i)),
+                (None, _) => Ok(None),
+                (Some((_, a)), Some((_, b))) => Err(format!(
+                    "columns '{a}' and '{b}' both name {}: keep one",
+                    names[0]
+                )),
+            }
         };
-        let vx = find(&["vx", "ai0", "voutx"]).ok_or("vx")?;
-        let vy = find(&["vy", "ai1", "vouty"]).ok_or("vy")?;
-        let vz = find(&["vz", "ai2", "voutz"]).ok_or("vz")?;
+        let channel = |names: &[&str]| {
+            find(names)?.ok_or_else(|| {
+                format!(
+                    "no '{}' column: expected a header with vx,vy,vz (or ai0,ai1,ai2) and optional t, pose",
+                    names[0]
+                )
+            })
+        };
         Ok(Self {
-            t: find(&["t", "time", "t_s"]),
-            v: [vx, vy, vz],
-            names: ["vx", "vy", "vz"],
-            pose: find(&["pose"]),
+            t: find(&["t", "time", "t_s"])?,
+            v: [
+                channel(&["vx", "ai0", "voutx"])?,
+                channel(&["vy", "ai1", "vouty"])?,
+                channel(&["vz", "ai2", "voutz"])?,
+            ],
+            pose: find(&["pose"])?,
         })
     }
 }
@@ -454,31 +433,100 @@ mod tests {
         assert_eq!(s[1].v.z, 6.0);
         let s = parse_readings_csv("0.5,1,2,3\n", "a", ReadingUnit::Volts).unwrap();
         assert_eq!(s[0].t, 0.5);
-        assert!(parse_readings_csv("1,2\n", "a", ReadingUnit::Volts).is_err());
+        let e = parse_readings_csv("1,2\n", "a", ReadingUnit::Volts).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "a: 2 columns without a header: expected 3 (vx,vy,vz) or 4 (t,vx,vy,vz)"
+        );
     }
 
     #[test]
     fn nan_missing_and_garbage_name_line_and_column() {
-        let text = "t,vx,vy,vz\n0,1,2,3\n1,1,NaN,3\n";
-        let e = parse_readings_csv(text, "r.csv", ReadingUnit::Volts).unwrap_err();
-        let msg = e.to_string();
-        assert!(
-            msg.contains("r.csv") && msg.contains("line 3") && msg.contains("'vy'"),
-            "{msg}"
+        let message = |text: &str| {
+            parse_readings_csv(text, "r.csv", ReadingUnit::Volts)
+                .unwrap_err()
+                .to_string()
+        };
+        assert_eq!(
+            message("t,vx,vy,vz\n0,1,2,3\n1,1,NaN,3\n"),
+            "r.csv:3: column 3 'vy': 'NaN' is not a finite number"
         );
-        let e =
-            parse_readings_csv("t,vx,vy,vz\n0,1,,3\n", "r.csv", ReadingUnit::Volts).unwrap_err();
-        assert!(e.to_string().contains("missing value"), "{e}");
-        let e = parse_readings_csv("t,vx,vy,vz\n0,1,2\n", "r.csv", ReadingUnit::Volts).unwrap_err();
-        assert!(e.to_string().contains("'vz'"), "{e}");
-        let e =
-            parse_readings_csv("t,vx,vy,vz\n0,1,abc,3\n", "r.csv", ReadingUnit::Volts).unwrap_err();
-        assert!(e.to_string().contains("'abc' is not a number"), "{e}");
-        let e = parse_readings_csv("t,vx,vq\n0,1,2\n", "r.csv", ReadingUnit::Volts).unwrap_err();
-        assert!(e.to_string().contains("missing column"), "{e}");
+        assert_eq!(
+            message("t,vx,vy,vz\n0,1,,3\n"),
+            "r.csv:2: column 3 'vy': empty cell; expected a number"
+        );
+        assert_eq!(
+            message("t,vx,vy,vz\n0,1,abc,3\n"),
+            "r.csv:2: column 3 'vy': 'abc' is not a number"
+        );
+        assert_eq!(
+            message("t,vx,vy,vz\n0,1,2,inf\n"),
+            "r.csv:2: column 4 'vz': 'inf' is not a finite number"
+        );
         let e = parse_readings_csv("t,vx,vy,vz\n", "r.csv", ReadingUnit::Volts).unwrap_err();
         assert!(matches!(e, AccelError::TooFew { .. }), "{e}");
     }
+
+    #[test]
+    fn a_missing_channel_column_is_named() {
+        let e = parse_readings_csv("t,vx,vq\n0,1,2\n", "r.csv", ReadingUnit::Volts).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "r.csv:1: no 'vy' column: expected a header with vx,vy,vz (or ai0,ai1,ai2) and optional t, pose"
+        );
+    }
+
+    #[test]
+    fn a_row_with_a_missing_cell_is_refused() {
+        let e = parse_readings_csv("t,vx,vy,vz\n0,1,2\n", "r.csv", ReadingUnit::Volts).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "r.csv:2: column 4 'vz': missing cell: the row has 3 cells, the table 4 columns"
+        );
+    }
+
+    #[test]
+    fn a_row_with_an_extra_cell_is_refused() {
+        let e = parse_readings_csv("1,2,3\n4,5,6,7\n", "r.csv", ReadingUnit::Volts).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "r.csv:2: column 4: extra cell: the row has 4 cells, the table 3 columns"
+        );
+    }
+
+    #[test]
+    fn a_duplicated_column_is_refused() {
+        let e = parse_readings_csv("t,vx,vy,vz,VX\n0,1,2,3,4\n", "r.csv", ReadingUnit::Volts)
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "r.csv:1: column 5 'VX': duplicated column name (also column 2)"
+        );
+    }
+
+    #[test]
+    fn two_aliases_of_one_channel_are_refused() {
+        let e = parse_readings_csv("vx,ai0,vy,vz\n0,1,2,3\n", "r.csv", ReadingUnit::Volts)
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "r.csv:1: columns 'vx' and 'ai0' both name vx: keep one"
+        );
+    }
+
+    #[test]
+    fn an_empty_column_name_is_refused() {
+        let e = parse_readings_csv("t,vx,vy,vz,\n0,1,2,3,\n", "r.csv", ReadingUnit::Volts)
+            .unwrap_err();
+        assert_eq!(e.to_string(), "r.csv:1: column 5: empty column name");
+    }
+
+    #[test]
+    fn a_binary_readings_file_is_not_text() {
+        let e = parse_readings_csv("t,vx,vy,vz\n\0\0\0", "r.csv", ReadingUnit::Volts).unwrap_err();
+        assert_eq!(e.to_string(), "r.csv: not a text/CSV file (it holds NUL bytes)");
+    }
+
 
     #[test]
     fn wrong_unit_is_caught_both_ways() {
