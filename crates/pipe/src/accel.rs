@@ -10,7 +10,7 @@
 //! ([`attitude_from_accel_angles`]); the conversion is exact, not a small-angle one.
 //!
 //! **Readings file** (`stop,vx,vy,vz`, header required, columns in any order, extra columns
-//! ignored, `#` comments): raw accelerometer channels in the calibration's unit, any number of
+//! ignored, `#` comments, every row as wide as the header): raw accelerometer channels in the calibration's unit, any number of
 //! rows per stop. The rows
 //! of a stop are averaged before the tilt is computed (the tilt of the mean reading, which the
 //! calibration maps linearly), and the reading noise of the calibration file is divided by
@@ -20,7 +20,8 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use laserprof_accel::{ReadingUnit, Tilt, TiltForm, TiltPipeline, parse_readings_csv};
+use laserprof_accel::{ReadingUnit, Tilt, TiltForm, TiltPipeline, samples_from_table};
+use laserprof_stats::text_table::{InputLimits, TableFormat, TextTable, read_text_file};
 use nalgebra::Vector3;
 
 use crate::error::Error;
@@ -92,72 +93,56 @@ pub struct StopReading {
     pub line: usize,
 }
 
-/// Parses an accelerometer readings file (`stop,vx,vy,vz`; see the module doc). The channels
+/// Parses an accelerometer readings file (`stop,vx,vy,vz`; see the module doc), read strictly
+/// by [`TextTable`] (a header with distinct, non-empty names; every row as wide). The channels
 /// are read by laserprof-accel's reader (`vx,vy,vz` or `ai0,ai1,ai2`, checked against `unit`);
 /// the `stop` column is read here.
 ///
 /// # Errors
-/// [`Error::ScanFile`] naming the line for a missing `stop` column or a stop that is not a
-/// whole number; [`Error::Accel`] for a missing, non-numeric or non-finite channel, values
-/// that do not fit `unit`, or a file without readings.
+/// [`Error::Input`] for text past a limit, an ambiguous header, a row of the wrong width, a
+/// missing `stop` column or a stop that is not a whole number (naming line and column);
+/// [`Error::Accel`] for a missing, non-numeric or non-finite channel, values that do not fit
+/// `unit`, or a file without readings.
 pub fn parse_stop_readings_csv(
     text: &str,
     file: &Path,
     unit: ReadingUnit,
 ) -> Result<Vec<StopReading>, Error> {
-    let err = |line: usize, message: String| Error::ScanFile {
-        file: file.to_path_buf(),
-        line,
-        message,
-    };
-    let mut reader = csv::ReaderBuilder::new()
-        .flexible(true)
-        .trim(csv::Trim::All)
-        .comment(Some(b'#'))
-        .from_reader(text.as_bytes());
-    let column = reader
+    let format = TableFormat::default().with_comments();
+    let table = TextTable::parse(text, &file.display().to_string(), &format)?;
+    let column = table
         .headers()
-        .map_err(|e| err(1, format!("unreadable header: {e}")))?
         .iter()
         .position(|h| h.eq_ignore_ascii_case("stop"))
-        .ok_or_else(|| {
-            err(
-                1,
-                "no 'stop' column: expected a header stop,vx,vy,vz".into(),
-            )
-        })?;
-    let mut stop_of_line = BTreeMap::new();
-    for record in reader.records() {
-        let record = record.map_err(|e| {
-            let line = e.position().map_or(0, |p| p.line() as usize);
-            err(line, format!("unreadable CSV record: {e}"))
-        })?;
-        let line = record.position().map_or(0, |p| p.line());
-        if record.iter().all(str::is_empty) {
-            continue;
-        }
-        let cell = record.get(column).unwrap_or("");
-        let stop: u32 = cell.parse().map_err(|_| {
-            err(
-                line as usize,
-                format!("stop '{cell}': expected a whole stop number"),
-            )
-        })?;
-        stop_of_line.insert(line, stop);
-    }
-    parse_readings_csv(text, &file.display().to_string(), unit)?
-        .into_iter()
-        .map(|s| {
-            let stop = *stop_of_line
-                .get(&s.line)
-                .ok_or_else(|| err(s.line as usize, "a reading without a stop number".into()))?;
+        .ok_or_else(|| table.header_error("no 'stop' column: expected a header stop,vx,vy,vz"))?;
+    let samples = samples_from_table(&table, unit)?;
+    table
+        .rows()
+        .iter()
+        .zip(samples)
+        .map(|(row, sample)| -> Result<StopReading, Error> {
+            let cell = row.cell(column);
+            let stop: u32 = cell.parse().map_err(|_| {
+                table.cell_error(row, column, format!("'{cell}': expected a whole stop number"))
+            })?;
             Ok(StopReading {
                 stop,
-                v: s.v,
-                line: s.line as usize,
+                v: sample.v,
+                line: row.line as usize,
             })
         })
         .collect()
+}
+
+/// Reads and parses the readings file at `path` (see [`parse_stop_readings_csv`]) within the
+/// default [`InputLimits`].
+///
+/// # Errors
+/// [`Error::Input`] when the file cannot be read, passes a limit or is not text, else as
+/// [`parse_stop_readings_csv`].
+pub fn read_stop_readings_csv(path: &Path, unit: ReadingUnit) -> Result<Vec<StopReading>, Error> {
+    let text = read_text_file(path, &InputLimits::default())?;
+    parse_stop_readings_csv(&text, path, unit)
 }
 
 /// The attitude of every stop from its readings: one entry per stop of `stops`, in order,
@@ -244,27 +229,57 @@ mod tests {
         );
     }
 
+    fn readings_error(text: &str) -> String {
+        parse_stop_readings_csv(text, Path::new("a.csv"), ReadingUnit::Volts)
+            .unwrap_err()
+            .to_string()
+    }
+
     #[test]
     fn readings_file_errors_name_the_line() {
         let volts = ReadingUnit::Volts;
         let parse = |text: &str| parse_stop_readings_csv(text, Path::new("a.csv"), volts);
-        let e = parse("stop,vx,vy,vz\n1,0,0,1\n2,0,x,1\n").unwrap_err();
-        assert!(e.to_string().contains("a.csv: line 3, column 'vy'"), "{e}");
-        let e = parse("stop,vx,vy\n1,0,0\n").unwrap_err();
-        assert!(e.to_string().contains("vz"), "{e}");
-        let e = parse("stop,vx,vy,vz\n1,0,NaN,1\n").unwrap_err();
-        assert!(e.to_string().contains("line 2, column 'vy'"), "{e}");
-        let e = parse("vx,vy,vz\n0,0,1\n").unwrap_err();
-        assert!(e.to_string().contains("a.csv:1: no 'stop' column"), "{e}");
-        let e = parse("stop,vx,vy,vz\n1.5,0,0,1\n").unwrap_err();
-        assert!(e.to_string().contains("a.csv:2: stop '1.5'"), "{e}");
+        assert_eq!(
+            readings_error("stop,vx,vy,vz\n1,0,0,1\n2,0,x,1\n"),
+            "a.csv:3: column 3 'vy': 'x' is not a number"
+        );
+        let e = readings_error("stop,vx,vy\n1,0,0\n");
+        assert!(e.contains("no 'vz' column"), "{e}");
+        assert_eq!(
+            readings_error("stop,vx,vy,vz\n1,0,NaN,1\n"),
+            "a.csv:2: column 3 'vy': 'NaN' is not a finite number"
+        );
+        assert_eq!(
+            readings_error("vx,vy,vz\n0,0,1\n"),
+            "a.csv:1: no 'stop' column: expected a header stop,vx,vy,vz"
+        );
+        assert_eq!(
+            readings_error("stop,vx,vy,vz\n1.5,0,0,1\n"),
+            "a.csv:2: column 1 'stop': '1.5': expected a whole stop number"
+        );
         // ADC counts handed over as volts.
-        let e = parse("stop,vx,vy,vz\n1,8192,8192,9000\n").unwrap_err();
-        assert!(e.to_string().contains("ADC counts"), "{e}");
+        let e = readings_error("stop,vx,vy,vz\n1,8192,8192,9000\n");
+        assert!(e.contains("ADC counts"), "{e}");
         assert!(parse("stop,vx,vy,vz\n").is_err());
         let ok = parse("# c\nstop,vz,vx,vy,t\n3, 1,0,0,5\n\n4,1,0,0,6\n").unwrap();
         assert_eq!(ok.len(), 2);
         assert_eq!((ok[0].stop, ok[0].line, ok[1].stop), (3, 3, 4));
         assert_eq!(ok[0].v, Vector3::new(0.0, 0.0, 1.0));
+    }
+
+    #[test]
+    fn a_readings_row_with_a_missing_stop_cell_is_refused() {
+        assert_eq!(
+            readings_error("vx,vy,vz,stop\n0,0,1,1\n0,0,1\n"),
+            "a.csv:3: column 4 'stop': missing cell: the row has 3 cells, the table 4 columns"
+        );
+    }
+
+    #[test]
+    fn a_duplicated_stop_column_is_refused() {
+        assert_eq!(
+            readings_error("stop,vx,vy,vz,Stop\n1,0,0,1,2\n"),
+            "a.csv:1: column 5 'Stop': duplicated column name (also column 1)"
+        );
     }
 }

@@ -59,6 +59,11 @@ pub enum Error {
         /// What was wrong and what was expected.
         message: String,
     },
+    /// An input table (ring file, scan-point CSV, raw data file, readings file) that is past a
+    /// limit, not text or not a strict table, or a cell that is not what its column needs (the
+    /// message names the file, line and column).
+    #[error(transparent)]
+    Input(#[from] laserprof_stats::InputError),
     /// Accelerometer readings or files rejected by laserprof-accel (the message names the file
     /// and line).
     #[error(transparent)]

@@ -65,4 +65,7 @@ pub use error::Error;
 pub use frames::{ChainKind, FrameChain};
 pub use ovality::{Diameters, Ovality, SectionGeometry};
 pub use pose::{Attitude, CentroidOffset, PoseEstimate};
-pub use ring::{Head, RadialSample, SectionPoint, Source, ValidRing, parse_ring_csv, ring_csv};
+pub use ring::{
+    Head, RING_HEADER, RadialSample, SectionPoint, Source, ValidRing, parse_ring_csv, read_ring_csv,
+    ring_csv,
+};

@@ -17,6 +17,10 @@
 
 use std::path::Path;
 
+use laserprof_stats::text_table::{
+    InputLimits, Record, TableFormat, parse_records, read_text_file,
+};
+
 use crate::error::Error;
 use crate::image_name::ImageType;
 use crate::ring::Head;
@@ -83,8 +87,10 @@ fn squash(s: &str) -> String {
 /// Parses a raw data file (dissertation Table 6.1). `file` names it in error messages.
 ///
 /// # Errors
-/// [`Error::ScanFile`] naming the line (and column) of the first problem: a missing header
-/// line, an unknown image type, wrong column names, a cell that is not a number, an unknown
+/// [`Error::Input`] for text past a limit of [`InputLimits`] or not CSV; [`Error::ScanFile`]
+/// naming the line (and column) of the first problem: a missing header line, an unknown image
+/// type, wrong or extra column names, a record with more cells than the columns (or fewer
+/// than six: only the tactile cell may be left off), a cell that is not a number, an unknown
 /// head letter, a non-finite value, or no records at all.
 pub fn parse_raw_scan(text: &str, file: &Path) -> Result<RawScan, Error> {
     let err = |line: usize, message: String| Error::ScanFile {
@@ -92,47 +98,33 @@ pub fn parse_raw_scan(text: &str, file: &Path) -> Result<RawScan, Error> {
         line,
         message,
     };
-    let mut reader = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .flexible(true)
-        .from_reader(text.as_bytes());
-    let mut rows = reader.records();
-    let mut next_row = |what: &str| -> Result<(usize, csv::StringRecord), Error> {
-        match rows.next() {
-            Some(Ok(r)) => {
-                let line = r.position().map_or(0, |p| p.line() as usize);
-                Ok((line, r))
-            }
-            Some(Err(e)) => Err(err(
-                e.position().map_or(0, |p| p.line() as usize),
-                format!("not CSV: {e}"),
-            )),
-            None => Err(err(0, format!("file ends before the {what}"))),
-        }
+    let records = parse_records(text, &file.display().to_string(), &TableFormat::default())?;
+    let mut rows = records.into_iter();
+    let mut next_row = |what: &str| -> Result<(usize, Record), Error> {
+        let row = rows
+            .next()
+            .ok_or_else(|| err(0, format!("file ends before the {what}")))?;
+        Ok((row.line as usize, row))
     };
     let (_, path_row) = next_row("path line (line 1)")?;
-    let path = path_row
-        .iter()
-        .collect::<Vec<_>>()
-        .join(",")
-        .trim()
-        .to_string();
+    let path = path_row.cells.join(",");
     let (_, date_row) = next_row("date/time line (line 2)")?;
     let date_time = date_row
+        .cells
         .iter()
-        .map(str::trim)
+        .map(String::as_str)
         .filter(|c| !c.is_empty())
         .collect::<Vec<_>>()
         .join(" ");
     let (line, type_row) = next_row("image type line (line 3)")?;
-    let label = type_row.get(0).unwrap_or("");
+    let label = type_row.cell(0);
     if !squash(label).starts_with("imagefiletype") {
         return Err(err(
             line,
             format!("expected 'Image file type:', found '{label}'"),
         ));
     }
-    let type_cell = type_row.get(1).unwrap_or("");
+    let type_cell = type_row.cell(1);
     let image_type = ImageType::from_name(type_cell).ok_or_else(|| {
         err(
             line,
@@ -141,7 +133,7 @@ pub fn parse_raw_scan(text: &str, file: &Path) -> Result<RawScan, Error> {
     })?;
     let (line, names) = next_row("column-name line (line 4)")?;
     for (i, expected) in RAW_COLUMNS.iter().enumerate() {
-        let found = names.get(i).unwrap_or("");
+        let found = names.cell(i);
         if squash(found) != squash(expected) {
             return Err(err(
                 line,
@@ -149,29 +141,31 @@ pub fn parse_raw_scan(text: &str, file: &Path) -> Result<RawScan, Error> {
             ));
         }
     }
+    if names.cells.len() > RAW_COLUMNS.len() {
+        return Err(err(
+            line,
+            format!(
+                "{} column names: expected 7 ({})",
+                names.cells.len(),
+                RAW_COLUMNS.join(", ")
+            ),
+        ));
+    }
     let mut records = Vec::new();
     for row in rows {
-        let row = row.map_err(|e| {
-            err(
-                e.position().map_or(0, |p| p.line() as usize),
-                format!("not CSV: {e}"),
-            )
-        })?;
-        let line = row.position().map_or(0, |p| p.line() as usize);
-        if row.iter().all(|c| c.trim().is_empty()) {
-            continue;
-        }
-        if row.len() < 6 {
+        let line = row.line as usize;
+        // The tactile cell may be left off; any other width is a malformed record.
+        if !(6..=RAW_COLUMNS.len()).contains(&row.cells.len()) {
             return Err(err(
                 line,
                 format!(
                     "{} cells: expected 7 ({})",
-                    row.len(),
+                    row.cells.len(),
                     RAW_COLUMNS.join(", ")
                 ),
             ));
         }
-        let cell = |i: usize| row.get(i).unwrap_or("").trim();
+        let cell = |i: usize| row.cell(i);
         let col_err = |i: usize, what: &str| {
             err(
                 line,
@@ -231,6 +225,17 @@ pub fn parse_raw_scan(text: &str, file: &Path) -> Result<RawScan, Error> {
         },
         records,
     })
+}
+
+/// Reads and parses the raw data file at `path` (see [`parse_raw_scan`]) within the default
+/// [`InputLimits`].
+///
+/// # Errors
+/// [`Error::Input`] when the file cannot be read, passes a limit or is not text, else as
+/// [`parse_raw_scan`].
+pub fn read_raw_scan(path: &Path) -> Result<RawScan, Error> {
+    let text = read_text_file(path, &InputLimits::default())?;
+    parse_raw_scan(&text, path)
 }
 
 /// Writes a raw data file in the dissertation's layout (numbers in the dissertation's `5.74E-01`
@@ -354,5 +359,64 @@ mod tests {
                 .contains("no records")
         );
         assert!(parse_raw_scan("", Path::new("s.csv")).is_err());
+    }
+
+    #[test]
+    fn a_record_with_an_extra_cell_is_refused() {
+        let e = parse_raw_scan(
+            &with_line(6, "1,R,0,5.74E-01,-1.13E+00,-2.54E-01,9.00E-01,7"),
+            Path::new("s.csv"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert_eq!(
+            e,
+            format!("s.csv:6: 8 cells: expected 7 ({})", RAW_COLUMNS.join(", "))
+        );
+    }
+
+    #[test]
+    fn a_record_with_missing_cells_is_refused() {
+        let e = parse_raw_scan(&with_line(6, "1,R,0,5.74E-01,-1.13E+00"), Path::new("s.csv"))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            format!("s.csv:6: 5 cells: expected 7 ({})", RAW_COLUMNS.join(", "))
+        );
+    }
+
+    #[test]
+    fn an_extra_column_name_is_refused() {
+        let names = format!("{},Notes", RAW_COLUMNS.join(","));
+        let e = parse_raw_scan(&with_line(4, &names), Path::new("s.csv"))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            format!("s.csv:4: 8 column names: expected 7 ({})", RAW_COLUMNS.join(", "))
+        );
+    }
+
+    #[test]
+    fn an_infinite_tactile_reading_names_line_and_column() {
+        let e = parse_raw_scan(
+            &with_line(5, "1,F,0,5.74E-01,-1.13E+00,-2.54E-01,inf"),
+            Path::new("s.csv"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert_eq!(
+            e,
+            "s.csv:5: column 7 (Tactile Probe Measurement) is 'inf': expected a finite number"
+        );
+    }
+
+    #[test]
+    fn a_binary_raw_file_is_not_text() {
+        let e = parse_raw_scan("C:\\scan.csv\n\0\0", Path::new("s.csv"))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, "s.csv: not a text/CSV file (it holds NUL bytes)");
     }
 }

@@ -6,7 +6,9 @@
 //! theta`.
 
 use std::f64::consts::TAU;
+use std::path::Path;
 
+use laserprof_stats::text_table::{InputLimits, TableFormat, TextTable, read_text_file};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Error;
@@ -182,57 +184,62 @@ impl ValidRing {
     }
 }
 
-/// Reads a ring file: CSV with the header `angle_deg,radius` and one sample per line. An empty
-/// radius or a radius of 0 is "no measurement" (the dissertation's loggers write 0); anything else
-/// that is not a finite number is an error. `source` names the file in errors.
+/// The header of a ring file.
+pub const RING_HEADER: [&str; 2] = ["angle_deg", "radius"];
+
+/// Reads a ring file: CSV with the header `angle_deg,radius` and one sample per line, read
+/// strictly by [`TextTable`]. An empty radius or a radius of 0 is "no measurement" (the
+/// dissertation's loggers write 0); a negative radius, or anything else that is not a finite
+/// number, is an error. `source` names the file in errors.
 ///
 /// # Errors
-/// [`Error::InvalidValue`] naming `source`, the line and the column for a wrong header, a
-/// malformed line, a non-numeric or non-finite value, or an empty file.
+/// [`Error::Input`] naming `source`, the line and the column for a wrong header, a malformed
+/// line (a row of the wrong width), a non-numeric, non-finite or negative value, or an empty
+/// file.
 pub fn parse_ring_csv(text: &str, source: &str) -> Result<Vec<RadialSample>, Error> {
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_reader(text.as_bytes());
-    let header = reader
-        .headers()
-        .map_err(|e| Error::invalid(format!("{source} line 1"), e.to_string()))?
-        .clone();
-    let names: Vec<&str> = header.iter().collect();
-    if names != ["angle_deg", "radius"] {
-        return Err(Error::invalid(
-            format!("{source} line 1"),
-            format!("header {names:?}: expected `angle_deg,radius`"),
-        ));
+    let table = TextTable::parse(text, source, &TableFormat::default())?;
+    if table.headers() != RING_HEADER {
+        return Err(table
+            .header_error(format!(
+                "header '{}': expected `angle_deg,radius`",
+                table.headers().join(",")
+            ))
+            .into());
     }
-    let mut samples = Vec::new();
-    for (i, record) in reader.records().enumerate() {
-        let line = i + 2;
-        let record =
-            record.map_err(|e| Error::invalid(format!("{source} line {line}"), e.to_string()))?;
-        let field = |col: usize, name: &str, empty_ok: bool| -> Result<f64, Error> {
-            let text = record.get(col).unwrap_or("");
-            if text.is_empty() && empty_ok {
-                return Ok(0.0);
+    if table.rows().is_empty() {
+        return Err(table
+            .header_error("no samples: expected one `angle_deg,radius` line per sample")
+            .into());
+    }
+    table
+        .rows()
+        .iter()
+        .map(|row| -> Result<RadialSample, Error> {
+            let angle_deg = table.number(row, 0)?;
+            let radius = table.optional_number(row, 1)?.unwrap_or(0.0);
+            if radius < 0.0 {
+                return Err(table
+                    .cell_error(
+                        row,
+                        1,
+                        format!("radius {radius} is negative: expected 0 or empty (no measurement) or a positive radius"),
+                    )
+                    .into());
             }
-            match text.parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
-                _ => Err(Error::invalid(
-                    format!("{source} line {line} column {} ({name})", col + 1),
-                    format!("'{text}': expected a finite number"),
-                )),
-            }
-        };
-        let angle_deg = field(0, "angle_deg", false)?;
-        let radius = field(1, "radius", true)?;
-        samples.push(RadialSample::from_degrees(angle_deg, radius));
-    }
-    if samples.is_empty() {
-        return Err(Error::invalid(
-            source,
-            "no samples: expected one `angle_deg,radius` line per sample",
-        ));
-    }
-    Ok(samples)
+            Ok(RadialSample::from_degrees(angle_deg, radius))
+        })
+        .collect()
+}
+
+/// Reads and parses the ring file at `path` (see [`parse_ring_csv`]) within the default
+/// [`InputLimits`].
+///
+/// # Errors
+/// [`Error::Input`] when the file cannot be read, passes a limit or is not text, else as
+/// [`parse_ring_csv`].
+pub fn read_ring_csv(path: &Path) -> Result<Vec<RadialSample>, Error> {
+    let text = read_text_file(path, &InputLimits::default())?;
+    parse_ring_csv(&text, &path.display().to_string())
 }
 
 /// Writes samples as a ring file (`angle_deg,radius`; a missing measurement as an empty radius).
@@ -254,7 +261,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn ring_files_round_trip_and_bad_lines_are_named() {
+    fn ring_files_round_trip() {
         let s = vec![
             RadialSample::from_degrees(0.0, 6.25),
             RadialSample::from_degrees(120.0, 0.0),
@@ -265,17 +272,74 @@ mod tests {
         assert_eq!(back.len(), 3);
         assert!((back[0].radius - 6.25).abs() < 1e-15 && !back[1].is_valid());
         assert!((back[2].angle_rad - s[2].angle_rad).abs() < 1e-12);
-        let err = parse_ring_csv("angle_deg,radius\n0,6\n90,NaN\n", "r.csv").unwrap_err();
-        assert!(err.to_string().contains("r.csv line 3 column 2"), "{err}");
-        let err = parse_ring_csv("angle,r\n0,6\n", "r.csv").unwrap_err();
-        assert!(
-            err.to_string().contains("expected `angle_deg,radius`"),
-            "{err}"
+    }
+
+    fn ring_error(text: &str) -> String {
+        parse_ring_csv(text, "r.csv").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn a_non_finite_ring_cell_names_line_and_column() {
+        assert_eq!(
+            ring_error("angle_deg,radius\n0,6\n90,NaN\n"),
+            "r.csv:3: column 2 'radius': 'NaN' is not a finite number"
         );
-        assert!(parse_ring_csv("angle_deg,radius\n", "r.csv").is_err());
-        assert!(parse_ring_csv("", "r.csv").is_err());
-        let err = parse_ring_csv("angle_deg,radius\n0,6,7\n", "r.csv").unwrap_err();
-        assert!(err.to_string().contains("line 2"), "{err}");
+        assert_eq!(
+            ring_error("angle_deg,radius\ninf,6\n"),
+            "r.csv:2: column 1 'angle_deg': 'inf' is not a finite number"
+        );
+    }
+
+    #[test]
+    fn a_wrong_ring_header_names_the_expected_one() {
+        assert_eq!(
+            ring_error("angle,r\n0,6\n"),
+            "r.csv:1: header 'angle,r': expected `angle_deg,radius`"
+        );
+    }
+
+    #[test]
+    fn an_empty_or_header_only_ring_file_is_refused() {
+        assert_eq!(
+            ring_error("angle_deg,radius\n"),
+            "r.csv:1: no samples: expected one `angle_deg,radius` line per sample"
+        );
+        assert_eq!(
+            ring_error(""),
+            "r.csv: empty file; expected a header row naming the columns"
+        );
+    }
+
+    #[test]
+    fn a_ring_row_with_an_extra_cell_is_refused() {
+        assert_eq!(
+            ring_error("angle_deg,radius\n0,6,7\n"),
+            "r.csv:2: column 3: extra cell: the row has 3 cells, the table 2 columns"
+        );
+    }
+
+    #[test]
+    fn a_ring_row_with_a_missing_cell_is_refused() {
+        assert_eq!(
+            ring_error("angle_deg,radius\n0,6\n90\n"),
+            "r.csv:3: column 2 'radius': missing cell: the row has 1 cells, the table 2 columns"
+        );
+    }
+
+    #[test]
+    fn a_duplicated_ring_column_is_refused() {
+        assert_eq!(
+            ring_error("angle_deg,angle_deg\n0,6\n"),
+            "r.csv:1: column 2 'angle_deg': duplicated column name (also column 1)"
+        );
+    }
+
+    #[test]
+    fn a_negative_radius_is_refused_with_its_line() {
+        assert_eq!(
+            ring_error("angle_deg,radius\n0,6\n90,-0.5\n"),
+            "r.csv:3: column 2 'radius': radius -0.5 is negative: expected 0 or empty (no measurement) or a positive radius"
+        );
     }
 
     #[test]

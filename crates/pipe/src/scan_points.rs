@@ -8,6 +8,7 @@
 
 use std::path::Path;
 
+use laserprof_stats::text_table::{TableFormat, TextTable};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Error;
@@ -88,34 +89,75 @@ pub fn write_scan_points(points: &[ScanPoint]) -> Result<String, Error> {
     })
 }
 
-/// Reads the scan-point CSV.
+/// The scan-point CSV's columns, in the order it is written.
+pub const SCAN_POINT_COLUMNS: [&str; 11] = [
+    "stop",
+    "head",
+    "angular_stop",
+    "angle_deg",
+    "distance_in",
+    "roll_deg",
+    "pitch_deg",
+    "source",
+    "radius_in",
+    "status",
+    "defect",
+];
+
+/// Reads the scan-point CSV, strictly (by [`TextTable`]): the header must be
+/// [`SCAN_POINT_COLUMNS`] and there must be at least one point.
 ///
 /// # Errors
-/// [`Error::ScanFile`] naming the line of a row that does not parse (a bad head letter, a
-/// number that is not one, a non-finite value).
+/// [`Error::Input`] naming the file, line and column of a cell that does not parse (a bad
+/// head letter, a number that is not one, a non-finite value), a wrong header, a row of the
+/// wrong width, text past a limit, or a file without points.
 pub fn read_scan_points(text: &str, file: &Path) -> Result<Vec<ScanPoint>, Error> {
-    let mut r = csv::Reader::from_reader(text.as_bytes());
-    let mut out = Vec::new();
-    for row in r.deserialize::<ScanPoint>() {
-        let p = row.map_err(|e| Error::ScanFile {
-            file: file.to_path_buf(),
-            line: e.position().map_or(0, |p| p.line() as usize),
-            message: e.to_string(),
-        })?;
-        let finite = [p.angle_deg, p.distance_in, p.roll_deg, p.pitch_deg]
-            .iter()
-            .chain(p.radius_in.iter())
-            .all(|v| v.is_finite());
-        if !finite {
-            return Err(Error::ScanFile {
-                file: file.to_path_buf(),
-                line: out.len() + 2,
-                message: "a value is not finite".into(),
-            });
-        }
-        out.push(p);
+    let table = TextTable::parse(text, &file.display().to_string(), &TableFormat::default())?;
+    if table.headers() != SCAN_POINT_COLUMNS {
+        return Err(table
+            .header_error(format!(
+                "header '{}': expected `{}`",
+                table.headers().join(","),
+                SCAN_POINT_COLUMNS.join(",")
+            ))
+            .into());
     }
-    Ok(out)
+    table.require_rows()?;
+    let header = csv::StringRecord::from(table.headers().to_vec());
+    table
+        .rows()
+        .iter()
+        .map(|row| -> Result<ScanPoint, Error> {
+            let record = csv::StringRecord::from(row.cells.clone());
+            let point: ScanPoint = record.deserialize(Some(&header)).map_err(|e| {
+                let (column, message) = match e.kind() {
+                    csv::ErrorKind::Deserialize { err, .. } => (
+                        err.field().map_or(0, |f| f as usize),
+                        err.kind().to_string(),
+                    ),
+                    _ => (0, e.to_string()),
+                };
+                table.cell_error(row, column, message)
+            })?;
+            let numbers = [
+                (3, point.angle_deg),
+                (4, point.distance_in),
+                (5, point.roll_deg),
+                (6, point.pitch_deg),
+                (8, point.radius_in.unwrap_or(0.0)),
+            ];
+            if let Some((column, _)) = numbers.iter().find(|(_, v)| !v.is_finite()) {
+                return Err(table
+                    .cell_error(
+                        row,
+                        *column,
+                        format!("'{}' is not a finite number", row.cell(*column)),
+                    )
+                    .into());
+            }
+            Ok(point)
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -158,12 +200,76 @@ mod tests {
         ));
         assert!(text.contains(",laser,,unrepaired,missing"), "{text}");
         assert_eq!(read_scan_points(&text, Path::new("p.csv")).unwrap(), points);
-        let bad = text.replace(",F,", ",Q,");
-        assert!(
-            read_scan_points(&bad, Path::new("p.csv"))
-                .unwrap_err()
-                .to_string()
-                .contains("p.csv:2")
+    }
+
+    fn points_error(text: &str) -> String {
+        read_scan_points(text, Path::new("p.csv"))
+            .unwrap_err()
+            .to_string()
+    }
+
+    const HEADER: &str =
+        "stop,head,angular_stop,angle_deg,distance_in,roll_deg,pitch_deg,source,radius_in,status,defect";
+
+    #[test]
+    fn a_bad_head_letter_names_line_and_column() {
+        let text = format!("{HEADER}\n1,Q,0,0,0.5,0,0,laser,6,measured,\n");
+        assert_eq!(
+            points_error(&text),
+            "p.csv:2: column 2 'head': head 'Q': expected F (front) or R (rear)"
+        );
+    }
+
+    #[test]
+    fn a_non_finite_scan_point_names_line_and_column() {
+        let text = format!("{HEADER}\n1,F,0,0,0.5,0,0,laser,6,measured,\n1,F,1,1.8,0.5,inf,0,laser,6,measured,\n");
+        assert_eq!(
+            points_error(&text),
+            "p.csv:3: column 6 'roll_deg': 'inf' is not a finite number"
+        );
+        let text = format!("{HEADER}\n1,F,0,0,0.5,0,0,laser,NaN,measured,\n");
+        assert_eq!(
+            points_error(&text),
+            "p.csv:2: column 9 'radius_in': 'NaN' is not a finite number"
+        );
+    }
+
+    #[test]
+    fn a_wrong_scan_point_header_names_the_expected_one() {
+        let text = "stop,head\n1,F\n";
+        assert_eq!(
+            points_error(text),
+            format!("p.csv:1: header 'stop,head': expected `{HEADER}`")
+        );
+    }
+
+    #[test]
+    fn an_empty_or_header_only_scan_point_file_is_refused() {
+        assert_eq!(
+            points_error(""),
+            "p.csv: empty file; expected a header row naming the columns"
+        );
+        assert_eq!(
+            points_error(&format!("{HEADER}\n")),
+            "p.csv: no data rows after the header"
+        );
+    }
+
+    #[test]
+    fn a_scan_point_row_with_an_extra_cell_is_refused() {
+        let text = format!("{HEADER}\n1,F,0,0,0.5,0,0,laser,6,measured,,x\n");
+        assert_eq!(
+            points_error(&text),
+            "p.csv:2: column 12: extra cell: the row has 12 cells, the table 11 columns"
+        );
+    }
+
+    #[test]
+    fn a_duplicated_scan_point_column_is_refused() {
+        let text = format!("{HEADER},stop\n1,F,0,0,0.5,0,0,laser,6,measured,,1\n");
+        assert_eq!(
+            points_error(&text),
+            "p.csv:1: column 12 'stop': duplicated column name (also column 1)"
         );
     }
 }

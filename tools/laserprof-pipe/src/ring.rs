@@ -3,8 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
-use laserprof_pipe::{CentroidMethod, CentroidOffset, SectionGeometry, ValidRing, parse_ring_csv};
+use laserprof_pipe::{CentroidMethod, CentroidOffset, SectionGeometry, ValidRing, read_ring_csv};
 use serde::Serialize;
 
 /// Centroid, diameters and ovality of one ring.
@@ -44,9 +43,7 @@ pub fn parse_method(s: &str) -> Result<CentroidMethod, String> {
 
 /// Reads and parses a ring file.
 pub fn read_ring(path: &std::path::Path) -> anyhow::Result<Vec<laserprof_pipe::RadialSample>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    Ok(parse_ring_csv(&text, &path.display().to_string())?)
+    Ok(read_ring_csv(path)?)
 }
 
 #[derive(Serialize)]
