@@ -32,6 +32,10 @@ pub enum JigError {
         /// What was wrong and what was expected.
         message: String,
     },
+    /// An input table (the distances table) past a limit, not text or not a strict table, or
+    /// a cell that is not what its column needs (naming the file, line and column).
+    #[error(transparent)]
+    Input(#[from] laserprof_stats::InputError),
     /// Calibration data that no model can be fitted to (duplicate pixels with different
     /// distances only, a constant pixel, non-monotonic data, ...).
     #[error("calibration data: {0}")]

@@ -5,6 +5,8 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+use laserprof_stats::text_table::{InputLimits, TableFormat, TextTable, read_text_file};
+
 use crate::JigError;
 use crate::unit::Unit;
 
@@ -47,18 +49,19 @@ fn parse_unit_suffix(cell: &str) -> (&str, Option<Unit>) {
 impl DistanceTable {
     /// Reads a CSV table with a header: `image` and one of `distance_in`, `distance_mm` or
     /// `distance` (cells may carry `in`/`mm`; otherwise `unit` must say which). Blank lines and
-    /// lines starting with `#` are skipped.
+    /// lines starting with `#` are skipped. The file is read within the default
+    /// [`InputLimits`] and strictly by [`TextTable`] (distinct, non-empty column names; every
+    /// row as wide as the header).
     ///
     /// # Errors
-    /// [`JigError::DistanceTable`] naming the line for: no header or a missing column, both a
-    /// `distance_in` and a `distance_mm` column, a number that does not parse or is not finite,
-    /// mixed units, a unit that contradicts `unit`, no unit at all, a duplicated image name, or
-    /// no rows.
+    /// [`JigError::Input`] for a file that cannot be read, passes a limit or is not text, has
+    /// no rows, an empty or duplicated column name, a row of the wrong width, an empty image name, or a
+    /// distance that does not parse or is not finite (naming line and column);
+    /// [`JigError::DistanceTable`] naming the line for: a missing column, both a `distance_in`
+    /// and a `distance_mm` column, mixed units, a unit that contradicts `unit`, no unit at all,
+    /// or a duplicated image name.
     pub fn from_csv(path: &Path, unit: Option<Unit>) -> Result<Self, JigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| JigError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = read_text_file(path, &InputLimits::default())?;
         Self::from_csv_str(&text, path, unit)
     }
 
@@ -67,27 +70,26 @@ impl DistanceTable {
     /// # Errors
     /// As [`DistanceTable::from_csv`].
     pub fn from_csv_str(text: &str, path: &Path, unit: Option<Unit>) -> Result<Self, JigError> {
-        let err = |line: usize, message: String| JigError::DistanceTable {
+        let err = |line: u64, message: String| JigError::DistanceTable {
             path: path.to_path_buf(),
-            line,
+            line: line as usize,
             message,
         };
-        let mut reader = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .comment(Some(b'#'))
-            .flexible(true)
-            .from_reader(text.as_bytes());
-        let header = reader
-            .headers()
-            .map_err(|e| err(1, format!("cannot read the header: {e}")))?
-            .clone();
-        let find = |name: &str| header.iter().position(|h| h.eq_ignore_ascii_case(name));
+        let format = TableFormat::default().with_comments();
+        let table = TextTable::parse(text, &path.display().to_string(), &format)?;
+        let header_line = table.header_line().unwrap_or(1);
+        let find = |name: &str| {
+            table
+                .headers()
+                .iter()
+                .position(|h| h.eq_ignore_ascii_case(name))
+        };
         let image_col = find("image").ok_or_else(|| {
             err(
-                1,
+                header_line,
                 format!(
                     "no 'image' column (header: {})",
-                    header.iter().collect::<Vec<_>>().join(",")
+                    table.headers().join(",")
                 ),
             )
         })?;
@@ -95,7 +97,7 @@ impl DistanceTable {
             match (find("distance_in"), find("distance_mm"), find("distance")) {
                 (Some(_), Some(_), _) => {
                     return Err(err(
-                        1,
+                        header_line,
                         "both distance_in and distance_mm columns: mixed units; keep one".into(),
                     ));
                 }
@@ -104,7 +106,7 @@ impl DistanceTable {
                 (None, None, Some(c)) => (c, None),
                 (None, None, None) => {
                     return Err(err(
-                        1,
+                        header_line,
                         "no distance column: expected distance_in, distance_mm or distance".into(),
                     ));
                 }
@@ -113,35 +115,35 @@ impl DistanceTable {
             && c != u
         {
             return Err(err(
-                1,
+                header_line,
                 format!("the column says {c} but the unit was given as {u}: mixed units"),
             ));
         }
+        table.require_rows()?;
         let mut table_unit = column_unit.or(unit);
         let mut rows = Vec::new();
-        let mut seen: HashMap<String, usize> = HashMap::new();
-        for record in reader.records() {
-            let record = record.map_err(|e| {
-                err(
-                    e.position().map_or(0, |p| p.line() as usize),
-                    format!("malformed CSV: {e}"),
-                )
-            })?;
-            let line = record.position().map_or(0, |p| p.line() as usize);
-            let image = record.get(image_col).unwrap_or("").to_string();
+        let mut seen: HashMap<String, u64> = HashMap::new();
+        for record in table.rows() {
+            let line = record.line;
+            let image = record.cell(image_col).to_string();
             if image.is_empty() {
-                return Err(err(line, "empty image name".into()));
+                return Err(table
+                    .cell_error(record, image_col, "empty image name")
+                    .into());
             }
-            let cell = record.get(dist_col).unwrap_or("");
+            let cell = record.cell(dist_col);
             let (number, cell_unit) = parse_unit_suffix(cell);
             let distance: f64 = number.parse().map_err(|_| {
-                err(
-                    line,
+                table.cell_error(
+                    record,
+                    dist_col,
                     format!("distance '{cell}' is not a number (expected e.g. 4.5 or 4.5in)"),
                 )
             })?;
             if !distance.is_finite() {
-                return Err(err(line, format!("distance '{cell}' is not finite")));
+                return Err(table
+                    .cell_error(record, dist_col, format!("distance '{cell}' is not finite"))
+                    .into());
             }
             if let Some(u) = cell_unit {
                 match table_unit {
@@ -165,15 +167,12 @@ impl DistanceTable {
             rows.push(DistanceRow {
                 image,
                 distance,
-                line,
+                line: line as usize,
             });
         }
         let unit = table_unit.ok_or_else(|| {
             err(0, "the distances have no unit: use a distance_in or distance_mm column, units in the cells, or --unit".into())
         })?;
-        if rows.is_empty() {
-            return Err(err(0, "the table has no rows".into()));
-        }
         let warnings = order_warnings(&rows, path);
         Ok(Self {
             unit,
@@ -454,9 +453,9 @@ mod tests {
         let e = parse("image,distance_in\na.png,4.5\na.png,4.6\n", None).unwrap_err();
         assert!(e.to_string().contains("listed twice"), "{e}");
         let e = parse("image,distance_in\na.png,abc\n", None).unwrap_err();
-        assert!(
-            e.to_string().contains("d.csv:2") && e.to_string().contains("not a number"),
-            "{e}"
+        assert_eq!(
+            e.to_string(),
+            "d.csv:2: column 2 'distance_in': distance 'abc' is not a number (expected e.g. 4.5 or 4.5in)"
         );
         let e = parse("image,distance\na.png,4.5\n", None).unwrap_err();
         assert!(e.to_string().contains("no unit"), "{e}");
@@ -467,9 +466,63 @@ mod tests {
         let e = parse("file,d\n", None).unwrap_err();
         assert!(e.to_string().contains("no 'image' column"), "{e}");
         let e = parse("image,distance_in\na.png,NaN\n", None).unwrap_err();
-        assert!(e.to_string().contains("not finite"), "{e}");
+        assert_eq!(
+            e.to_string(),
+            "d.csv:2: column 2 'distance_in': distance 'NaN' is not finite"
+        );
         let t = parse("image,distance_in\na,4.5\nb,4.75\nc,4.70\nd,5.0\n", None).unwrap();
         assert!(t.warnings[0].contains("d.csv:4") && t.warnings[0].contains("not monotonic"));
+    }
+
+    #[test]
+    fn a_duplicated_distance_column_is_refused() {
+        let e = parse("image,distance_in,Distance_In\na.png,4.5,4.6\n", None).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "d.csv:1: column 3 'Distance_In': duplicated column name (also column 2)"
+        );
+    }
+
+    #[test]
+    fn an_empty_distance_column_name_is_refused() {
+        let e = parse("image,,distance_in\na.png,x,4.5\n", None).unwrap_err();
+        assert_eq!(e.to_string(), "d.csv:1: column 2: empty column name");
+    }
+
+    #[test]
+    fn a_distance_row_with_an_extra_cell_is_refused() {
+        let e = parse("image,distance_in\na.png,4.5,4.6\n", None).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "d.csv:2: column 3: extra cell: the row has 3 cells, the table 2 columns"
+        );
+    }
+
+    #[test]
+    fn a_distance_row_with_a_missing_cell_is_refused() {
+        let e = parse("image,distance_in\na.png,4.5\nb.png\n", None).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "d.csv:3: column 2 'distance_in': missing cell: the row has 1 cells, the table 2 columns"
+        );
+    }
+
+    #[test]
+    fn a_header_only_distance_table_is_refused() {
+        let e = parse("image,distance_in\n", None).unwrap_err();
+        assert_eq!(e.to_string(), "d.csv: no data rows after the header");
+    }
+
+    #[test]
+    fn a_binary_distance_table_is_not_text() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("d.csv");
+        std::fs::write(&path, b"\x89PNG\r\n\x1a\n\x00\x00").unwrap();
+        let e = DistanceTable::from_csv(&path, None).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!("{}: not a text/CSV file (it holds NUL bytes)", path.display())
+        );
     }
 
     #[test]

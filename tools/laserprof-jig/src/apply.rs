@@ -1,12 +1,13 @@
 //! `laserprof-jig apply`: map pixels to distances through a model file.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use laserprof_cli::Output;
 use laserprof_jig::JigModel;
+use laserprof_stats::text_table::{TableFormat, TextTable};
 
 /// Map pixels to distances through a model file.
 ///
@@ -37,36 +38,29 @@ pub struct Args {
     pub output: Option<PathBuf>,
 }
 
-/// One input pixel: its value or why there is none.
-fn read_pixels(path: &PathBuf) -> anyhow::Result<Vec<Result<f64, String>>> {
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .flexible(true)
-        .from_path(path)
-        .with_context(|| format!("reading {}", path.display()))?;
-    let header = reader.headers()?.clone();
-    let col = header
-        .iter()
-        .position(|h| h == "pixel")
-        .or_else(|| header.iter().position(|h| h == "location"))
-        .with_context(|| {
-            format!(
-                "{}: no 'pixel' or 'location' column (header: {})",
-                path.display(),
-                header.iter().collect::<Vec<_>>().join(",")
-            )
+/// One input pixel per data row: its value or why there is none (naming file, line and
+/// column). The file is read within the default input limits and strictly (distinct column
+/// names, every row as wide as the header).
+fn read_pixels(path: &Path) -> anyhow::Result<Vec<Result<f64, String>>> {
+    let table = TextTable::read(path, &TableFormat::default())?;
+    let col = table
+        .column_index("pixel")
+        .or_else(|| table.column_index("location"))
+        .ok_or_else(|| {
+            table.header_error(format!(
+                "no 'pixel' or 'location' column (header: {})",
+                table.headers().join(",")
+            ))
         })?;
-    let mut out = Vec::new();
-    for record in reader.records() {
-        let record = record.with_context(|| format!("reading {}", path.display()))?;
-        let line = record.position().map_or(0, |p| p.line());
-        let cell = record.get(col).unwrap_or("");
-        out.push(match cell.parse::<f64>() {
-            Ok(v) if v.is_finite() => Ok(v),
-            _ => Err(format!("{}:{line}: no pixel ('{cell}')", path.display())),
-        });
-    }
-    Ok(out)
+    Ok(table
+        .rows()
+        .iter()
+        .map(|row| {
+            table
+                .number(row, col)
+                .map_err(|e| format!("no pixel: {e}"))
+        })
+        .collect())
 }
 
 /// Runs the subcommand.
@@ -120,4 +114,68 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pixels(text: &[u8]) -> (anyhow::Result<Vec<Result<f64, String>>>, String) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("peaks.csv");
+        std::fs::write(&path, text).unwrap();
+        (read_pixels(&path), path.display().to_string())
+    }
+
+    #[test]
+    fn a_bad_pixel_is_a_row_error_naming_line_and_column() {
+        let (read, name) = pixels(b"pixel\n412.5\ninf\n\n");
+        let read = read.unwrap();
+        assert_eq!(read[0], Ok(412.5));
+        assert_eq!(
+            read[1],
+            Err(format!("no pixel: {name}:3: column 1 'pixel': 'inf' is not a finite number"))
+        );
+    }
+
+    #[test]
+    fn a_duplicated_pixel_column_is_refused() {
+        let (read, name) = pixels(b"pixel,pixel\n1,2\n");
+        assert_eq!(
+            read.unwrap_err().to_string(),
+            format!("{name}:1: column 2 'pixel': duplicated column name (also column 1)")
+        );
+    }
+
+    #[test]
+    fn a_pixel_row_with_an_extra_cell_is_refused() {
+        let (read, name) = pixels(b"pixel\n1\n2,3\n");
+        assert_eq!(
+            read.unwrap_err().to_string(),
+            format!("{name}:3: column 2: extra cell: the row has 2 cells, the table 1 columns")
+        );
+    }
+
+    #[test]
+    fn a_pixel_file_without_the_column_names_both_names() {
+        let (read, name) = pixels(b"x\n1\n");
+        assert_eq!(
+            read.unwrap_err().to_string(),
+            format!("{name}:1: no 'pixel' or 'location' column (header: x)")
+        );
+    }
+
+    #[test]
+    fn an_empty_or_binary_pixel_file_is_refused() {
+        let (read, name) = pixels(b"");
+        assert_eq!(
+            read.unwrap_err().to_string(),
+            format!("{name}: empty file; expected a header row naming the columns")
+        );
+        let (read, name) = pixels(b"pixel\n\x00");
+        assert_eq!(
+            read.unwrap_err().to_string(),
+            format!("{name}: not a text/CSV file (it holds NUL bytes)")
+        );
+    }
 }
