@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use laserprof_accel::{AlignmentFile, CalibrationFile, TiltPipeline};
-use laserprof_pipe::accel::{parse_stop_readings_csv, stop_attitudes};
+use laserprof_pipe::accel::{read_stop_readings_csv, stop_attitudes};
 use laserprof_pipe::scan_layout::StopInfo;
 use nalgebra::Vector3;
 
@@ -16,10 +16,9 @@ use crate::ScanError;
 /// calibration file's own alignment).
 ///
 /// # Errors
-/// [`ScanError::AccelCalibration`], [`ScanError::AccelAlignment`] or
-/// [`ScanError::AccelReadings`] for a file that cannot be read or is not what it should be;
-/// [`ScanError::Pipe`] for a readings file that does not parse or names a stop the raw data
-/// file does not have; [`ScanError::StopAttitudes`] when a stop has no readings or an
+/// [`ScanError::AccelCalibration`] or [`ScanError::AccelAlignment`] for a file that cannot be
+/// read or is not what it should be; [`ScanError::Pipe`] for a readings file that cannot be
+/// read, does not parse or names a stop the raw data file does not have; [`ScanError::StopAttitudes`] when a stop has no readings or an
 /// undefined angle.
 pub fn accelerometer_stops(
     stops: &[StopInfo],
@@ -48,11 +47,7 @@ pub fn accelerometer_stops(
         calibration: Some(cal.calibration),
         alignment,
     };
-    let text = std::fs::read_to_string(readings).map_err(|source| ScanError::AccelReadings {
-        path: readings.to_path_buf(),
-        source,
-    })?;
-    let parsed = parse_stop_readings_csv(&text, readings, cal.reading.unit)?;
+    let parsed = read_stop_readings_csv(readings, cal.reading.unit)?;
     let attitudes = stop_attitudes(&pipeline, stops, &parsed, readings)?;
     let failed: Vec<&str> = attitudes
         .iter()

@@ -9,7 +9,10 @@ use std::path::Path;
 use laserprof_pipe::Source;
 use laserprof_pipe::output::plot::BumpPoint;
 use laserprof_pipe::output::table::{bump_point, read_ring_table};
-use serde::{Deserialize, Serialize};
+use laserprof_stats::text_table::{
+    InputError, InputLimits, TableFormat, TextTable, read_text_file,
+};
+use serde::Serialize;
 
 use crate::ScanError;
 
@@ -64,45 +67,139 @@ pub fn bump_table_csv(runs: &[BumpRun]) -> Result<Vec<u8>, ScanError> {
         .map_err(|e| ScanError::BumpTableWrite(e.into_error().into()))
 }
 
-/// Reads the measured points of a bump-scan table.
+/// The bump-scan table's header.
+pub const BUMP_TABLE_HEADER: [&str; 4] = ["bump_in", "measured_pct", "uncertainty_pct", "run"];
+
+/// Reads the measured points of a bump-scan table (read strictly by [`TextTable`] within the
+/// default input limits): its header must be [`BUMP_TABLE_HEADER`], and it must have a row.
 ///
 /// # Errors
-/// [`ScanError::BumpTableOpen`] when the file cannot be opened, [`ScanError::BumpTableRow`]
-/// for a row that does not parse and [`ScanError::BumpTableValue`] for a value that is not
-/// finite, each naming the line.
+/// [`ScanError::Input`] when the file cannot be read, is past a limit or not text, is empty,
+/// has another header (naming the expected one), a row of the wrong width, no rows, or a
+/// value that is not a finite number (naming line and column).
 pub fn read_bump_table(path: &Path) -> Result<Vec<BumpPoint>, ScanError> {
-    #[derive(Deserialize)]
-    struct Row {
-        bump_in: f64,
-        measured_pct: f64,
-        uncertainty_pct: f64,
+    let expected = BUMP_TABLE_HEADER.join(",");
+    let source_name = path.display().to_string();
+    let text = read_text_file(path, &InputLimits::default())?;
+    if text.trim().is_empty() {
+        return Err(InputError::file(
+            &source_name,
+            format!("empty file; expected the header `{expected}` and one row per bump scan"),
+        )
+        .into());
     }
-    let mut reader = csv::Reader::from_path(path).map_err(|source| ScanError::BumpTableOpen {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let mut out = Vec::new();
-    for (i, row) in reader.deserialize::<Row>().enumerate() {
-        let line = i + 2;
-        let row = row.map_err(|source| ScanError::BumpTableRow {
-            path: path.to_path_buf(),
-            line,
-            source,
-        })?;
-        if ![row.bump_in, row.measured_pct, row.uncertainty_pct]
+    let table = TextTable::parse(&text, &source_name, &TableFormat::default())?;
+    if table.headers() != BUMP_TABLE_HEADER {
+        return Err(table
+            .header_error(format!(
+                "header '{}': expected `{expected}`",
+                table.headers().join(",")
+            ))
+            .into());
+    }
+    table.require_rows()?;
+    let points: Vec<BumpPoint> = table
+        .rows()
+        .iter()
+        .map(|row| -> Result<BumpPoint, InputError> {
+            Ok(BumpPoint {
+                bump_in: table.number(row, 0)?,
+                measured_pct: table.number(row, 1)?,
+                uncertainty_pct: table.number(row, 2)?,
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    Ok(points)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bump_error(text: &[u8]) -> String {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bumps.csv");
+        std::fs::write(&path, text).unwrap();
+        let message = read_bump_table(&path).unwrap_err().to_string();
+        message.replace(&path.display().to_string(), "bumps.csv")
+    }
+
+    #[test]
+    fn an_empty_bump_table_names_the_expected_header() {
+        assert_eq!(
+            bump_error(b"\n"),
+            "bumps.csv: empty file; expected the header `bump_in,measured_pct,uncertainty_pct,run` and one row per bump scan"
+        );
+    }
+
+    #[test]
+    fn a_wrong_bump_table_header_names_the_expected_one() {
+        assert_eq!(
+            bump_error(b"stop,ovality\n1,2\n"),
+            "bumps.csv:1: header 'stop,ovality': expected `bump_in,measured_pct,uncertainty_pct,run`"
+        );
+    }
+
+    #[test]
+    fn a_header_only_bump_table_is_refused() {
+        assert_eq!(
+            bump_error(b"bump_in,measured_pct,uncertainty_pct,run\n"),
+            "bumps.csv: no data rows after the header"
+        );
+    }
+
+    #[test]
+    fn a_non_finite_bump_value_names_line_and_column() {
+        assert_eq!(
+            bump_error(b"bump_in,measured_pct,uncertainty_pct,run\n0,1,0.1,a\n0.5,NaN,0.1,b\n"),
+            "bumps.csv:3: column 2 'measured_pct': 'NaN' is not a finite number"
+        );
+    }
+
+    #[test]
+    fn a_bump_row_with_an_extra_cell_is_refused() {
+        assert_eq!(
+            bump_error(b"bump_in,measured_pct,uncertainty_pct,run\n0,1,0.1,a,b\n"),
+            "bumps.csv:2: column 5: extra cell: the row has 5 cells, the table 4 columns"
+        );
+    }
+
+    #[test]
+    fn a_binary_bump_table_is_not_text() {
+        assert_eq!(
+            bump_error(b"\x00\x01\x02"),
+            "bumps.csv: not a text/CSV file (it holds NUL bytes)"
+        );
+    }
+
+    #[test]
+    fn the_bump_table_round_trips() {
+        let runs = vec![
+            BumpRun {
+                bump_in: 0.0,
+                measured_pct: 0.31,
+                uncertainty_pct: 0.05,
+                run: "flat".into(),
+            },
+            BumpRun {
+                bump_in: 0.75,
+                measured_pct: 1.0 / 3.0,
+                uncertainty_pct: 0.051,
+                run: "bump, 3/4 in".into(),
+            },
+        ];
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bumps.csv");
+        std::fs::write(&path, bump_table_csv(&runs).unwrap()).unwrap();
+        let points = read_bump_table(&path).unwrap();
+        let back: Vec<(f64, f64, f64)> = points
             .iter()
-            .all(|v| v.is_finite())
-        {
-            return Err(ScanError::BumpTableValue {
-                path: path.to_path_buf(),
-                line,
-            });
-        }
-        out.push(BumpPoint {
-            bump_in: row.bump_in,
-            measured_pct: row.measured_pct,
-            uncertainty_pct: row.uncertainty_pct,
-        });
+            .map(|p| (p.bump_in, p.measured_pct, p.uncertainty_pct))
+            .collect();
+        let want: Vec<(f64, f64, f64)> = runs
+            .iter()
+            .map(|r| (r.bump_in, r.measured_pct, r.uncertainty_pct))
+            .collect();
+        assert_eq!(back, want);
     }
-    Ok(out)
 }

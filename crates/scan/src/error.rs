@@ -7,14 +7,6 @@ use std::path::PathBuf;
 /// through [`std::error::Error::source`].
 #[derive(Debug, thiserror::Error)]
 pub enum ScanError {
-    /// The raw data file could not be read.
-    #[error("reading the raw data file {path}", path = path.display())]
-    RawFile {
-        /// The raw data file.
-        path: PathBuf,
-        /// The operating system's error.
-        source: std::io::Error,
-    },
     /// A head model file could not be read or is not a head model.
     #[error("reading the {head} head model")]
     HeadModel {
@@ -38,14 +30,6 @@ pub enum ScanError {
         path: PathBuf,
         /// laserprof-accel's error.
         source: laserprof_accel::AccelError,
-    },
-    /// The accelerometer readings file could not be read.
-    #[error("reading the accelerometer readings {path}", path = path.display())]
-    AccelReadings {
-        /// The readings file.
-        path: PathBuf,
-        /// The operating system's error.
-        source: std::io::Error,
     },
     /// Some stops have no attitude from the accelerometer readings (no readings at the stop,
     /// or an undefined angle); `message` lists them.
@@ -72,32 +56,6 @@ pub enum ScanError {
         /// The raw data file.
         path: PathBuf,
     },
-    /// The bump-scan table could not be opened.
-    #[error("reading bump scans {path}", path = path.display())]
-    BumpTableOpen {
-        /// The bump-scan table.
-        path: PathBuf,
-        /// The CSV reader's error.
-        source: csv::Error,
-    },
-    /// A row of the bump-scan table does not parse.
-    #[error("{path}: line {line}", path = path.display())]
-    BumpTableRow {
-        /// The bump-scan table.
-        path: PathBuf,
-        /// 1-based line number.
-        line: usize,
-        /// The CSV reader's error.
-        source: csv::Error,
-    },
-    /// A row of the bump-scan table holds a value that is not finite.
-    #[error("{path}: line {line}: a value is not finite", path = path.display())]
-    BumpTableValue {
-        /// The bump-scan table.
-        path: PathBuf,
-        /// 1-based line number.
-        line: usize,
-    },
     /// The bump-scan table could not be written (to memory).
     #[error("writing the bump table")]
     BumpTableWrite(#[source] csv::Error),
@@ -109,6 +67,10 @@ pub enum ScanError {
         /// The writer's error.
         source: std::io::Error,
     },
+    /// An input table (the bump-scan table, the accelerometer readings) could not be read, is
+    /// past a limit, is not text or not the table expected (naming the file, line and column).
+    #[error(transparent)]
+    Input(#[from] laserprof_stats::InputError),
     /// laserprof-pipe rejected a file, a configuration or an output.
     #[error(transparent)]
     Pipe(#[from] laserprof_pipe::Error),

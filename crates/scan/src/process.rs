@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use laserprof_peak::PeakOptions;
 use laserprof_pipe::ChainKind;
-use laserprof_pipe::raw_file::{RawScan, parse_raw_scan};
+use laserprof_pipe::raw_file::{RawScan, read_raw_scan};
 use laserprof_pipe::readings::{TactileZero, tactile_readings};
 use laserprof_pipe::repair::RepairOptions;
 use laserprof_pipe::scan::{
@@ -50,14 +50,10 @@ impl ScanRecords {
     /// Reads, parses and checks a raw data file (dissertation Table 6.1).
     ///
     /// # Errors
-    /// [`ScanError::RawFile`] when it cannot be read; [`ScanError::Pipe`] naming the line (and
-    /// column) of the first problem, as [`ScanRecords::new`].
+    /// [`ScanError::Pipe`] when it cannot be read, passes an input limit or is not text, and
+    /// naming the line (and column) of the first problem, as [`ScanRecords::new`].
     pub fn read(path: &Path, stops_per_rev: Option<u32>) -> Result<Self, ScanError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScanError::RawFile {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let raw = parse_raw_scan(&text, path)?;
+        let raw = read_raw_scan(path)?;
         Self::new(path, raw, stops_per_rev)
     }
 
