@@ -474,6 +474,22 @@ impl TextTable {
         })
     }
 
+    /// Succeeds when the header is exactly `expected`, in order.
+    ///
+    /// # Errors
+    /// [`InputError`] naming the file and the header's line, the header found and the one
+    /// expected.
+    pub fn require_header(&self, expected: &[&str]) -> Result<(), InputError> {
+        if self.header_line.is_some() && self.headers == expected {
+            return Ok(());
+        }
+        Err(self.header_error(format!(
+            "header '{}': expected `{}`",
+            self.headers.join(","),
+            expected.join(",")
+        )))
+    }
+
     /// Succeeds when the table has a data row.
     ///
     /// # Errors
@@ -657,6 +673,16 @@ mod tests {
         assert_eq!(
             header_only.require_rows().unwrap_err().to_string(),
             "t.csv: no data rows after the header"
+        );
+    }
+
+    #[test]
+    fn a_header_other_than_the_expected_one_is_named_with_it() {
+        let t = parse("x,y\n1,2\n").unwrap();
+        assert_eq!(t.require_header(&["x", "y"]), Ok(()));
+        assert_eq!(
+            t.require_header(&["y", "x"]).unwrap_err().to_string(),
+            "t.csv:1: header 'x,y': expected `y,x`"
         );
     }
 
