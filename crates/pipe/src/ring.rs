@@ -198,14 +198,7 @@ pub const RING_HEADER: [&str; 2] = ["angle_deg", "radius"];
 /// file.
 pub fn parse_ring_csv(text: &str, source: &str) -> Result<Vec<RadialSample>, Error> {
     let table = TextTable::parse(text, source, &TableFormat::default())?;
-    if table.headers() != RING_HEADER {
-        return Err(table
-            .header_error(format!(
-                "header '{}': expected `angle_deg,radius`",
-                table.headers().join(",")
-            ))
-            .into());
-    }
+    table.require_header(&RING_HEADER)?;
     if table.rows().is_empty() {
         return Err(table
             .header_error("no samples: expected one `angle_deg,radius` line per sample")

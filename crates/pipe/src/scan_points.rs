@@ -113,15 +113,7 @@ pub const SCAN_POINT_COLUMNS: [&str; 11] = [
 /// wrong width, text past a limit, or a file without points.
 pub fn read_scan_points(text: &str, file: &Path) -> Result<Vec<ScanPoint>, Error> {
     let table = TextTable::parse(text, &file.display().to_string(), &TableFormat::default())?;
-    if table.headers() != SCAN_POINT_COLUMNS {
-        return Err(table
-            .header_error(format!(
-                "header '{}': expected `{}`",
-                table.headers().join(","),
-                SCAN_POINT_COLUMNS.join(",")
-            ))
-            .into());
-    }
+    table.require_header(&SCAN_POINT_COLUMNS)?;
     table.require_rows()?;
     let header = csv::StringRecord::from(table.headers().to_vec());
     table

@@ -89,14 +89,7 @@ pub fn read_bump_table(path: &Path) -> Result<Vec<BumpPoint>, ScanError> {
         .into());
     }
     let table = TextTable::parse(&text, &source_name, &TableFormat::default())?;
-    if table.headers() != BUMP_TABLE_HEADER {
-        return Err(table
-            .header_error(format!(
-                "header '{}': expected `{expected}`",
-                table.headers().join(",")
-            ))
-            .into());
-    }
+    table.require_header(&BUMP_TABLE_HEADER)?;
     table.require_rows()?;
     let points: Vec<BumpPoint> = table
         .rows()
