@@ -135,7 +135,7 @@ fn bad_rings_and_zero_pq_are_clear_errors() {
     for (file, needle) in [
         (&zero, "0 valid point"),
         (&two, "2 valid point"),
-        (&nan, "line 3 column 2"),
+        (&nan, "nan.csv:3: column 2 'radius': 'abc' is not a number"),
     ] {
         let out = tool().arg("ring").arg(file).output().unwrap();
         assert_eq!(out.status.code(), Some(2));

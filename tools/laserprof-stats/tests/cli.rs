@@ -181,6 +181,27 @@ fn fails_with(args: &[&str], needle: &str) {
     );
 }
 
+/// A device that never ends is refused at once, not read until memory runs out.
+#[cfg(unix)]
+#[test]
+fn an_endless_binary_input_ends_with_a_clear_error() {
+    fails_with(
+        &["summary", "/dev/zero", "--col", "x"],
+        "/dev/zero: not a text/CSV file (it holds NUL bytes)",
+    );
+}
+
+/// A file with two columns of one name is ambiguous: refused, not read by its first column.
+#[test]
+fn a_duplicated_column_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let dup = write(dir.path(), "dup.csv", "x,y,x\n1,2,3\n2,3,4\n");
+    fails_with(
+        &["summary", dup.to_str().unwrap(), "--col", "x"],
+        "dup.csv:1: column 3 'x': duplicated column name (also column 1)",
+    );
+}
+
 #[test]
 fn bad_input_is_a_clear_error_with_exit_2() {
     let dir = tempfile::tempdir().unwrap();
@@ -188,17 +209,17 @@ fn bad_input_is_a_clear_error_with_exit_2() {
     let b = bad.to_str().unwrap();
     fails_with(
         &["fit", b, "--x", "x", "--y", "y"],
-        "line 3, column 'y': 'abc' is not a finite number",
+        "bad.csv:3: column 2 'y': 'abc' is not a number",
     );
     let missing = write(dir.path(), "missing.csv", "x,y\n1,2\n2\n3,4\n");
     fails_with(
         &["fit", missing.to_str().unwrap(), "--x", "x", "--y", "y"],
-        "line 3, column 'y': missing cell",
+        "missing.csv:3: column 2 'y': missing cell: the row has 1 cells, the table 2 columns",
     );
     let nan = write(dir.path(), "nan.csv", "x,y\n1,2\n2,NaN\n3,4\n");
     fails_with(
         &["fit", nan.to_str().unwrap(), "--x", "x", "--y", "y"],
-        "line 3, column 'y'",
+        "nan.csv:3: column 2 'y': 'NaN' is not a finite number",
     );
     let few = write(dir.path(), "few.csv", "x,y\n1,2\n2,3\n3,5\n");
     fails_with(
