@@ -3,9 +3,7 @@
 
 use std::path::Path;
 
-use laserprof_stats::text_table::{
-    HeaderRow, InputLimits, TableFormat, TextTable, read_text_file,
-};
+use laserprof_stats::text_table::{HeaderRow, InputLimits, TableFormat, TextTable, read_text_file};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -506,8 +504,8 @@ mod tests {
 
     #[test]
     fn two_aliases_of_one_channel_are_refused() {
-        let e = parse_readings_csv("vx,ai0,vy,vz\n0,1,2,3\n", "r.csv", ReadingUnit::Volts)
-            .unwrap_err();
+        let e =
+            parse_readings_csv("vx,ai0,vy,vz\n0,1,2,3\n", "r.csv", ReadingUnit::Volts).unwrap_err();
         assert_eq!(
             e.to_string(),
             "r.csv:1: columns 'vx' and 'ai0' both name vx: keep one"
@@ -516,17 +514,19 @@ mod tests {
 
     #[test]
     fn an_empty_column_name_is_refused() {
-        let e = parse_readings_csv("t,vx,vy,vz,\n0,1,2,3,\n", "r.csv", ReadingUnit::Volts)
-            .unwrap_err();
+        let e =
+            parse_readings_csv("t,vx,vy,vz,\n0,1,2,3,\n", "r.csv", ReadingUnit::Volts).unwrap_err();
         assert_eq!(e.to_string(), "r.csv:1: column 5: empty column name");
     }
 
     #[test]
     fn a_binary_readings_file_is_not_text() {
         let e = parse_readings_csv("t,vx,vy,vz\n\0\0\0", "r.csv", ReadingUnit::Volts).unwrap_err();
-        assert_eq!(e.to_string(), "r.csv: not a text/CSV file (it holds NUL bytes)");
+        assert_eq!(
+            e.to_string(),
+            "r.csv: not a text/CSV file (it holds NUL bytes)"
+        );
     }
-
 
     #[test]
     fn wrong_unit_is_caught_both_ways() {

@@ -87,10 +87,7 @@ impl DistanceTable {
         let image_col = find("image").ok_or_else(|| {
             err(
                 header_line,
-                format!(
-                    "no 'image' column (header: {})",
-                    table.headers().join(",")
-                ),
+                format!("no 'image' column (header: {})", table.headers().join(",")),
             )
         })?;
         let (dist_col, column_unit) =
@@ -521,7 +518,10 @@ mod tests {
         let e = DistanceTable::from_csv(&path, None).unwrap_err();
         assert_eq!(
             e.to_string(),
-            format!("{}: not a text/CSV file (it holds NUL bytes)", path.display())
+            format!(
+                "{}: not a text/CSV file (it holds NUL bytes)",
+                path.display()
+            )
         );
     }
 

@@ -123,7 +123,11 @@ pub fn parse_stop_readings_csv(
         .map(|(row, sample)| -> Result<StopReading, Error> {
             let cell = row.cell(column);
             let stop: u32 = cell.parse().map_err(|_| {
-                table.cell_error(row, column, format!("'{cell}': expected a whole stop number"))
+                table.cell_error(
+                    row,
+                    column,
+                    format!("'{cell}': expected a whole stop number"),
+                )
             })?;
             Ok(StopReading {
                 stop,

@@ -66,6 +66,6 @@ pub use frames::{ChainKind, FrameChain};
 pub use ovality::{Diameters, Ovality, SectionGeometry};
 pub use pose::{Attitude, CentroidOffset, PoseEstimate};
 pub use ring::{
-    Head, RING_HEADER, RadialSample, SectionPoint, Source, ValidRing, parse_ring_csv, read_ring_csv,
-    ring_csv,
+    Head, RING_HEADER, RadialSample, SectionPoint, Source, ValidRing, parse_ring_csv,
+    read_ring_csv, ring_csv,
 };

@@ -377,9 +377,12 @@ mod tests {
 
     #[test]
     fn a_record_with_missing_cells_is_refused() {
-        let e = parse_raw_scan(&with_line(6, "1,R,0,5.74E-01,-1.13E+00"), Path::new("s.csv"))
-            .unwrap_err()
-            .to_string();
+        let e = parse_raw_scan(
+            &with_line(6, "1,R,0,5.74E-01,-1.13E+00"),
+            Path::new("s.csv"),
+        )
+        .unwrap_err()
+        .to_string();
         assert_eq!(
             e,
             format!("s.csv:6: 5 cells: expected 7 ({})", RAW_COLUMNS.join(", "))
@@ -394,7 +397,10 @@ mod tests {
             .to_string();
         assert_eq!(
             e,
-            format!("s.csv:4: 8 column names: expected 7 ({})", RAW_COLUMNS.join(", "))
+            format!(
+                "s.csv:4: 8 column names: expected 7 ({})",
+                RAW_COLUMNS.join(", ")
+            )
         );
     }
 

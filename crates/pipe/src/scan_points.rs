@@ -200,8 +200,7 @@ mod tests {
             .to_string()
     }
 
-    const HEADER: &str =
-        "stop,head,angular_stop,angle_deg,distance_in,roll_deg,pitch_deg,source,radius_in,status,defect";
+    const HEADER: &str = "stop,head,angular_stop,angle_deg,distance_in,roll_deg,pitch_deg,source,radius_in,status,defect";
 
     #[test]
     fn a_bad_head_letter_names_line_and_column() {
@@ -214,7 +213,9 @@ mod tests {
 
     #[test]
     fn a_non_finite_scan_point_names_line_and_column() {
-        let text = format!("{HEADER}\n1,F,0,0,0.5,0,0,laser,6,measured,\n1,F,1,1.8,0.5,inf,0,laser,6,measured,\n");
+        let text = format!(
+            "{HEADER}\n1,F,0,0,0.5,0,0,laser,6,measured,\n1,F,1,1.8,0.5,inf,0,laser,6,measured,\n"
+        );
         assert_eq!(
             points_error(&text),
             "p.csv:3: column 6 'roll_deg': 'inf' is not a finite number"

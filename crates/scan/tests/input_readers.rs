@@ -30,7 +30,11 @@ fn reader_errors(bytes: &[u8]) -> Vec<String> {
             errors.push(e);
         }
     };
-    note(CsvTable::from_reader(bytes, NAME).map(drop).map_err(|e| e.to_string()));
+    note(
+        CsvTable::from_reader(bytes, NAME)
+            .map(drop)
+            .map_err(|e| e.to_string()),
+    );
     let text = match read_text(bytes, NAME, &InputLimits::default()) {
         Ok(text) => text,
         Err(e) => {
@@ -40,12 +44,36 @@ fn reader_errors(bytes: &[u8]) -> Vec<String> {
     };
     let path = Path::new(NAME);
     let volts = ReadingUnit::Volts;
-    note(parse_readings_csv(&text, NAME, volts).map(drop).map_err(|e| e.to_string()));
-    note(parse_ring_csv(&text, NAME).map(drop).map_err(|e| e.to_string()));
-    note(read_scan_points(&text, path).map(drop).map_err(|e| e.to_string()));
-    note(parse_raw_scan(&text, path).map(drop).map_err(|e| e.to_string()));
-    note(parse_stop_readings_csv(&text, path, volts).map(drop).map_err(|e| e.to_string()));
-    note(DistanceTable::from_csv_str(&text, path, None).map(drop).map_err(|e| e.to_string()));
+    note(
+        parse_readings_csv(&text, NAME, volts)
+            .map(drop)
+            .map_err(|e| e.to_string()),
+    );
+    note(
+        parse_ring_csv(&text, NAME)
+            .map(drop)
+            .map_err(|e| e.to_string()),
+    );
+    note(
+        read_scan_points(&text, path)
+            .map(drop)
+            .map_err(|e| e.to_string()),
+    );
+    note(
+        parse_raw_scan(&text, path)
+            .map(drop)
+            .map_err(|e| e.to_string()),
+    );
+    note(
+        parse_stop_readings_csv(&text, path, volts)
+            .map(drop)
+            .map_err(|e| e.to_string()),
+    );
+    note(
+        DistanceTable::from_csv_str(&text, path, None)
+            .map(drop)
+            .map_err(|e| e.to_string()),
+    );
     errors
 }
 
@@ -59,7 +87,10 @@ fn bump_error(bytes: &[u8]) -> Option<String> {
 
 fn assert_errors_name_the_file(bytes: &[u8]) {
     for message in reader_errors(bytes).into_iter().chain(bump_error(bytes)) {
-        assert!(message.contains(NAME), "an error without the file name: {message}");
+        assert!(
+            message.contains(NAME),
+            "an error without the file name: {message}"
+        );
     }
 }
 
@@ -95,7 +126,8 @@ enum Mutation {
 
 fn mutation() -> impl Strategy<Value = Mutation> {
     prop_oneof![
-        (any::<usize>(), any::<usize>()).prop_map(|(line, cell)| Mutation::DeleteCell { line, cell }),
+        (any::<usize>(), any::<usize>())
+            .prop_map(|(line, cell)| Mutation::DeleteCell { line, cell }),
         (any::<usize>(), any::<usize>())
             .prop_map(|(line, cell)| Mutation::DuplicateCell { line, cell }),
         (any::<usize>(), "[a-zA-Z_#\" ,]{0,8}")
@@ -109,10 +141,13 @@ fn mutation() -> impl Strategy<Value = Mutation> {
 fn edit_cells(bytes: &[u8], line: usize, edit: impl FnOnce(&mut Vec<Vec<u8>>, usize)) -> Vec<u8> {
     let mut lines: Vec<Vec<u8>> = bytes.split(|&b| b == b'\n').map(<[u8]>::to_vec).collect();
     let line = line % lines.len();
-    let mut cells: Vec<Vec<u8>> = lines[line].split(|&b| b == b',').map(<[u8]>::to_vec).collect();
+    let mut cells: Vec<Vec<u8>> = lines[line]
+        .split(|&b| b == b',')
+        .map(<[u8]>::to_vec)
+        .collect();
     let n = cells.len();
     edit(&mut cells, n);
-    lines[line] = cells.join(&b','); 
+    lines[line] = cells.join(&b',');
     lines.join(&b'\n')
 }
 
@@ -147,7 +182,10 @@ fn apply(bytes: &[u8], m: &Mutation) -> Vec<u8> {
 }
 
 fn finite() -> impl Strategy<Value = f64> {
-    prop_oneof![-1e6..1e6f64, any::<f64>().prop_filter("finite", |v| v.is_finite())]
+    prop_oneof![
+        -1e6..1e6f64,
+        any::<f64>().prop_filter("finite", |v| v.is_finite())
+    ]
 }
 
 proptest! {

@@ -585,7 +585,13 @@ fn check_width(row: &Record, headers: &[String], source_name: &str) -> Result<()
     } else {
         format!("missing cell: the row has {got} cells, the table {want} columns")
     };
-    Err(InputError::cell(source_name, row.line, index, name, message))
+    Err(InputError::cell(
+        source_name,
+        row.line,
+        index,
+        name,
+        message,
+    ))
 }
 
 #[cfg(test)]
@@ -658,7 +664,10 @@ mod tests {
     fn a_numeric_first_row_is_data_when_the_header_is_optional() {
         let format = TableFormat::default().with_header(HeaderRow::UnlessNumeric);
         let t = TextTable::parse("1,2\n3,4\n", "h.csv", &format).unwrap();
-        assert_eq!((t.headers(), t.rows().len()), (&[String::new(), String::new()][..], 2));
+        assert_eq!(
+            (t.headers(), t.rows().len()),
+            (&[String::new(), String::new()][..], 2)
+        );
         let t = TextTable::parse("a,2\n3,4\n", "h.csv", &format).unwrap();
         assert_eq!((t.headers()[0].as_str(), t.rows().len()), ("a", 1));
     }
@@ -692,7 +701,10 @@ mod tests {
         let t = TextTable::parse("# note\nx\n1\n", "c.csv", &format).unwrap();
         assert_eq!((t.headers()[0].as_str(), t.rows()[0].line), ("x", 3));
         let plain = parse("# note\nx\n1\n").unwrap();
-        assert_eq!((plain.headers(), plain.rows().len()), (&["# note".to_string()][..], 2));
+        assert_eq!(
+            (plain.headers(), plain.rows().len()),
+            (&["# note".to_string()][..], 2)
+        );
     }
 
     #[test]
@@ -733,13 +745,19 @@ mod tests {
     fn invalid_utf8_early_makes_a_file_not_text_and_later_names_its_line() {
         let limits = InputLimits::default();
         let err = read_text(&b"\x89PNG\r\n\x1a\n"[..], "i.png", &limits).unwrap_err();
-        assert_eq!(err.to_string(), "i.png: not a text/CSV file (it is not UTF-8)");
+        assert_eq!(
+            err.to_string(),
+            "i.png: not a text/CSV file (it is not UTF-8)"
+        );
         let mut late = "x\n1\n".repeat(TEXT_PROBE_BYTES).into_bytes();
         late.extend_from_slice(b"\xff\n");
         let err = read_text(&late[..], "l.csv", &limits).unwrap_err();
         assert_eq!(
             err.to_string(),
-            format!("l.csv:{}: invalid UTF-8: expected text", 2 * TEXT_PROBE_BYTES + 1)
+            format!(
+                "l.csv:{}: invalid UTF-8: expected text",
+                2 * TEXT_PROBE_BYTES + 1
+            )
         );
     }
 

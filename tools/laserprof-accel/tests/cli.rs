@@ -321,9 +321,17 @@ fn bad_input_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     std::fs::write(d.join("nan.csv"), "t,vx,vy,vz\n0,1,2,3\n1,1,NaN,3\n").unwrap();
-    fails(&["angles", "nan.csv"], d, ":3: column 3 'vy': 'NaN' is not a finite number");
+    fails(
+        &["angles", "nan.csv"],
+        d,
+        ":3: column 3 'vy': 'NaN' is not a finite number",
+    );
     std::fs::write(d.join("missing.csv"), "t,vx,vy,vz\n0,1,,3\n").unwrap();
-    fails(&["angles", "missing.csv"], d, ":2: column 3 'vy': empty cell; expected a number");
+    fails(
+        &["angles", "missing.csv"],
+        d,
+        ":2: column 3 'vy': empty cell; expected a number",
+    );
     std::fs::write(d.join("counts.csv"), "t,vx,vy,vz\n0,9541,9550,10200\n").unwrap();
     fails(&["angles", "counts.csv"], d, "--unit counts");
     let constant: String = std::iter::once("t,vx,vy,vz\n".to_string())

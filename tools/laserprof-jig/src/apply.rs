@@ -55,11 +55,7 @@ fn read_pixels(path: &Path) -> anyhow::Result<Vec<Result<f64, String>>> {
     Ok(table
         .rows()
         .iter()
-        .map(|row| {
-            table
-                .number(row, col)
-                .map_err(|e| format!("no pixel: {e}"))
-        })
+        .map(|row| table.number(row, col).map_err(|e| format!("no pixel: {e}")))
         .collect())
 }
 
@@ -134,7 +130,9 @@ mod tests {
         assert_eq!(read[0], Ok(412.5));
         assert_eq!(
             read[1],
-            Err(format!("no pixel: {name}:3: column 1 'pixel': 'inf' is not a finite number"))
+            Err(format!(
+                "no pixel: {name}:3: column 1 'pixel': 'inf' is not a finite number"
+            ))
         );
     }
 

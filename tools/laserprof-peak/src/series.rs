@@ -55,7 +55,11 @@ fn parse_lines(text: &str, name: &str) -> anyhow::Result<Vec<f64>> {
     if let Some(row) = table.rows().first()
         && row.cells.len() > 1
     {
-        bail!(table.cell_error(row, 1, "expected one number per line (or --column for a CSV)"));
+        bail!(table.cell_error(
+            row,
+            1,
+            "expected one number per line (or --column for a CSV)"
+        ));
     }
     numbers(&table, 0)
 }
@@ -94,7 +98,10 @@ fn numbers(table: &TextTable, index: usize) -> anyhow::Result<Vec<f64>> {
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let limits = InputLimits::default();
     let (text, name) = if args.input == Path::new("-") {
-        (read_text(io::stdin(), "stdin", &limits)?, "stdin".to_string())
+        (
+            read_text(io::stdin(), "stdin", &limits)?,
+            "stdin".to_string(),
+        )
     } else {
         let text = read_text_file(&args.input, &limits)?;
         (text, args.input.display().to_string())

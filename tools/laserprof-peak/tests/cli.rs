@@ -276,7 +276,8 @@ fn series_lists_every_peak_of_a_column_or_a_list() {
     let out = run(&["series"], Some("1\n2\nNaN\n"));
     assert_eq!(out.status.code(), Some(2));
     assert!(
-        String::from_utf8_lossy(&out.stderr).contains("stdin:3: column 1: 'NaN' is not a finite number"),
+        String::from_utf8_lossy(&out.stderr)
+            .contains("stdin:3: column 1: 'NaN' is not a finite number"),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
