@@ -21,60 +21,33 @@ use proptest::prelude::*;
 /// The name every reader is given for its input; every error must carry it.
 const NAME: &str = "input-under-test.csv";
 
+/// The message of `result`'s error, if any.
+fn message<T, E: std::fmt::Display>(result: Result<T, E>) -> Option<String> {
+    result.err().map(|e| e.to_string())
+}
+
 /// Runs every reader on `bytes` (through the bounded text reader, as the file readers do)
 /// and returns each one's error message, if any.
 fn reader_errors(bytes: &[u8]) -> Vec<String> {
-    let mut errors = Vec::new();
-    let mut note = |r: Result<(), String>| {
-        if let Err(e) = r {
-            errors.push(e);
-        }
-    };
-    note(
-        CsvTable::from_reader(bytes, NAME)
-            .map(drop)
-            .map_err(|e| e.to_string()),
-    );
+    let csv_table = message(CsvTable::from_reader(bytes, NAME));
     let text = match read_text(bytes, NAME, &InputLimits::default()) {
         Ok(text) => text,
-        Err(e) => {
-            errors.push(e.to_string());
-            return errors;
-        }
+        Err(e) => return csv_table.into_iter().chain([e.to_string()]).collect(),
     };
     let path = Path::new(NAME);
     let volts = ReadingUnit::Volts;
-    note(
-        parse_readings_csv(&text, NAME, volts)
-            .map(drop)
-            .map_err(|e| e.to_string()),
-    );
-    note(
-        parse_ring_csv(&text, NAME)
-            .map(drop)
-            .map_err(|e| e.to_string()),
-    );
-    note(
-        read_scan_points(&text, path)
-            .map(drop)
-            .map_err(|e| e.to_string()),
-    );
-    note(
-        parse_raw_scan(&text, path)
-            .map(drop)
-            .map_err(|e| e.to_string()),
-    );
-    note(
-        parse_stop_readings_csv(&text, path, volts)
-            .map(drop)
-            .map_err(|e| e.to_string()),
-    );
-    note(
-        DistanceTable::from_csv_str(&text, path, None)
-            .map(drop)
-            .map_err(|e| e.to_string()),
-    );
-    errors
+    [
+        csv_table,
+        message(parse_readings_csv(&text, NAME, volts)),
+        message(parse_ring_csv(&text, NAME)),
+        message(read_scan_points(&text, path)),
+        message(parse_raw_scan(&text, path)),
+        message(parse_stop_readings_csv(&text, path, volts)),
+        message(DistanceTable::from_csv_str(&text, path, None)),
+    ]
+    .into_iter()
+    .flatten()
+    .collect()
 }
 
 /// The bump-scan reader reads from a file; it gets its own folder per case.
@@ -238,7 +211,7 @@ proptest! {
     }
 
     #[test]
-    fn readings_round_trip(rows in proptest::collection::vec((finite(), [-30.0..30.0f64; 3], 0..50u32), 1..30)) {
+    fn readings_round_trip(rows in proptest::collection::vec((finite(), proptest::array::uniform3(-30.0..30.0f64), 0..50u32), 1..30)) {
         let mut plain = String::from("t,vx,vy,vz\n");
         let mut stops = String::from("stop,vx,vy,vz\n");
         for (t, v, stop) in &rows {
@@ -310,7 +283,7 @@ proptest! {
 
     #[test]
     fn scan_points_round_trip(points in proptest::collection::vec(
-        (0..100u32, any::<bool>(), 0..400u32, [finite(); 4], any::<bool>(), proptest::option::of(finite()), 0..4usize),
+        (0..100u32, any::<bool>(), 0..400u32, proptest::array::uniform4(finite()), any::<bool>(), proptest::option::of(finite()), 0..4usize),
         1..20,
     )) {
         let statuses = [PointStatus::Measured, PointStatus::RepairedRing, PointStatus::RepairedAdjacent, PointStatus::Unrepaired];
