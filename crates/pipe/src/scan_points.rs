@@ -8,7 +8,7 @@
 
 use std::path::Path;
 
-use laserprof_stats::text_table::{TableFormat, TextTable};
+use laserprof_stats::text_table::{InputError, TableFormat, TextTable};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Error;
@@ -121,16 +121,24 @@ pub fn read_scan_points(text: &str, file: &Path) -> Result<Vec<ScanPoint>, Error
         .iter()
         .map(|row| -> Result<ScanPoint, Error> {
             let record = csv::StringRecord::from(row.cells.clone());
-            let point: ScanPoint = record.deserialize(Some(&header)).map_err(|e| {
-                let (column, message) = match e.kind() {
-                    csv::ErrorKind::Deserialize { err, .. } => (
-                        err.field().map_or(0, |f| f as usize),
-                        err.kind().to_string(),
-                    ),
-                    _ => (0, e.to_string()),
-                };
-                table.cell_error(row, column, message)
-            })?;
+            // The csv crate names the field of a number that does not parse, not that of a
+            // custom error (a bad head letter, whose message names its column itself).
+            let point: ScanPoint =
+                record
+                    .deserialize(Some(&header))
+                    .map_err(|e| match e.kind() {
+                        csv::ErrorKind::Deserialize { err, .. } => match err.field() {
+                            Some(field) => {
+                                table.cell_error(row, field as usize, err.kind().to_string())
+                            }
+                            None => InputError::line(
+                                table.source_name(),
+                                row.line,
+                                err.kind().to_string(),
+                            ),
+                        },
+                        _ => InputError::line(table.source_name(), row.line, e.to_string()),
+                    })?;
             let numbers = [
                 (3, point.angle_deg),
                 (4, point.distance_in),
@@ -207,7 +215,7 @@ mod tests {
         let text = format!("{HEADER}\n1,Q,0,0,0.5,0,0,laser,6,measured,\n");
         assert_eq!(
             points_error(&text),
-            "p.csv:2: column 2 'head': head 'Q': expected F (front) or R (rear)"
+            "p.csv:2: head 'Q': expected F (front) or R (rear)"
         );
     }
 
