@@ -132,16 +132,16 @@ fn bad_rings_and_zero_pq_are_clear_errors() {
     std::fs::write(&two, "angle_deg,radius\n0,6\n120,6\n240,0\n").unwrap();
     let nan = dir.path().join("nan.csv");
     std::fs::write(&nan, "angle_deg,radius\n0,6\n120,abc\n").unwrap();
-    // A negative radius is not "no measurement": the ring is refused, naming the sample.
+    // A negative radius is not "no measurement": the ring is refused, naming its line.
     let negative = dir.path().join("negative.csv");
     std::fs::write(&negative, "angle_deg,radius\n0,6\n90,6\n180,-6\n270,6\n").unwrap();
     for (file, needle) in [
         (&zero, "0 valid point"),
         (&two, "2 valid point"),
-        (&nan, "line 3 column 2"),
+        (&nan, "nan.csv:3: column 2 'radius': 'abc' is not a number"),
         (
             &negative,
-            "negative.csv: sample 3 (angle 180.00 deg): radius -6",
+            "negative.csv:4: column 2 'radius': radius -6 is negative",
         ),
     ] {
         let out = tool().arg("ring").arg(file).output().unwrap();
