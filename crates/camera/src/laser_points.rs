@@ -24,7 +24,7 @@ pub fn laser_pixels(
 ) -> Vec<Vector2<f64>> {
     let opts = laserprof_peak::DetectorOptions {
         method: laserprof_peak::Method::GaussFit,
-        threshold,
+        threshold: Some(threshold),
         ..Default::default()
     };
     (0..laser.height)

@@ -153,6 +153,7 @@ mod tests {
                 .collect(),
             peaks_found: locations.len(),
             width_used: None,
+            threshold: None,
             message: if status == RowStatus::Error {
                 "jig/c.png: cannot read\n".into()
             } else {

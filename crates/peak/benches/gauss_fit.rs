@@ -101,7 +101,7 @@ fn solvers(c: &mut Criterion) {
     let options = DetectorOptions {
         method: Method::GaussFit,
         selection: Selection::MaxAmplitude,
-        threshold: 40.0,
+        threshold: Some(40.0),
         ..DetectorOptions::default()
     };
     // One candidate per row (so one fit each), and both solvers find the same minimum.

@@ -58,7 +58,7 @@ fn detectors(c: &mut Criterion) {
     for method in Method::ALL {
         let opts = DetectorOptions {
             method,
-            threshold: 40.0,
+            threshold: Some(40.0),
             saturation: Some(255.0),
             ..DetectorOptions::default()
         };

@@ -17,7 +17,7 @@ use rand_distr::{Distribution, Normal};
 
 fn methods() -> Vec<(String, DetectorOptions)> {
     let base = DetectorOptions {
-        threshold: 30.0,
+        threshold: Some(30.0),
         saturation: Some(255.0),
         ..DetectorOptions::default()
     };

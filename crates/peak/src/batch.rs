@@ -4,8 +4,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Condvar, Mutex, PoisonError, mpsc};
 
+use crate::profile::detect_reusing;
 use crate::raster::{Channel, RowSpec, read_rows};
-use crate::{DetectorOptions, Peak, PeakError, detect};
+use crate::{DetectorOptions, Peak, PeakError};
 
 /// Everything that says how to find the laser in an image file.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -58,6 +59,9 @@ pub struct RowRecord {
     pub peaks_found: usize,
     /// The window width used by the `ni` detector (after the fallback), if it ran.
     pub width_used: Option<usize>,
+    /// The threshold the detector applied to the row ([`crate::Detection::threshold`]);
+    /// `None` when the row could not be read.
+    pub threshold: Option<f64>,
     /// Empty when `Ok`; otherwise what happened, naming the file.
     pub message: String,
 }
@@ -71,6 +75,7 @@ impl RowRecord {
             peaks: Vec::new(),
             peaks_found: 0,
             width_used: None,
+            threshold: None,
             message: err.to_string(),
         }
     }
@@ -97,11 +102,12 @@ pub fn detect_file(path: &Path, options: &PeakOptions) -> Vec<RowRecord> {
     if detector.saturation.is_none() {
         detector.saturation = image.full_scale;
     }
+    let mut scratch = Vec::new();
     image
         .rows
         .into_iter()
-        .map(
-            |(row, profile)| match profile.and_then(|p| detect(&p, &detector)) {
+        .map(|(row, profile)| {
+            match profile.and_then(|p| detect_reusing(&p, &detector, &mut scratch)) {
                 Err(err) => RowRecord::error(path, Some(row), &err),
                 Ok(found) => RowRecord {
                     path: path.to_path_buf(),
@@ -114,10 +120,11 @@ pub fn detect_file(path: &Path, options: &PeakOptions) -> Vec<RowRecord> {
                     peaks: found.peaks,
                     peaks_found: found.peaks_found,
                     width_used: found.width_used,
+                    threshold: Some(found.threshold),
                     message: String::new(),
                 },
-            },
-        )
+            }
+        })
         .collect()
 }
 

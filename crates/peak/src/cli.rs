@@ -66,9 +66,12 @@ pub struct DetectorArgs {
     #[arg(long, default_value_t = 5)]
     pub width: usize,
 
-    /// Ignore peaks whose amplitude is below this (valleys: above it)
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub threshold: f64,
+    /// Ignore peaks whose amplitude is below this (valleys: above it). 0, or any level at or
+    /// below the background, keeps every local maximum of the noise (gauss-fit then fits the 16
+    /// highest of each row) [default: each row's own, its median + 5 noise standard deviations,
+    /// the noise from the median absolute deviation of its first differences]
+    #[arg(long, allow_negative_numbers = true)]
+    pub threshold: Option<f64>,
 
     /// Look for valleys (dark lines) instead of peaks
     #[arg(long)]
@@ -225,7 +228,7 @@ mod tests {
         assert_eq!(o.channel, Channel::Luma);
         assert_eq!(o.detector.method, Method::GaussFit);
         assert_eq!(o.detector.width, 7);
-        assert_eq!(o.detector.threshold, -3.0);
+        assert_eq!(o.detector.threshold, Some(-3.0));
         assert_eq!(o.detector.selection, Selection::All);
         assert_eq!(o.detector.polarity, Polarity::Valleys);
         assert!(!o.detector.fallback);

@@ -34,7 +34,20 @@
 //! flat-topped stripes. The non-NI methods start from the local maxima (the middle of a
 //! plateau) at or above the threshold that have a lower sample on each side (`com`: from the
 //! runs of samples at or above the threshold) and report a peak only when its amplitude is at
-//! or above the threshold.
+//! or above the threshold. `gauss-fit` fits at most [`GAUSS_FIT_MAX_CANDIDATES`] (16)
+//! candidates per profile, those with the highest samples.
+//!
+//! # The threshold
+//!
+//! By default ([`DetectorOptions::threshold`] `None`) each profile gets its own threshold from
+//! its noise, [`noise_threshold`]: the median of its samples plus [`NOISE_THRESHOLD_SIGMAS`]
+//! (5) noise standard deviations, the noise being 1.4826 x the median absolute deviation of
+//! the first differences / sqrt 2 (a slope or a smooth texture barely changes the differences;
+//! the few large ones on a stripe's flanks do not move their median). On pure Gaussian noise a
+//! row of 1024 samples then shows a false peak about 3 times in 10,000, and a stripe of 10 x
+//! the noise clears the threshold by as many standard deviations. A threshold given explicitly
+//! is used as is; a threshold at or below the background (0 on an 8-bit image) keeps every
+//! local maximum of the noise.
 //!
 //! # The NI detector
 //!
@@ -92,13 +105,15 @@ mod batch;
 pub mod cli;
 mod error;
 mod fit;
+mod noise;
 mod profile;
 mod raster;
 
 pub use batch::{PeakOptions, RowRecord, RowStatus, detect_batch, detect_file};
 pub use error::PeakError;
+pub use noise::{NOISE_THRESHOLD_SIGMAS, noise_threshold};
 pub use profile::{
-    Detection, DetectorOptions, Method, Peak, Polarity, Selection, detect, find_peaks, ni_peaks,
-    select,
+    Detection, DetectorOptions, GAUSS_FIT_MAX_CANDIDATES, Method, Peak, Polarity, Selection,
+    detect, find_peaks, ni_peaks, select,
 };
 pub use raster::{Channel, ImageRows, RowSpec, read_decoded, read_rows};

@@ -4,10 +4,23 @@
 //! `[i - 0.5, i + 0.5]`; every location returned is in that coordinate.
 
 use std::fmt;
+use std::ops::Range;
 use std::str::FromStr;
 
 use crate::PeakError;
 use crate::fit;
+use crate::noise::{RowNoise, median_in_place};
+
+/// The most candidates [`Method::GaussFit`] fits in one profile: the local maxima with the
+/// highest samples. A fit costs about 0.1 ms, so a row of noise with a threshold at or below
+/// its background (hundreds of local maxima) costs at most ~2 ms rather than tens.
+pub const GAUSS_FIT_MAX_CANDIDATES: usize = 16;
+
+/// Half-width (px) of the neighbourhood whose median is the background under a `com` peak
+/// with the default threshold: a stripe of sigma up to 5 px (+-4 sigma) fills less than half of
+/// its 81 samples, so the median is background, and on a linear slope it is the background at
+/// the peak exactly.
+const COM_BACKGROUND_REACH: usize = 40;
 
 /// A 1-D peak detector.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -21,6 +34,8 @@ pub enum Method {
     /// point-sampled Gaussians); falls back to [`Method::Parabolic3`] when a sample is <= 0.
     Gauss3,
     /// Centre of mass of the run of samples at or above the threshold, weights `y - threshold`.
+    /// With the default threshold (from the row's noise), each run's window is cut to the
+    /// samples that stand above the background under the run's top (see [`detect`]).
     Com,
     /// Blais & Rioux (1986): zero crossing of the 4th-order derivative filter
     /// `g(i) = y(i-2) + y(i-1) - y(i+1) - y(i+2)`, linearly interpolated.
@@ -135,8 +150,12 @@ pub struct DetectorOptions {
     pub method: Method,
     /// Window width of [`Method::Ni`] (coerced to >= 3); the other methods ignore it.
     pub width: usize,
-    /// Peaks whose amplitude is below it (valleys: above it) are ignored.
-    pub threshold: f64,
+    /// Peaks whose amplitude is below it (valleys: above it) are ignored. `None` (the
+    /// default): each profile's own, from its noise: the median of its samples plus
+    /// [`crate::NOISE_THRESHOLD_SIGMAS`] (5) noise standard deviations, the noise estimated as
+    /// 1.4826 x the median absolute deviation of the first differences / sqrt 2 (valleys: the
+    /// median minus the margin). [`Detection::threshold`] reports the level used.
+    pub threshold: Option<f64>,
     /// Peaks or valleys.
     pub polarity: Polarity,
     /// Which peaks to keep.
@@ -151,12 +170,13 @@ pub struct DetectorOptions {
 }
 
 impl Default for DetectorOptions {
-    /// `ni`, width 5, threshold 0, peaks, max-amplitude, fallback on, no saturation level.
+    /// `ni`, width 5, threshold from each profile's noise, peaks, max-amplitude, fallback on,
+    /// no saturation level.
     fn default() -> Self {
         Self {
             method: Method::Ni,
             width: 5,
-            threshold: 0.0,
+            threshold: None,
             polarity: Polarity::Peaks,
             selection: Selection::MaxAmplitude,
             fallback: true,
@@ -188,30 +208,67 @@ pub struct Detection {
     /// The window width that produced the result ([`Method::Ni`] only: the coerced width, or
     /// the smaller width the fallback reached).
     pub width_used: Option<usize>,
+    /// The threshold applied, in sample units: [`DetectorOptions::threshold`] when given,
+    /// otherwise the one derived from the profile's noise.
+    pub threshold: f64,
 }
 
 /// Detects peaks (or valleys) in `samples`, applies the fallback and the selection.
 ///
 /// ```
 /// use laserprof_peak::{detect, DetectorOptions};
+/// // A profile that is all peak, no background: a fixed threshold.
 /// let y: Vec<f64> = (0..20).map(|i| 100.0 - (i as f64 - 7.25).powi(2)).collect();
-/// let found = detect(&y, &DetectorOptions::default()).unwrap();
+/// let options = DetectorOptions { threshold: Some(0.0), ..DetectorOptions::default() };
+/// let found = detect(&y, &options).unwrap();
 /// assert!((found.peaks[0].location - 7.25).abs() < 1e-9);
 /// assert!((found.peaks[0].second_derivative + 2.0).abs() < 1e-9);
+/// assert_eq!(found.threshold, 0.0);
+/// // A stripe on a noisy background: by default the threshold comes from the noise.
+/// let noisy: Vec<f64> = (0..300)
+///     .map(|i| 20.0 + [0.0, 2.0, -1.0, 1.0, -2.0][i % 5] + if i == 150 { 90.0 } else { 0.0 })
+///     .collect();
+/// let found = detect(&noisy, &DetectorOptions::default()).unwrap();
+/// assert_eq!(found.peaks_found, 1);
+/// assert!(found.threshold > 22.0 && found.threshold < 110.0);
 /// ```
+///
+/// With the default threshold (`None`), [`Method::Com`] takes, for each run of samples at or
+/// above the threshold, the median of the samples within 40 px of the run's top as the
+/// background there; the run is cut to the samples around the top that stand more than the
+/// noise margin above that background (and above the threshold), with weights `y - level`,
+/// `level` the larger of the two. A run whose top does not stand that far above its own
+/// background (a hump of texture) is no peak.
 ///
 /// # Errors
 /// [`PeakError::NonFinite`] when a sample is NaN or infinite.
 pub fn detect(samples: &[f64], options: &DetectorOptions) -> Result<Detection, PeakError> {
+    detect_reusing(samples, options, &mut Vec::new())
+}
+
+/// [`detect`] with `scratch` as the buffer of the noise estimate (reused across rows).
+pub(crate) fn detect_reusing(
+    samples: &[f64],
+    options: &DetectorOptions,
+    scratch: &mut Vec<f64>,
+) -> Result<Detection, PeakError> {
     if let Some((index, &value)) = samples.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         return Err(PeakError::NonFinite { index, value });
     }
     let negated: Vec<f64>;
-    let (y, threshold, saturation) = match options.polarity {
-        Polarity::Peaks => (samples, options.threshold, options.saturation),
+    let (y, sign, saturation) = match options.polarity {
+        Polarity::Peaks => (samples, 1.0, options.saturation),
         Polarity::Valleys => {
             negated = samples.iter().map(|v| -v).collect();
-            (negated.as_slice(), -options.threshold, None)
+            (negated.as_slice(), -1.0, None)
+        }
+    };
+    // Thresholds are compared with `y`, the negated profile for valleys.
+    let (threshold, noise) = match options.threshold {
+        Some(t) => (sign * t, None),
+        None => {
+            let noise = RowNoise::of(y, scratch);
+            (noise.threshold(), Some(noise))
         }
     };
     let (mut peaks, width_used) = if options.method == Method::Ni {
@@ -222,6 +279,11 @@ pub fn detect(samples: &[f64], options: &DetectorOptions) -> Result<Detection, P
             peaks = ni_peaks(y, width, threshold);
         }
         (peaks, Some(width))
+    } else if let (Method::Com, Some(noise)) = (options.method, noise) {
+        (
+            com_peaks_over_background(y, threshold, noise, scratch),
+            None,
+        )
     } else {
         (find_peaks(y, options.method, threshold, saturation), None)
     };
@@ -237,6 +299,7 @@ pub fn detect(samples: &[f64], options: &DetectorOptions) -> Result<Detection, P
         peaks,
         peaks_found,
         width_used,
+        threshold: sign * threshold,
     })
 }
 
@@ -261,22 +324,30 @@ pub fn select(mut peaks: Vec<Peak>, selection: Selection) -> Vec<Peak> {
 /// Every peak of a non-NI `method` in `y` (maxima only), in order of location. Candidates are
 /// the local maxima (the middle of a plateau) with a sample at or above `threshold` and a
 /// neighbour on each side; [`Method::Com`] uses runs above the threshold instead.
-/// For [`Method::Ni`] this calls [`ni_peaks`] with width 3.
+/// [`Method::GaussFit`] fits at most [`GAUSS_FIT_MAX_CANDIDATES`] of them, those with the
+/// highest samples. For [`Method::Ni`] this calls [`ni_peaks`] with width 3.
 pub fn find_peaks(y: &[f64], method: Method, threshold: f64, saturation: Option<f64>) -> Vec<Peak> {
-    match method {
-        Method::Ni => ni_peaks(y, 3, threshold),
-        Method::Com => com_peaks(y, threshold),
-        _ => local_maxima(y, threshold)
-            .into_iter()
-            .filter_map(|c| match method {
-                Method::Parabolic3 => Some(parabolic3_at(y, c)),
-                Method::Gauss3 => Some(gauss3_at(y, c)),
-                Method::BlaisRioux => blais_rioux_at(y, c),
-                _ => fit::gauss_fit_at(y, c, saturation),
-            })
-            .filter(|p| p.amplitude >= threshold)
-            .collect(),
+    let mut candidates = match method {
+        Method::Ni => return ni_peaks(y, 3, threshold),
+        Method::Com => return com_peaks(y, threshold),
+        _ => local_maxima(y, threshold),
+    };
+    if method == Method::GaussFit && candidates.len() > GAUSS_FIT_MAX_CANDIDATES {
+        candidates
+            .select_nth_unstable_by(GAUSS_FIT_MAX_CANDIDATES - 1, |&a, &b| y[b].total_cmp(&y[a]));
+        candidates.truncate(GAUSS_FIT_MAX_CANDIDATES);
+        candidates.sort_unstable();
     }
+    candidates
+        .into_iter()
+        .filter_map(|c| match method {
+            Method::Parabolic3 => Some(parabolic3_at(y, c)),
+            Method::Gauss3 => Some(gauss3_at(y, c)),
+            Method::BlaisRioux => blais_rioux_at(y, c),
+            _ => fit::gauss_fit_at(y, c, saturation),
+        })
+        .filter(|p| p.amplitude >= threshold)
+        .collect()
 }
 
 /// Indices of local maxima at or above `threshold` with a lower sample on each side; a
@@ -366,39 +437,90 @@ fn blais_rioux_at(y: &[f64], c: usize) -> Option<Peak> {
 /// `y - threshold`; amplitude is the run's largest sample, second derivative the 3-point
 /// second difference there (0 at the ends of the profile).
 fn com_peaks(y: &[f64], threshold: f64) -> Vec<Peak> {
-    let n = y.len();
-    let mut out = Vec::new();
+    runs_at_or_above(y, threshold)
+        .filter_map(|(run, top)| centre_of_mass(y, run, threshold, top))
+        .collect()
+}
+
+/// [`Method::Com`] with the threshold from the profile's noise: each run at or above
+/// `threshold` is cut to the samples around its top that stand more than the noise margin
+/// above the median of the samples within [`COM_BACKGROUND_REACH`] of the top, weights
+/// `y - level` (`level` that background plus the margin, at least `threshold`). A run whose
+/// top does not stand above its level is no peak.
+fn com_peaks_over_background(
+    y: &[f64],
+    threshold: f64,
+    noise: RowNoise,
+    scratch: &mut Vec<f64>,
+) -> Vec<Peak> {
+    runs_at_or_above(y, threshold)
+        .filter_map(|(run, top)| {
+            let near = top.saturating_sub(COM_BACKGROUND_REACH)
+                ..(top + COM_BACKGROUND_REACH + 1).min(y.len());
+            scratch.clear();
+            scratch.extend_from_slice(&y[near]);
+            let background = median_in_place(scratch)?;
+            let level = threshold.max(background + noise.margin());
+            if y[top] <= level {
+                return None;
+            }
+            let (mut left, mut right) = (top, top);
+            while left > run.start && y[left - 1] > level {
+                left -= 1;
+            }
+            while right + 1 < run.end && y[right + 1] > level {
+                right += 1;
+            }
+            centre_of_mass(y, left..right + 1, level, top)
+        })
+        .collect()
+}
+
+/// Each maximal run of samples at or above `threshold`, with the index of its (first)
+/// largest sample.
+fn runs_at_or_above(y: &[f64], threshold: f64) -> impl Iterator<Item = (Range<usize>, usize)> {
     let mut i = 0;
-    while i < n {
-        if y[i] < threshold {
+    std::iter::from_fn(move || {
+        while i < y.len() && y[i] < threshold {
             i += 1;
-            continue;
         }
-        let start = i;
-        let (mut moment, mut mass, mut top) = (0.0, 0.0, start);
-        while i < n && y[i] >= threshold {
-            let w = y[i] - threshold;
-            moment += w * i as f64;
-            mass += w;
+        if i == y.len() {
+            return None;
+        }
+        let (start, mut top) = (i, i);
+        while i < y.len() && y[i] >= threshold {
             if y[i] > y[top] {
                 top = i;
             }
             i += 1;
         }
-        if mass > 0.0 {
-            let second_derivative = if top >= 1 && top + 1 < n {
-                y[top - 1] - 2.0 * y[top] + y[top + 1]
-            } else {
-                0.0
-            };
-            out.push(Peak {
-                location: moment / mass,
-                amplitude: y[top],
-                second_derivative,
-            });
-        }
+        Some((start..i, top))
+    })
+}
+
+/// Centre of mass of `y[window]`, weights `y - level`; amplitude `y[top]`, second derivative
+/// the 3-point second difference at `top` (0 at the ends of the profile). `None` when the
+/// weights sum to zero.
+fn centre_of_mass(y: &[f64], window: Range<usize>, level: f64, top: usize) -> Option<Peak> {
+    let (mut moment, mut mass) = (0.0, 0.0);
+    for i in window {
+        let w = y[i] - level;
+        moment += w * i as f64;
+        mass += w;
     }
-    out
+    if mass <= 0.0 {
+        return None;
+    }
+    let second_derivative = if top >= 1 && top + 1 < y.len() {
+        y[top - 1] - 2.0 * y[top] + y[top + 1]
+    } else {
+        0.0
+    };
+    Some(Peak {
+        location: moment / mass,
+        amplitude: y[top],
+        second_derivative,
+    })
 }
 
 /// One window's least-squares quadratic `a0 + a1 t + a2 t^2`, `t` measured from the
@@ -663,7 +785,7 @@ mod tests {
             &inverted,
             &DetectorOptions {
                 polarity: Polarity::Valleys,
-                threshold: 90.0,
+                threshold: Some(90.0),
                 selection: Selection::All,
                 ..DetectorOptions::default()
             },
@@ -681,7 +803,7 @@ mod tests {
             &inverted,
             &DetectorOptions {
                 polarity: Polarity::Valleys,
-                threshold: 90.0,
+                threshold: Some(90.0),
                 ..DetectorOptions::default()
             },
         )
@@ -717,8 +839,10 @@ mod tests {
     fn fallback_decrements_the_width_and_records_it() {
         // A narrow peak on 7 samples: no window of 9 fits, so width 9 finds nothing.
         let y = [0.0, 1.0, 6.0, 10.0, 6.0, 1.0, 0.0];
+        // Seven samples are all stripe, no background to measure noise on: a fixed threshold.
         let opts = DetectorOptions {
             width: 9,
+            threshold: Some(0.0),
             ..DetectorOptions::default()
         };
         let d = detect(&y, &opts).unwrap();
@@ -790,6 +914,58 @@ mod tests {
         assert_eq!(p.len(), 2);
         assert!((p[0].location - 2.0).abs() < 1e-12);
         assert!((p[1].location - 6.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn gauss_fit_fits_only_the_highest_candidates() {
+        // 30 separate stripes of rising height: at threshold 0 gauss-fit keeps the 16 highest,
+        // the cheap methods every one.
+        let mut y = vec![10.0; 600];
+        for k in 0..30 {
+            let stripe = point_gaussian(600, 10.0 + 20.0 * k as f64, 1.5, 50.0 + 5.0 * k as f64);
+            for (v, s) in y.iter_mut().zip(stripe) {
+                *v += s;
+            }
+        }
+        let fitted = find_peaks(&y, Method::GaussFit, 0.0, None);
+        assert_eq!(fitted.len(), GAUSS_FIT_MAX_CANDIDATES);
+        for (p, k) in fitted.iter().zip(30 - GAUSS_FIT_MAX_CANDIDATES..30) {
+            assert!(
+                (p.location - (10.0 + 20.0 * k as f64)).abs() < 0.05,
+                "{p:?}"
+            );
+        }
+        assert_eq!(find_peaks(&y, Method::Parabolic3, 0.0, None).len(), 30);
+    }
+
+    #[test]
+    fn default_com_cuts_the_run_to_the_peak_over_its_background() {
+        // A stripe on top of a broad hump that is all above the row's threshold: com with
+        // a fixed threshold weighs the hump too; the default weighs only the stripe.
+        let y: Vec<f64> = (0..400)
+            .map(|i| {
+                let x = i as f64;
+                let hump = 60.0 * (-(x - 150.0).powi(2) / (2.0 * 40.0 * 40.0)).exp();
+                let ripple = [0.0, 1.0, -1.0, 0.5, -0.5][i % 5];
+                20.0 + hump + ripple + point_gaussian(400, 170.4, 2.0, 120.0)[i]
+            })
+            .collect();
+        let com = |threshold| {
+            let options = DetectorOptions {
+                method: Method::Com,
+                threshold,
+                ..DetectorOptions::default()
+            };
+            detect(&y, &options).unwrap()
+        };
+        let default = com(None);
+        assert_eq!(default.peaks_found, 1);
+        assert!(
+            (default.peaks[0].location - 170.4).abs() < 0.2,
+            "{default:?}"
+        );
+        let fixed = com(Some(default.threshold));
+        assert!((fixed.peaks[0].location - 170.4).abs() > 5.0, "{fixed:?}");
     }
 
     #[test]

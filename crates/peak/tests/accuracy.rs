@@ -12,7 +12,7 @@ fn options(method: Method, width: usize) -> DetectorOptions {
     DetectorOptions {
         method,
         width,
-        threshold: 30.0,
+        threshold: Some(30.0),
         ..DetectorOptions::default()
     }
 }

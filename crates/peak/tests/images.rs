@@ -31,7 +31,7 @@ fn fit_options(rows: RowSpec) -> PeakOptions {
     PeakOptions {
         detector: DetectorOptions {
             method: Method::GaussFit,
-            threshold: 40.0,
+            threshold: Some(40.0),
             ..DetectorOptions::default()
         },
         rows,
@@ -461,4 +461,48 @@ proptest! {
             prop_assert!(r.status != RowStatus::Error || r.message.contains("damaged"));
         }
     }
+}
+
+#[test]
+fn records_report_the_threshold_each_row_used() {
+    let dir = tempfile::tempdir().unwrap();
+    let style = StripeStyle {
+        read_noise: 2.0,
+        texture: Some(laserprof_sim::stripes::BackgroundTexture {
+            amplitude: 30.0,
+            wavelength_px: 60.0,
+        }),
+        background: 40.0,
+        ..StripeStyle::default()
+    };
+    let path = write_stripe(dir.path(), "t16.png", ImageFormat::Png16, &style);
+    for method in Method::ALL {
+        let options = PeakOptions {
+            detector: DetectorOptions {
+                method,
+                ..DetectorOptions::default()
+            },
+            rows: RowSpec::All,
+            ..PeakOptions::default()
+        };
+        let records = detect_file(&path, &options);
+        let thresholds: Vec<f64> = records.iter().map(|r| r.threshold.unwrap()).collect();
+        for (r, rec) in records.iter().enumerate() {
+            assert_eq!(rec.status, RowStatus::Ok, "{method} row {r}");
+            let truth = LINE.centre(r, HEIGHT);
+            assert!(
+                (rec.peaks[0].location - truth).abs() < 0.5,
+                "{method} row {r}: {} vs {truth}",
+                rec.peaks[0].location
+            );
+            // 16-bit samples are DN of the 255 full scale x 257: the threshold sits above
+            // the lowest background (40 - 30) and well below the stripe's top (240).
+            let t = thresholds[r] / 257.0;
+            assert!(t > 20.0 && t < 150.0, "{method} row {r}: threshold {t}");
+        }
+        // Each row's own: the texture moves the rows' medians.
+        assert!(thresholds.iter().any(|&t| t != thresholds[0]), "{method}");
+    }
+    let fixed = detect_file(&path, &fit_options(RowSpec::Centre));
+    assert_eq!(fixed[0].threshold, Some(40.0));
 }
