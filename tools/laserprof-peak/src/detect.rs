@@ -26,8 +26,9 @@ pub enum Format {
 ///
 /// One record per (image, row), in input order whatever --jobs is: `ok`, `no_peak`, or
 /// `error` with a message naming the file. Columns:
-/// path,row,status,peaks_found,location,amplitude,second_derivative,width_used,message
-/// (with --select all, the peak columns hold `;`-separated lists). Locations are 0-based
+/// path,row,status,peaks_found,location,amplitude,second_derivative,width_used,message,threshold
+/// (with --select all, the peak columns hold `;`-separated lists; `threshold` is the one the
+/// row was searched with, --threshold or the row's own from its noise). Locations are 0-based
 /// fractional pixel columns (pixel 0 centred on 0). Exit 0 when every record is ok, 1 when
 /// some are not, 2 on usage or fatal errors.
 #[derive(Debug, clap::Args)]
@@ -130,6 +131,7 @@ struct JsonRecord<'a> {
     second_derivative: JsonPeaks,
     width_used: Option<usize>,
     message: &'a str,
+    threshold: Option<f64>,
 }
 
 fn json_peaks(
@@ -145,7 +147,7 @@ fn json_peaks(
 }
 
 /// The column names, in order.
-pub const COLUMNS: [&str; 9] = [
+pub const COLUMNS: [&str; 10] = [
     "path",
     "row",
     "status",
@@ -155,6 +157,7 @@ pub const COLUMNS: [&str; 9] = [
     "second_derivative",
     "width_used",
     "message",
+    "threshold",
 ];
 
 enum Table {
@@ -176,6 +179,7 @@ impl Table {
                 joined(record, |p| p.second_derivative),
                 opt(record.width_used),
                 record.message.clone(),
+                record.threshold.map(|t| t.to_string()).unwrap_or_default(),
             ])?,
             Table::Jsonl(w) => {
                 let line = JsonRecord {
@@ -188,6 +192,7 @@ impl Table {
                     second_derivative: json_peaks(record, all, |p| p.second_derivative),
                     width_used: record.width_used,
                     message: &record.message,
+                    threshold: record.threshold,
                 };
                 let mut bytes = serde_json::to_vec(&line)?;
                 bytes.push(b'\n');

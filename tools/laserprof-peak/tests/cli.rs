@@ -11,7 +11,7 @@ use laserprof_sim::stripes::{StripeLine, StripeStyle, render_stripe};
 
 const BIN: &str = env!("CARGO_BIN_EXE_laserprof-peak");
 const HEADER: &str =
-    "path,row,status,peaks_found,location,amplitude,second_derivative,width_used,message";
+    "path,row,status,peaks_found,location,amplitude,second_derivative,width_used,message,threshold";
 
 /// Writes `count` stripe PNGs of 200 x 60 into `dir`; returns each image's true centre line.
 fn write_images(dir: &Path, count: usize) -> Vec<StripeLine> {
@@ -118,6 +118,7 @@ fn detect_finds_the_true_centre_in_a_directory_in_order_for_any_thread_count() {
             line.centre(30, 60)
         );
         assert_eq!(&rec[7], "", "gauss-fit has no width");
+        assert_eq!(&rec[9], "40", "the threshold given");
     }
 }
 
@@ -204,6 +205,43 @@ fn detect_reads_paths_from_stdin_and_reports_bad_inputs_with_exit_1() {
     );
     assert!(records[2][8].contains("bad.png"));
     assert!(records[4][8].contains("missing.png"));
+    // A row that was never searched has no threshold.
+    assert_eq!(&records[2][9], "");
+    assert!(records[0][9].parse::<f64>().is_ok());
+}
+
+#[test]
+fn detect_without_threshold_reports_each_rows_own() {
+    let dir = tempfile::tempdir().unwrap();
+    let lines = write_images(dir.path(), 1);
+    let img = dir.path().join("img000.png");
+    let out = run(
+        &[
+            "detect",
+            "--all-rows",
+            "--method",
+            "com",
+            img.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let records = rows(&out);
+    assert_eq!(records.len(), 60);
+    for (r, rec) in records.iter().enumerate() {
+        let location: f64 = rec[4].parse().unwrap();
+        assert!((location - lines[0].centre(r, 60)).abs() < 0.1, "row {r}");
+        // Background 10 DN, noise 1 DN (about one 8-bit step): 5 noise SDs above it.
+        let threshold: f64 = rec[9].parse().unwrap();
+        assert!(threshold > 13.0 && threshold < 25.0, "row {r}: {threshold}");
+    }
+    let help = run(&["detect", "--help"], None);
+    assert!(String::from_utf8_lossy(&help.stdout).contains("every local maximum"));
 }
 
 #[test]
@@ -286,9 +324,18 @@ fn a_closed_stdout_ends_detect_quietly_with_exit_0() {
     use std::io::{BufRead, BufReader};
     let dir = tempfile::tempdir().unwrap();
     write_images(dir.path(), 20);
-    // Every noise peak of every row: far more output than a pipe buffers.
+    // Every noise peak of every row (threshold 0): far more output than a pipe buffers.
     let mut child = Command::new(BIN)
-        .args(["detect", "--all-rows", "--select", "all", "--jobs", "1"])
+        .args([
+            "detect",
+            "--all-rows",
+            "--select",
+            "all",
+            "--threshold",
+            "0",
+            "--jobs",
+            "1",
+        ])
         .arg(dir.path())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
