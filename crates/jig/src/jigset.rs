@@ -262,11 +262,12 @@ pub fn list_images(spec: &Path) -> Result<Vec<PathBuf>, JigError> {
         let mut v = Vec::new();
         for entry in std::fs::read_dir(spec).map_err(|e| io(spec, e))? {
             let p = entry.map_err(|e| io(spec, e))?.path();
-            let is_image = p
-                .extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| IMAGE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()));
-            if p.is_file() && is_image {
+            let is_image = p.extension().is_some_and(|e| {
+                IMAGE_EXTENSIONS.contains(&e.to_string_lossy().to_ascii_lowercase().as_str())
+            });
+            // Not `is_file()`: a dangling link or an unreadable entry is listed, so that
+            // reading it gives the image its own error record instead of silence.
+            if !p.is_dir() && is_image {
                 v.push(p);
             }
         }
@@ -279,8 +280,11 @@ pub fn list_images(spec: &Path) -> Result<Vec<PathBuf>, JigError> {
         let mut v = Vec::new();
         for entry in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
             let p = entry.map_err(|e| io(dir, e))?.path();
-            let file = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-            if p.is_file() && glob_match(name.as_bytes(), file.as_bytes()) {
+            let file = p
+                .file_name()
+                .map(|n| n.as_encoded_bytes())
+                .unwrap_or_default();
+            if !p.is_dir() && glob_match(name.as_bytes(), file) {
                 v.push(p);
             }
         }
@@ -425,6 +429,22 @@ mod tests {
         assert_eq!(default_head_name(Path::new("img.png"), 1), "head2");
     }
 
+    #[cfg(unix)]
+    #[test]
+    fn a_folder_lists_dangling_links_and_non_utf8_names_but_not_folders() {
+        use std::os::unix::ffi::OsStrExt;
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        std::fs::write(d.join("a.png"), b"x").unwrap();
+        std::os::unix::fs::symlink(d.join("missing.png"), d.join("b.png")).unwrap();
+        std::fs::create_dir(d.join("c.png")).unwrap();
+        let odd = d.join(std::ffi::OsStr::from_bytes(b"d\xff.png"));
+        std::fs::write(&odd, b"x").unwrap();
+        std::fs::write(d.join("notes.txt"), b"x").unwrap();
+        let expected = vec![d.join("a.png"), d.join("b.png"), odd.clone()];
+        assert_eq!(list_images(d).unwrap(), expected);
+        assert_eq!(list_images(&d.join("*.png")).unwrap(), expected);
+    }
     #[test]
     fn tables_in_every_accepted_form() {
         let t = parse("image,distance_in\na.png,4.5\nb.png,4.75\n", None).unwrap();

@@ -71,7 +71,8 @@ pub fn bump_table_csv(runs: &[BumpRun]) -> Result<Vec<u8>, ScanError> {
 pub const BUMP_TABLE_HEADER: [&str; 4] = ["bump_in", "measured_pct", "uncertainty_pct", "run"];
 
 /// Reads the measured points of a bump-scan table (read strictly by [`TextTable`] within the
-/// default input limits): its header must be [`BUMP_TABLE_HEADER`], and it must have a row.
+/// default input limits): its header must be [`BUMP_TABLE_HEADER`] (or its first three
+/// columns), and it must have a row.
 ///
 /// # Errors
 /// [`ScanError::Input`] when the file cannot be read, is past a limit or not text, is empty,
@@ -89,7 +90,13 @@ pub fn read_bump_table(path: &Path) -> Result<Vec<BumpPoint>, ScanError> {
         .into());
     }
     let table = TextTable::parse(&text, &source_name, &TableFormat::default())?;
-    table.require_header(&BUMP_TABLE_HEADER)?;
+    // The `run` column only says where a row came from: a table of the first three is read too.
+    let measured = &BUMP_TABLE_HEADER[..3];
+    if table.headers().len() == measured.len() {
+        table.require_header(measured)?;
+    } else {
+        table.require_header(&BUMP_TABLE_HEADER)?;
+    }
     table.require_rows()?;
     let points: Vec<BumpPoint> = table
         .rows()

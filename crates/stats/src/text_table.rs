@@ -340,12 +340,13 @@ pub fn parse_records(
         .comment(format.comments.then_some(b'#'))
         .from_reader(text.as_bytes());
     let mut records = Vec::new();
+    let mut lines = LineCounter::new(text);
     for record in reader.records() {
         let record = record.map_err(|e| {
-            let line = e.position().map_or(0, csv::Position::line);
+            let line = e.position().map_or(0, |p| lines.line_at(p.byte()));
             InputError::line(source_name, line, format!("not CSV: {e}"))
         })?;
-        let line = record.position().map_or(0, csv::Position::line);
+        let line = record.position().map_or(0, |p| lines.line_at(p.byte()));
         if record.iter().all(str::is_empty) {
             continue;
         }
@@ -365,6 +366,46 @@ pub fn parse_records(
         });
     }
     Ok(records)
+}
+
+/// The 1-based line of a record from its position, for positions that only grow. The csv
+/// crate's own line numbers do not count the blank lines it skips, so lines are counted here.
+struct LineCounter<'a> {
+    text: &'a [u8],
+    byte: usize,
+    line: u64,
+}
+
+impl<'a> LineCounter<'a> {
+    fn new(text: &'a str) -> Self {
+        Self {
+            text: text.as_bytes(),
+            byte: 0,
+            line: 1,
+        }
+    }
+
+    fn line_at(&mut self, byte: u64) -> u64 {
+        let mut byte = usize::try_from(byte).map_or(self.text.len(), |b| b.min(self.text.len()));
+        // A record's position is where the reader started looking for it: before the blank
+        // lines it skipped.
+        while self
+            .text
+            .get(byte)
+            .is_some_and(|b| matches!(b, b'\n' | b'\r'))
+        {
+            byte += 1;
+        }
+        if byte > self.byte {
+            let newlines = self.text[self.byte..byte]
+                .iter()
+                .filter(|&&b| b == b'\n')
+                .count();
+            self.line += newlines as u64;
+            self.byte = byte;
+        }
+        self.line
+    }
 }
 
 /// A CSV table read strictly: named, distinct columns and rows of the header's width.
@@ -612,6 +653,18 @@ mod tests {
         assert_eq!(t.headers(), ["x", "y"]);
         assert_eq!(t.rows().len(), 2);
         assert_eq!((t.rows()[1].line, t.rows()[1].cell(1)), (4, "4.5"));
+    }
+
+    #[test]
+    fn line_numbers_count_empty_lines_and_quoted_newlines() {
+        let t = parse("x,y\n\n\n1,2\r\n\r\n\"a\nb\",3\n5,6\n").unwrap();
+        let lines: Vec<u64> = t.rows().iter().map(|r| r.line).collect();
+        assert_eq!(lines, [4, 6, 8]);
+        let extra = message("x,y\n\n1,2\n\n1,2,3\n");
+        assert!(
+            extra.starts_with("t.csv:5: ") && extra.contains("extra cell"),
+            "{extra}"
+        );
     }
 
     #[test]

@@ -2,6 +2,9 @@
 
 #![allow(clippy::unwrap_used)] // test helpers: a failure is the test's verdict
 
+#[path = "../../../crates/cli/tests/support/tool_checks.rs"]
+mod tool_checks;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -453,16 +456,5 @@ fn contradictory_flags_are_refused() {
 
 #[test]
 fn top_level_help_says_what_the_tool_is_for_with_examples() {
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_laserprof-accel"))
-        .arg("--help")
-        .output()
-        .unwrap();
-    let help = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(o.status.code(), Some(0));
-    assert!(
-        help.contains("Examples:") && help.contains("laserprof-accel "),
-        "{help}"
-    );
-    assert!(help.contains("Exit status"), "{help}");
-    assert!(!help.contains("Command-line tool over"), "{help}");
+    tool_checks::assert_help_is_for_users(env!("CARGO_BIN_EXE_laserprof-accel"), "laserprof-accel");
 }

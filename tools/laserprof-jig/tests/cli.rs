@@ -2,6 +2,9 @@
 //! sets, including bad input.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+#[path = "../../../crates/cli/tests/support/tool_checks.rs"]
+mod tool_checks;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -389,45 +392,29 @@ fn calibrate_writes_every_model_and_the_report_or_none() {
 
 #[test]
 fn out_of_range_numbers_exit_2_with_the_range() {
-    for (args, range) in [
-        (
-            &["calibrate", "--jobs", "5000"][..],
-            "0 (one per core) to 4096",
-        ),
-        (
-            &["calibrate", "--band", "18446744073709551615"],
-            "0..=100000",
-        ),
-        (&["calibrate", "--threshold", "NaN"], "finite"),
-        (&["calibrate", "--row", "1000000"], "0..=999999"),
-        (&["calibrate", "--width", "20000"], "0..=10000"),
-        (&["calibrate", "--confidence", "1"], "(0, 1)"),
-        (&["certify", "--confidence", "-0.5"], "(0, 1)"),
-        (&["apply", "--pixel", "NaN"], "finite"),
-        (&["laser-plane", "--pixel-sigma", "0"], "> 0"),
-    ] {
-        let o = jig().args(args).output().unwrap();
-        let (_, stderr) = text(&o);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
-        assert!(
-            stderr.contains(range),
-            "{args:?}: expected '{range}' in: {stderr}"
-        );
-    }
+    tool_checks::assert_out_of_range_exits_2(
+        env!("CARGO_BIN_EXE_laserprof-jig"),
+        &[
+            (
+                &["calibrate", "--jobs", "5000"][..],
+                "0 (one per core) to 4096",
+            ),
+            (
+                &["calibrate", "--band", "18446744073709551615"],
+                "0..=100000",
+            ),
+            (&["calibrate", "--threshold", "NaN"], "finite"),
+            (&["calibrate", "--row", "1000000"], "0..=999999"),
+            (&["calibrate", "--width", "20000"], "0..=10000"),
+            (&["calibrate", "--confidence", "1"], "(0, 1)"),
+            (&["certify", "--confidence", "-0.5"], "(0, 1)"),
+            (&["apply", "--pixel", "NaN"], "finite"),
+            (&["laser-plane", "--pixel-sigma", "0"], "> 0"),
+        ],
+    );
 }
 
 #[test]
 fn top_level_help_says_what_the_tool_is_for_with_examples() {
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_laserprof-jig"))
-        .arg("--help")
-        .output()
-        .unwrap();
-    let help = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(o.status.code(), Some(0));
-    assert!(
-        help.contains("Examples:") && help.contains("laserprof-jig "),
-        "{help}"
-    );
-    assert!(help.contains("Exit status"), "{help}");
-    assert!(!help.contains("Command-line tool over"), "{help}");
+    tool_checks::assert_help_is_for_users(env!("CARGO_BIN_EXE_laserprof-jig"), "laserprof-jig");
 }

@@ -2,6 +2,9 @@
 
 #![allow(clippy::unwrap_used)] // Test code: a failed unwrap is a failed test.
 
+#[path = "../../../crates/cli/tests/support/tool_checks.rs"]
+mod tool_checks;
+
 use std::io::Write;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
@@ -554,28 +557,23 @@ fn sigterm_removes_the_temporary_output_and_exits_143() {
 
 #[test]
 fn out_of_range_numbers_exit_2_with_the_range() {
-    for (args, range) in [
-        (
-            &["detect", "--jobs", "10000", "x.png"][..],
-            "0 (one per core) to 4096",
-        ),
-        (
-            &["detect", "--band", "18446744073709551615", "x.png"],
-            "0..=100000",
-        ),
-        (&["detect", "--rows", "5-1000000", "x.png"], "B <= 999999"),
-        (&["detect", "--threshold", "NaN", "x.png"], "finite"),
-        (&["detect", "--saturation", "0", "x.png"], "> 0"),
-        (&["series", "--width", "10001", "x.csv"], "0..=10000"),
-    ] {
-        let o = run(args, None);
-        let stderr = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
-        assert!(
-            stderr.contains(range),
-            "{args:?}: expected '{range}' in: {stderr}"
-        );
-    }
+    tool_checks::assert_out_of_range_exits_2(
+        env!("CARGO_BIN_EXE_laserprof-peak"),
+        &[
+            (
+                &["detect", "--jobs", "10000", "x.png"][..],
+                "0 (one per core) to 4096",
+            ),
+            (
+                &["detect", "--band", "18446744073709551615", "x.png"],
+                "0..=100000",
+            ),
+            (&["detect", "--rows", "5-1000000", "x.png"], "B <= 999999"),
+            (&["detect", "--threshold", "NaN", "x.png"], "finite"),
+            (&["detect", "--saturation", "0", "x.png"], "> 0"),
+            (&["series", "--width", "10001", "x.csv"], "0..=10000"),
+        ],
+    );
 }
 
 #[test]
@@ -610,12 +608,5 @@ fn a_directory_s_dangling_link_and_non_utf8_name_are_records_in_order() {
 
 #[test]
 fn top_level_help_says_what_the_tool_is_for_with_examples() {
-    let o = run(&["--help"], None);
-    let help = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        help.contains("Examples:") && help.contains("laserprof-peak detect"),
-        "{help}"
-    );
-    assert!(help.contains("Exit status"), "{help}");
-    assert!(!help.contains("Command-line tool over"), "{help}");
+    tool_checks::assert_help_is_for_users(env!("CARGO_BIN_EXE_laserprof-peak"), "laserprof-peak");
 }

@@ -1,6 +1,9 @@
 //! End-to-end tests of `ring`, `pose`, `predict` and `simulate`.
 #![allow(clippy::unwrap_used)] // tests: a failed unwrap is a failed test
 
+#[path = "../../../crates/cli/tests/support/tool_checks.rs"]
+mod tool_checks;
+
 use std::process::Command;
 
 fn tool() -> Command {
@@ -239,16 +242,5 @@ fn whole_scan_mode_writes_the_simulation_as_json() {
 
 #[test]
 fn top_level_help_says_what_the_tool_is_for_with_examples() {
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_laserprof-pipe"))
-        .arg("--help")
-        .output()
-        .unwrap();
-    let help = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(o.status.code(), Some(0));
-    assert!(
-        help.contains("Examples:") && help.contains("laserprof-pipe "),
-        "{help}"
-    );
-    assert!(help.contains("Exit status"), "{help}");
-    assert!(!help.contains("Command-line tool over"), "{help}");
+    tool_checks::assert_help_is_for_users(env!("CARGO_BIN_EXE_laserprof-pipe"), "laserprof-pipe");
 }

@@ -2,6 +2,9 @@
 
 #![allow(clippy::unwrap_used)] // Test helpers: a failed unwrap is a failed test.
 
+#[path = "../../../crates/cli/tests/support/tool_checks.rs"]
+mod tool_checks;
+
 use std::fs;
 use std::path::Path;
 use std::process::{Command, Output};
@@ -236,38 +239,22 @@ fn bad_arguments_exit_2_with_a_message() {
 
 #[test]
 fn out_of_range_numbers_exit_2_with_the_range() {
-    for (args, range) in [
-        (&["stripes", "--count", "0"][..], "1..=1000000"),
-        (&["stripes", "--jobs", "10000"], "0 (one per core) to 4096"),
-        (&["stripes", "--quality", "0"], "1..=100"),
-        (&["stripes", "--noise", "NaN"], ">= 0"),
-        (&["stripes", "--size", "1000000x10"], "each 1 to 100000"),
-        (&["chessboard", "--views", "0"], "1..=10000"),
-        (&["chessboard", "--vignetting", "2"], "0 to 1"),
-        (&["jig", "--sigma", "-1"], "> 0"),
-    ] {
-        let out = sim(args);
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-        assert!(
-            err.contains(range),
-            "{args:?}: expected '{range}' in: {err}"
-        );
-    }
+    tool_checks::assert_out_of_range_exits_2(
+        env!("CARGO_BIN_EXE_laserprof-sim"),
+        &[
+            (&["stripes", "--count", "0"][..], "1..=1000000"),
+            (&["stripes", "--jobs", "10000"], "0 (one per core) to 4096"),
+            (&["stripes", "--quality", "0"], "1..=100"),
+            (&["stripes", "--noise", "NaN"], ">= 0"),
+            (&["stripes", "--size", "1000000x10"], "each 1 to 100000"),
+            (&["chessboard", "--views", "0"], "1..=10000"),
+            (&["chessboard", "--vignetting", "2"], "0 to 1"),
+            (&["jig", "--sigma", "-1"], "> 0"),
+        ],
+    );
 }
 
 #[test]
 fn top_level_help_says_what_the_tool_is_for_with_examples() {
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_laserprof-sim"))
-        .arg("--help")
-        .output()
-        .unwrap();
-    let help = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(o.status.code(), Some(0));
-    assert!(
-        help.contains("Examples:") && help.contains("laserprof-sim "),
-        "{help}"
-    );
-    assert!(help.contains("Exit status"), "{help}");
-    assert!(!help.contains("Command-line tool over"), "{help}");
+    tool_checks::assert_help_is_for_users(env!("CARGO_BIN_EXE_laserprof-sim"), "laserprof-sim");
 }

@@ -1,6 +1,9 @@
 //! End-to-end runs of `laserprof-stats` on small files it is given.
 #![allow(clippy::unwrap_used)]
 
+#[path = "../../../crates/cli/tests/support/tool_checks.rs"]
+mod tool_checks;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -421,16 +424,5 @@ fn out_of_range_numbers_exit_2_with_the_range() {
 
 #[test]
 fn top_level_help_says_what_the_tool_is_for_with_examples() {
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_laserprof-stats"))
-        .arg("--help")
-        .output()
-        .unwrap();
-    let help = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(o.status.code(), Some(0));
-    assert!(
-        help.contains("Examples:") && help.contains("laserprof-stats "),
-        "{help}"
-    );
-    assert!(help.contains("Exit status"), "{help}");
-    assert!(!help.contains("Command-line tool over"), "{help}");
+    tool_checks::assert_help_is_for_users(env!("CARGO_BIN_EXE_laserprof-stats"), "laserprof-stats");
 }
