@@ -28,14 +28,14 @@ pub fn accelerometer_stops(
 ) -> Result<Vec<StopInfo>, ScanError> {
     let cal = CalibrationFile::load(calibration).map_err(|source| ScanError::AccelCalibration {
         path: calibration.to_path_buf(),
-        source,
+        source: Box::new(source),
     })?;
     let alignment = match alignment {
         Some(path) => Some(
             AlignmentFile::load(path)
                 .map_err(|source| ScanError::AccelAlignment {
                     path: path.to_path_buf(),
-                    source,
+                    source: Box::new(source),
                 })?
                 .alignment,
         ),

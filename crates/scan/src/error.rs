@@ -20,16 +20,16 @@ pub enum ScanError {
     AccelCalibration {
         /// The calibration file.
         path: PathBuf,
-        /// laserprof-accel's error.
-        source: laserprof_accel::AccelError,
+        /// laserprof-accel's error (boxed: it carries the reader's whole message).
+        source: Box<laserprof_accel::AccelError>,
     },
     /// The accelerometer alignment file could not be read or is not one.
     #[error("reading the accelerometer alignment {path}", path = path.display())]
     AccelAlignment {
         /// The alignment file.
         path: PathBuf,
-        /// laserprof-accel's error.
-        source: laserprof_accel::AccelError,
+        /// laserprof-accel's error (boxed: it carries the reader's whole message).
+        source: Box<laserprof_accel::AccelError>,
     },
     /// Some stops have no attitude from the accelerometer readings (no readings at the stop,
     /// or an undefined angle); `message` lists them.

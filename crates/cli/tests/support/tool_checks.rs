@@ -2,6 +2,9 @@
 //! `#[path = "../../../crates/cli/tests/support/tool_checks.rs"] mod tool_checks;` (Cargo gives
 //! an integration test only its own package's binaries, so the checks cannot live in one test).
 
+// Each tool's tests use the checks they need.
+#![allow(dead_code)]
+
 use std::process::Command;
 
 /// The tool's top-level `--help` says what it is for, shows examples and the exit statuses, and
