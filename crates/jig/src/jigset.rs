@@ -5,13 +5,11 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+use laserprof_peak::{IMAGE_EXTENSIONS, list_image_folder};
 use laserprof_stats::text_table::{InputLimits, TableFormat, TextTable, read_text_file};
 
 use crate::JigError;
 use crate::unit::Unit;
-
-/// File extensions taken as images when a folder is listed (case-insensitive).
-pub const IMAGE_EXTENSIONS: [&str; 7] = ["png", "jpg", "jpeg", "bmp", "tif", "tiff", "exr"];
 
 /// One row of a distances table.
 #[derive(Debug, Clone, PartialEq)]
@@ -259,19 +257,7 @@ pub fn list_images(spec: &Path) -> Result<Vec<PathBuf>, JigError> {
     };
     let name = spec.file_name().and_then(|n| n.to_str()).unwrap_or("");
     let mut out: Vec<PathBuf> = if spec.is_dir() {
-        let mut v = Vec::new();
-        for entry in std::fs::read_dir(spec).map_err(|e| io(spec, e))? {
-            let p = entry.map_err(|e| io(spec, e))?.path();
-            let is_image = p.extension().is_some_and(|e| {
-                IMAGE_EXTENSIONS.contains(&e.to_string_lossy().to_ascii_lowercase().as_str())
-            });
-            // Not `is_file()`: a dangling link or an unreadable entry is listed, so that
-            // reading it gives the image its own error record instead of silence.
-            if !p.is_dir() && is_image {
-                v.push(p);
-            }
-        }
-        v
+        list_image_folder(spec).map_err(|e| io(spec, e))?
     } else if name.contains('*') || name.contains('?') {
         let dir = match spec.parent() {
             Some(d) if !d.as_os_str().is_empty() => d,

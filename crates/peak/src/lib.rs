@@ -106,6 +106,7 @@ pub mod cli;
 mod completeness;
 mod error;
 mod fit;
+mod folder;
 mod noise;
 mod profile;
 mod raster;
@@ -113,6 +114,7 @@ mod raster;
 pub use batch::{PeakOptions, RowRecord, RowStatus, detect_batch, detect_file};
 pub use completeness::image_truncation;
 pub use error::PeakError;
+pub use folder::{IMAGE_EXTENSIONS, has_image_extension, list_image_folder};
 pub use noise::{NOISE_THRESHOLD_SIGMAS, noise_threshold};
 pub use profile::{
     Detection, DetectorOptions, GAUSS_FIT_MAX_CANDIDATES, Method, Peak, Polarity, Selection,

@@ -7,11 +7,8 @@ use std::process::ExitCode;
 use anyhow::Context;
 use laserprof_cli::{EXIT_OK, EXIT_SOME_FAILED, Output, path_text, progress_bar};
 use laserprof_peak::cli::PeakArgs;
-use laserprof_peak::{RowRecord, RowStatus, Selection, detect_batch};
+use laserprof_peak::{RowRecord, RowStatus, Selection, detect_batch, list_image_folder};
 use serde::Serialize;
-
-/// Extensions taken from a directory given as an input.
-const IMAGE_EXTENSIONS: [&str; 7] = ["png", "jpg", "jpeg", "bmp", "tif", "tiff", "exr"];
 
 /// Output table format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -78,25 +75,10 @@ fn collect_paths(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
                 }
             }
         } else if input.is_dir() {
-            let mut found = Vec::new();
-            for entry in std::fs::read_dir(input)
-                .with_context(|| format!("listing directory {}", input.display()))?
-            {
-                let path = entry
-                    .with_context(|| format!("listing directory {}", input.display()))?
-                    .path();
-                let is_image = path
-                    .extension()
-                    .and_then(|e| e.to_str())
-                    .is_some_and(|e| IMAGE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()));
-                // Anything but a folder is kept: a dangling link or an unreadable file becomes
-                // its own error record, in order, instead of vanishing.
-                if is_image && !path.is_dir() {
-                    found.push(path);
-                }
-            }
-            found.sort();
-            paths.extend(found);
+            paths.extend(
+                list_image_folder(input)
+                    .with_context(|| format!("listing directory {}", input.display()))?,
+            );
         } else {
             // Missing files are kept: they become error records.
             paths.push(input.clone());
