@@ -68,7 +68,7 @@ pub struct PeakArgs {
 /// flattens it alone).
 #[derive(Debug, Clone, clap::Args)]
 pub struct DetectorArgs {
-    /// Detector: ni, parabolic3, gauss3, com, blais-rioux, gauss-fit
+    /// Detector: ni, parabolic3, gauss3, com, blais-rioux, gauss-fit (the most accurate: use it for accuracy)
     #[arg(long, default_value = "ni", value_parser = clap::value_parser!(MethodArg))]
     pub method: MethodArg,
 

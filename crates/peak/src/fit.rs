@@ -1,64 +1,384 @@
-//! Least-squares fit of a pixel-integrated Gaussian stripe profile (the `gauss-fit` method).
+//! Least-squares fit of a pixel-integrated Gaussian stripe on a local polynomial background
+//! (the `gauss-fit` method).
 //!
-//! Model of sample `i` (pixel `i` covers `[i - 0.5, i + 0.5]`):
-//! `m(i) = b + h G(i)`, `G(i) = ∫ exp(-(x - x0)^2 / (2 s^2)) dx` over the pixel
+//! # Model
+//!
+//! Sample `i` (pixel `i` covers `[i - 0.5, i + 0.5]`) is
+//! `m(i) = h G(i) + b0 + b1 u + b2 u^2`, `u = (i - c) / half_window`, `c` the candidate sample,
+//! `G(i) = ∫ exp(-(x - x0)^2 / (2 s^2)) dx` over the pixel
 //! `= s sqrt(pi/2) [erf(z+ / sqrt 2) - erf(z- / sqrt 2)]`, `z± = (i ± 0.5 - x0) / s`.
-//! Parameters `(b, h, x0, s)`: background, peak height of the continuous beam, centre, width.
-//! Levenberg–Marquardt with the analytic Jacobian; each step solves the damped problem
-//! `[J; sqrt(lambda) D] delta = [-r; 0]` by QR (never the normal equations), `D` the running
-//! maximum of the column norms of `J` (Moré's scaling).
+//! Parameters `(x0, s, h, b0[, b1[, b2]])`: centre, width, peak height of the continuous beam,
+//! and the background across the fit window.
+//!
+//! # Window and background order
+//!
+//! - **Start** (closed form): the half-maximum crossings around the candidate, interpolated
+//!   linearly between samples, give the centre (their midpoint) and the width
+//!   (`s0 = sqrt((FWHM / 2.3548)^2 - 1/12)`, the pixel's box removed, clamped to 0.5..30 px).
+//! - **Window**: the samples within `WINDOW_SIGMAS` (5) `s0` of the candidate (cut at the row's
+//!   ends). A linear background term is odd, like the centre's derivative, so the two trade
+//!   against each other: in a window of `±W s` the centre's variance grows by
+//!   `1 / (1 - rho^2)`, `rho^2 ~ 10.6 / W^3` (1.28x in the RMS at `W = 3`, 1.05x at `W = 5`).
+//!   `±5 s` keeps the RMS within 1.1x of the bound while the background stays local.
+//! - **Background order** (a window-width rule): quadratic when the window holds at least
+//!   `QUADRATIC_MIN_SAMPLES` (12) unclipped samples, linear from `LINEAR_MIN_SAMPLES` (7),
+//!   constant below that (with at least `MIN_SAMPLES` (6)). A curvature term is even, so by
+//!   symmetry it costs the centre almost no variance (it trades with the height and width), and
+//!   leaving a real curvature out would bias the width and, through an asymmetric window, the
+//!   centre; the rule therefore keeps it whenever the degrees of freedom allow.
+//!
+//! # Clipped samples (censored fit)
+//!
+//! A sample at or above the saturation level `L` says only "the light here is at least `L`".
+//! Clipped samples are not fitted as values: each contributes the censored term
+//! `-2 sigma_n^2 log Phi((m(i) - L) / sigma_n)` (the Tobit likelihood under Gaussian noise of
+//! standard deviation `sigma_n`), which is negligible where the model is above `L` and pulls the
+//! model up where it falls below. The fit runs twice: first in the limit `sigma_n -> 0` (a
+//! one-sided residual `min(m(i) - L, 0)`), then with `sigma_n` estimated from the unclipped
+//! residuals. The unclipped flanks locate the stripe; the clipped run's width and the known
+//! level fix its height, so the centre stays at the unclipped fit's accuracy while at least
+//! about two samples per flank lie between the background and `L` (a clipped run wider than
+//! about `2 (W - 1) s`, i.e. `A / (L - b)` above `exp((W - 1)^2 / 2)`, leaves too few
+//! samples and the fit returns `None`).
+//!
+//! # Solver
+//!
+//! Levenberg–Marquardt with the analytic Jacobian. Each evaluation streams the rows of the
+//! Jacobian through Givens rotations into a `p x p` triangle (QR of the Jacobian, never the
+//! normal equations, and no allocation); a damped step adds the rows `sqrt(lambda) D` to a copy
+//! of that triangle, `D` the running maximum of the column norms (Moré's scaling). The erf and
+//! exp of each pixel edge are computed once and shared by the two pixels that meet there.
 //!
 //! # Why not `laserprof_stats::nls`
 //!
-//! The workspace's general solver fits the same model from the same start to the same minimum
-//! (within 1e-6 px), but this one runs once per candidate peak on every analysed row of every
-//! image, and the general solver costs about twice as much per row: it takes the Jacobian as a
-//! row-major `Vec` per evaluation, solves by an SVD (to serve every damping at a point), and
-//! ends with the SVD-based covariance that a peak location does not need. Measured by
-//! `cargo bench -p laserprof-peak --bench gauss_fit` (64 noisy rows, sigma 2 px, the same window
-//! and start for both): 99 us per row here against 189 us with `nls` (x1.9). The bias and
-//! accuracy tables of `gauss-fit` were also made with this exact numerical path.
+//! The workspace's general solver fits the same model from the same start to the same minimum,
+//! but this one runs once per candidate peak on every analysed row of every image: the general
+//! solver takes the Jacobian as a row-major `Vec` per evaluation, solves by an SVD and ends with
+//! a covariance a peak location does not need. `cargo bench -p laserprof-peak --bench
+//! gauss_fit` compares the two on the same rows.
 
-use nalgebra::{DMatrix, DVector};
 use statrs::function::erf::erf;
 
 use crate::Peak;
 
-/// Iterations before giving up; noise-free data converges in well under 20.
-const MAX_ITERATIONS: usize = 60;
-/// Convergence: the step in `x0` and `s` is below this many pixels. 1e-10 px is far below any
-/// bias that matters (0.01 px) and far above the rounding noise of the cost.
-const STEP_TOLERANCE: f64 = 1e-10;
-/// Fewest unclipped samples for a fit of 4 parameters with 2 degrees of freedom left.
+/// Most parameters: centre, width, height and a quadratic background.
+const MAX_PARAMS: usize = 6;
+/// Iterations before giving up; from the closed-form start a clean stripe converges in 3 to 6.
+const MAX_ITERATIONS: usize = 40;
+/// Damping increases tried within one iteration before the fit is declared stuck.
+const MAX_DAMPING_TRIALS: usize = 16;
+/// Convergence: the step in `x0` and `s` is below this many pixels, far below any bias that
+/// matters (0.001 px) and above the rounding noise of the cost.
+const STEP_TOLERANCE: f64 = 1e-9;
+/// Half-width of the fit window in start widths `s0` (see the module docs).
+pub(crate) const WINDOW_SIGMAS: f64 = 5.0;
+/// Fewest unclipped samples for the constant-background fit (4 parameters, 2 left over).
 const MIN_SAMPLES: usize = 6;
+/// Fewest unclipped samples for a linear background (5 parameters).
+const LINEAR_MIN_SAMPLES: usize = 7;
+/// Fewest unclipped samples for a quadratic background (6 parameters, 6 left over).
+const QUADRATIC_MIN_SAMPLES: usize = 12;
+/// Below this `z` the censored term uses the asymptotic form of `log Phi` (erfc underflows
+/// near -38).
+const CENSORED_ASYMPTOTIC_Z: f64 = -30.0;
+
+const SQRT_PI_OVER_2: f64 = 1.253_314_137_315_500_3;
+const INV_SQRT_2PI: f64 = 0.398_942_280_401_432_7;
 
 /// Value of the beam integrated over pixel `i` and its derivatives in `x0` and `s`
 /// (per unit height).
+#[cfg(test)]
 fn pixel_integral(i: f64, x0: f64, s: f64) -> (f64, f64, f64) {
-    let zp = (i + 0.5 - x0) / s;
-    let zm = (i - 0.5 - x0) / s;
-    let g = s
-        * (std::f64::consts::PI / 2.0).sqrt()
-        * (erf(zp / std::f64::consts::SQRT_2) - erf(zm / std::f64::consts::SQRT_2));
-    let ep = (-0.5 * zp * zp).exp();
-    let em = (-0.5 * zm * zm).exp();
-    let d_x0 = em - ep;
-    let d_s = zm * em - zp * ep + g / s;
-    (g, d_x0, d_s)
+    let lower = Edge::at(i - 0.5, x0, s);
+    let upper = Edge::at(i + 0.5, x0, s);
+    lower.pixel(&upper, s)
 }
 
-/// Fits the model around candidate maximum `c`, leaving out samples at or above
-/// `saturation`. `None` when there are too few samples or the fit fails to converge to a
-/// peak inside its window.
+/// The beam's cumulative integral and density at one pixel edge.
+#[derive(Clone, Copy)]
+struct Edge {
+    z: f64,
+    erf: f64,
+    density: f64,
+}
+
+impl Edge {
+    fn at(x: f64, x0: f64, s: f64) -> Self {
+        let z = (x - x0) / s;
+        Self {
+            z,
+            erf: erf(z * std::f64::consts::FRAC_1_SQRT_2),
+            density: (-0.5 * z * z).exp(),
+        }
+    }
+
+    /// `(G, dG/dx0, dG/ds)` of the pixel from this edge to `upper`.
+    fn pixel(&self, upper: &Edge, s: f64) -> (f64, f64, f64) {
+        let g = s * SQRT_PI_OVER_2 * (upper.erf - self.erf);
+        let d_x0 = self.density - upper.density;
+        let d_s = self.z * self.density - upper.z * upper.density + g / s;
+        (g, d_x0, d_s)
+    }
+}
+
+/// The upper triangle `R` and `Q^T r` of a QR factorisation built one row at a time.
+#[derive(Clone, Copy)]
+struct Triangle {
+    r: [[f64; MAX_PARAMS]; MAX_PARAMS],
+    qtr: [f64; MAX_PARAMS],
+    params: usize,
+}
+
+impl Triangle {
+    fn new(params: usize) -> Self {
+        Self {
+            r: [[0.0; MAX_PARAMS]; MAX_PARAMS],
+            qtr: [0.0; MAX_PARAMS],
+            params,
+        }
+    }
+
+    /// Rotates the row `(a, b)` of `[J | r]` into the triangle.
+    fn add_row(&mut self, mut a: [f64; MAX_PARAMS], mut b: f64) {
+        for k in 0..self.params {
+            if a[k] == 0.0 {
+                continue;
+            }
+            let rkk = self.r[k][k];
+            let norm = rkk.hypot(a[k]);
+            let (c, s) = (rkk / norm, a[k] / norm);
+            self.r[k][k] = norm;
+            for j in k + 1..self.params {
+                let (rkj, aj) = (self.r[k][j], a[j]);
+                self.r[k][j] = c * rkj + s * aj;
+                a[j] = c * aj - s * rkj;
+            }
+            let qk = self.qtr[k];
+            self.qtr[k] = c * qk + s * b;
+            b = c * b - s * qk;
+        }
+    }
+
+    /// The least-squares step `delta` minimising `|J delta + r|`; `None` when `R` is singular.
+    fn step(&self) -> Option<[f64; MAX_PARAMS]> {
+        let mut delta = [0.0; MAX_PARAMS];
+        for k in (0..self.params).rev() {
+            let mut sum = -self.qtr[k];
+            for j in k + 1..self.params {
+                sum -= self.r[k][j] * delta[j];
+            }
+            let d = sum / self.r[k][k];
+            if !d.is_finite() {
+                return None;
+            }
+            delta[k] = d;
+        }
+        Some(delta)
+    }
+}
+
+/// How clipped samples enter the cost.
+#[derive(Clone, Copy)]
+enum Censoring {
+    /// The limit of no noise: a one-sided residual `min(m - L, 0)`.
+    Hard,
+    /// The censored Gaussian likelihood with this noise standard deviation.
+    Gaussian(f64),
+}
+
+/// The samples of one fit window.
+struct Window<'a> {
+    y: &'a [f64],
+    start: usize,
+    end: usize,
+    /// The candidate sample, the origin of the background's `u`.
+    centre: usize,
+    /// `1 / half_window`, the scale of `u`.
+    u_scale: f64,
+    saturation: Option<f64>,
+    params: usize,
+}
+
+/// One evaluation of the cost: its value, the triangle of the Jacobian and the column norms.
+struct Evaluation {
+    cost: f64,
+    triangle: Triangle,
+    column_norms: [f64; MAX_PARAMS],
+    /// Sum of squared residuals of the unclipped samples alone.
+    unclipped_cost: f64,
+}
+
+impl Window<'_> {
+    fn clipped(&self, v: f64) -> bool {
+        self.saturation.is_some_and(|level| v >= level)
+    }
+
+    fn unclipped_count(&self) -> usize {
+        self.y[self.start..=self.end]
+            .iter()
+            .filter(|&&v| !self.clipped(v))
+            .count()
+    }
+
+    /// The cost, the Jacobian's triangle and column norms at `p`; `None` when not finite.
+    fn evaluate(&self, p: &[f64; MAX_PARAMS], censoring: Censoring) -> Option<Evaluation> {
+        let (x0, s, h) = (p[0], p[1], p[2]);
+        let mut triangle = Triangle::new(self.params);
+        let mut column_sq = [0.0; MAX_PARAMS];
+        let (mut cost, mut unclipped_cost) = (0.0, 0.0);
+        let mut lower = Edge::at(self.start as f64 - 0.5, x0, s);
+        for i in self.start..=self.end {
+            let upper = Edge::at(i as f64 + 0.5, x0, s);
+            let (g, d_x0, d_s) = lower.pixel(&upper, s);
+            lower = upper;
+            let u = (i as f64 - self.centre as f64) * self.u_scale;
+            let mut row = [h * d_x0, h * d_s, g, 1.0, u, u * u];
+            let background = p[3] + p[4] * u + p[5] * u * u;
+            let model = h * g + background;
+            let y = self.y[i];
+            let residual = if self.clipped(y) {
+                let level = self.saturation.unwrap_or(y);
+                match censored_row(model - level, censoring) {
+                    Some((weight, residual, term)) => {
+                        row.iter_mut().for_each(|a| *a *= weight);
+                        cost += term;
+                        residual
+                    }
+                    None => continue,
+                }
+            } else {
+                let r = model - y;
+                cost += r * r;
+                unclipped_cost += r * r;
+                r
+            };
+            for (sq, a) in column_sq.iter_mut().zip(&row).take(self.params) {
+                *sq += a * a;
+            }
+            triangle.add_row(row, residual);
+        }
+        cost.is_finite().then(|| Evaluation {
+            cost,
+            triangle,
+            column_norms: column_sq.map(f64::sqrt),
+            unclipped_cost,
+        })
+    }
+}
+
+/// The Gauss–Newton row of a clipped sample whose model exceeds the level by `excess`:
+/// `(row weight, residual, cost term)`, `None` when it contributes nothing.
+///
+/// The censored cost `C(m) = -2 sigma^2 log Phi(z)`, `z = excess / sigma`, has
+/// `C' = -2 sigma lambda(z)` and `C'' = 2 lambda (z + lambda) = 2 w`, `lambda = phi / Phi`;
+/// its quadratic model is `w (dm - sigma lambda / w)^2`, the row `sqrt(w) J` with residual
+/// `-sigma lambda / sqrt(w)`.
+fn censored_row(excess: f64, censoring: Censoring) -> Option<(f64, f64, f64)> {
+    match censoring {
+        Censoring::Hard => (excess < 0.0).then_some((1.0, excess, excess * excess)),
+        Censoring::Gaussian(sigma) => {
+            let z = excess / sigma;
+            let (log_phi, mills) = if z < CENSORED_ASYMPTOTIC_Z {
+                // Phi(z) ~ phi(z) / -z (1 - 1/z^2): lambda ~ -z / (1 - 1/z^2).
+                let correction = 1.0 - 1.0 / (z * z);
+                (
+                    -0.5 * z * z - (-z).ln() + INV_SQRT_2PI.ln() + correction.ln(),
+                    -z / correction,
+                )
+            } else {
+                let cdf = 0.5 * statrs::function::erf::erfc(-z * std::f64::consts::FRAC_1_SQRT_2);
+                (cdf.ln(), INV_SQRT_2PI * (-0.5 * z * z).exp() / cdf)
+            };
+            let w = mills * (z + mills);
+            if !(w > 1e-12) {
+                return None;
+            }
+            let root = w.sqrt();
+            Some((root, -sigma * mills / root, -2.0 * sigma * sigma * log_phi))
+        }
+    }
+}
+
+/// Fits the model around candidate maximum `c` (see the module docs), clipped samples (at or
+/// above `saturation`) entering as censored. `None` when there are too few unclipped samples
+/// or the fit fails to converge to a peak inside its window.
 pub(crate) fn gauss_fit_at(y: &[f64], c: usize, saturation: Option<f64>) -> Option<Peak> {
     let n = y.len();
-    // Initial width from the half-maximum crossings around the candidate.
+    let start_guess = half_maximum_start(y, c);
+    let half_window = (WINDOW_SIGMAS * start_guess.s).ceil() as usize;
+    let mut window = Window {
+        y,
+        start: c.saturating_sub(half_window),
+        end: (c + half_window).min(n - 1),
+        centre: c,
+        u_scale: 1.0 / half_window as f64,
+        saturation,
+        params: 0,
+    };
+    let unclipped = window.unclipped_count();
+    window.params = match unclipped {
+        k if k >= QUADRATIC_MIN_SAMPLES => 6,
+        k if k >= LINEAR_MIN_SAMPLES => 5,
+        k if k >= MIN_SAMPLES => 4,
+        _ => return None,
+    };
+    // Background start: the line through the window's end samples.
+    let (ys, ye) = (y[window.start], y[window.end]);
+    let span = (window.end - window.start) as f64 * window.u_scale;
+    let slope = if window.params >= 5 && span > 0.0 {
+        (ye - ys) / span
+    } else {
+        0.0
+    };
+    let b0 = if window.params >= 5 {
+        ys + slope * (window.centre - window.start) as f64 * window.u_scale
+    } else {
+        ys.min(ye)
+    };
+    let s0 = start_guess.s;
+    let at_centre = Edge::at(c as f64 - 0.5, start_guess.x0, s0)
+        .pixel(&Edge::at(c as f64 + 0.5, start_guess.x0, s0), s0)
+        .0;
+    let h0 = ((y[c] - b0) / at_centre).max(f64::MIN_POSITIVE);
+    let start = [start_guess.x0, s0, h0, b0, slope, 0.0];
+
+    let censored = unclipped < window.end - window.start + 1;
+    let mut p = levenberg_marquardt(&window, start, Censoring::Hard)?;
+    if censored {
+        let dof = unclipped.saturating_sub(window.params).max(1);
+        let noise = (window.evaluate(&p, Censoring::Hard)?.unclipped_cost / dof as f64).sqrt();
+        // Below a thousandth of a DN the hard limit is the censored fit already.
+        if noise > 1e-3 {
+            p = levenberg_marquardt(&window, p, Censoring::Gaussian(noise))?;
+        }
+    }
+    let [x0, s, h, b0, b1, b2] = p;
+    if !(h > 0.0 && s > 0.0 && x0 >= window.start as f64 - 0.5 && x0 <= window.end as f64 + 0.5) {
+        return None;
+    }
+    let u0 = (x0 - c as f64) * window.u_scale;
+    let scale_sq = window.u_scale * window.u_scale;
+    Some(Peak {
+        location: x0,
+        amplitude: h + b0 + b1 * u0 + b2 * u0 * u0,
+        second_derivative: -h / (s * s) + 2.0 * b2 * scale_sq,
+    })
+}
+
+/// Centre and width of the start.
+struct Start {
+    x0: f64,
+    s: f64,
+}
+
+/// The closed-form start: the half-maximum crossings around `c`, interpolated between samples.
+fn half_maximum_start(y: &[f64], c: usize) -> Start {
+    let n = y.len();
     let reach = 64.min(n);
     let lo = c.saturating_sub(reach);
     let hi = (c + reach).min(n - 1);
     let floor = y[lo..=hi].iter().copied().fold(f64::INFINITY, f64::min);
-    let top = y[c];
-    let half = 0.5 * (top + floor);
+    let half = 0.5 * (y[c] + floor);
     let mut left = c;
     while left > lo && y[left - 1] > half {
         left -= 1;
@@ -67,117 +387,79 @@ pub(crate) fn gauss_fit_at(y: &[f64], c: usize, saturation: Option<f64>) -> Opti
     while right < hi && y[right + 1] > half {
         right += 1;
     }
-    let s0 = ((right - left + 1) as f64 / 2.3548).clamp(0.5, 30.0);
-    let half_window = (4.0 * s0).ceil() as usize + 1;
-    let start = c.saturating_sub(half_window);
-    let end = (c + half_window).min(n - 1);
-    let clipped = |v: f64| saturation.is_some_and(|level| v >= level);
-    let xs: Vec<f64> = (start..=end)
-        .filter(|&i| !clipped(y[i]))
-        .map(|i| i as f64)
-        .collect();
-    if xs.len() < MIN_SAMPLES {
-        return None;
+    // Where the line between the last sample above half and the first at or below crosses it.
+    let crossing = |inside: usize, outside: usize| -> f64 {
+        let (a, b) = (y[inside], y[outside]);
+        let t = if a > b { (a - half) / (a - b) } else { 0.5 };
+        inside as f64 + t * (outside as f64 - inside as f64)
+    };
+    let x_left = if left > lo {
+        crossing(left, left - 1)
+    } else {
+        left as f64 - 0.5
+    };
+    let x_right = if right < hi {
+        crossing(right, right + 1)
+    } else {
+        right as f64 + 0.5
+    };
+    let sigma = (x_right - x_left) / (8.0 * std::f64::consts::LN_2).sqrt();
+    Start {
+        x0: 0.5 * (x_left + x_right),
+        s: (sigma * sigma - 1.0 / 12.0).max(0.25).sqrt().min(30.0),
     }
-    let ys: Vec<f64> = xs.iter().map(|&x| y[x as usize]).collect();
-    let b0 = ys.iter().copied().fold(f64::INFINITY, f64::min);
-    let x0_init = 0.5 * (left + right) as f64;
-    let h0 = (top - b0).max(f64::MIN_POSITIVE);
-    let p = levenberg_marquardt(&xs, &ys, [b0, h0, x0_init, s0])?;
-    let [b, h, x0, s] = p;
-    if !(h > 0.0 && s > 0.0 && x0 >= start as f64 - 0.5 && x0 <= end as f64 + 0.5) {
-        return None;
-    }
-    Some(Peak {
-        location: x0,
-        amplitude: b + h,
-        second_derivative: -h / (s * s),
-    })
 }
 
-/// Residuals `m - y` and the Jacobian at `p`.
-fn residuals(
-    xs: &[f64],
-    ys: &[f64],
-    p: &[f64; 4],
-    jacobian: Option<&mut DMatrix<f64>>,
-) -> DVector<f64> {
-    let [b, h, x0, s] = *p;
-    let mut r = DVector::zeros(xs.len());
-    match jacobian {
-        Some(j) => {
-            for (k, (&x, &y)) in xs.iter().zip(ys).enumerate() {
-                let (g, d_x0, d_s) = pixel_integral(x, x0, s);
-                r[k] = b + h * g - y;
-                j[(k, 0)] = 1.0;
-                j[(k, 1)] = g;
-                j[(k, 2)] = h * d_x0;
-                j[(k, 3)] = h * d_s;
-            }
-        }
-        None => {
-            for (k, (&x, &y)) in xs.iter().zip(ys).enumerate() {
-                r[k] = b + h * pixel_integral(x, x0, s).0 - y;
-            }
-        }
-    }
-    r
-}
-
-fn levenberg_marquardt(xs: &[f64], ys: &[f64], mut p: [f64; 4]) -> Option<[f64; 4]> {
-    let m = xs.len();
-    let mut jac = DMatrix::zeros(m, 4);
-    let mut r = residuals(xs, ys, &p, Some(&mut jac));
-    let mut cost = r.norm_squared();
-    let mut lambda: f64 = 1e-3;
-    let mut scale = [0.0f64; 4];
+fn levenberg_marquardt(
+    window: &Window<'_>,
+    mut p: [f64; MAX_PARAMS],
+    censoring: Censoring,
+) -> Option<[f64; MAX_PARAMS]> {
+    let params = window.params;
+    let mut current = window.evaluate(&p, censoring)?;
+    let mut lambda: f64 = 1e-4;
+    let mut scale = [0.0f64; MAX_PARAMS];
     for _ in 0..MAX_ITERATIONS {
-        for (col, d) in scale.iter_mut().enumerate() {
-            *d = d.max(jac.column(col).norm());
+        for (d, norm) in scale.iter_mut().zip(&current.column_norms).take(params) {
+            *d = d.max(*norm);
         }
-        if scale.contains(&0.0) {
+        if scale[..params].contains(&0.0) {
             return None;
         }
         let mut improved = false;
         // Raise the damping until a step lowers the cost (or the step becomes negligible).
-        for _ in 0..30 {
-            let mut a = DMatrix::zeros(m + 4, 4);
-            a.view_mut((0, 0), (m, 4)).copy_from(&jac);
-            for col in 0..4 {
-                a[(m + col, col)] = lambda.sqrt() * scale[col];
+        for _ in 0..MAX_DAMPING_TRIALS {
+            let mut damped = current.triangle;
+            let root = lambda.sqrt();
+            for (k, d) in scale.iter().enumerate().take(params) {
+                let mut row = [0.0; MAX_PARAMS];
+                row[k] = root * d;
+                damped.add_row(row, 0.0);
             }
-            let mut rhs = DVector::zeros(m + 4);
-            rhs.rows_mut(0, m).copy_from(&(-&r));
-            let qr = a.qr();
-            let qtb = qr.q().transpose() * rhs;
-            let delta = qr.r().solve_upper_triangular(&qtb)?;
-            let trial = [
-                p[0] + delta[0],
-                p[1] + delta[1],
-                p[2] + delta[2],
-                p[3] + delta[3],
-            ];
-            let small_step = delta[2].abs() < STEP_TOLERANCE && delta[3].abs() < STEP_TOLERANCE;
-            if trial[3] > 0.0 {
-                let trial_r = residuals(xs, ys, &trial, None);
-                let trial_cost = trial_r.norm_squared();
-                if trial_cost <= cost {
-                    p = trial;
-                    r = residuals(xs, ys, &p, Some(&mut jac));
-                    cost = trial_cost;
-                    lambda = (lambda / 3.0).max(1e-12);
-                    improved = true;
-                    if small_step {
-                        return Some(p);
-                    }
-                    break;
+            let delta = damped.step()?;
+            let mut trial = p;
+            for (t, d) in trial.iter_mut().zip(&delta) {
+                *t += d;
+            }
+            let small_step = delta[0].abs() < STEP_TOLERANCE && delta[1].abs() < STEP_TOLERANCE;
+            if trial[1] > 0.0
+                && let Some(next) = window.evaluate(&trial, censoring)
+                && next.cost <= current.cost
+            {
+                p = trial;
+                current = next;
+                lambda = (lambda / 10.0).max(1e-12);
+                improved = true;
+                if small_step {
+                    return Some(p);
                 }
+                break;
             }
             if small_step {
                 // No step of negligible size lowers the cost: at the minimum.
                 return Some(p);
             }
-            lambda *= 4.0;
+            lambda *= 10.0;
         }
         if !improved {
             return Some(p);
@@ -214,6 +496,21 @@ mod tests {
     }
 
     #[test]
+    fn streamed_givens_qr_solves_a_least_squares_problem() {
+        // Fit y = 1 + 2x - 0.5x^2 + noise-free: the step from 0 is the exact coefficients.
+        let mut t = Triangle::new(3);
+        for k in 0..9 {
+            let x = f64::from(k) - 4.0;
+            let y = 1.0 + 2.0 * x - 0.5 * x * x;
+            t.add_row([1.0, x, x * x, 0.0, 0.0, 0.0], -y);
+        }
+        let delta = t.step().unwrap();
+        for (got, want) in delta.iter().zip([1.0, 2.0, -0.5]) {
+            assert!((got - want).abs() < 1e-12, "{delta:?}");
+        }
+    }
+
+    #[test]
     fn fit_is_exact_on_integrated_gaussians() {
         for s in [0.8, 1.0, 2.0, 3.0] {
             for x0 in [20.0, 20.13, 20.5, 20.77] {
@@ -232,6 +529,29 @@ mod tests {
     }
 
     #[test]
+    fn fit_is_exact_on_a_quadratic_background() {
+        for s in [1.0, 2.0, 3.0] {
+            for x0 in [20.0, 20.31, 20.5] {
+                let y: Vec<f64> = integrated(41, x0, s, 150.0, 0.0)
+                    .into_iter()
+                    .enumerate()
+                    .map(|(i, v)| {
+                        let t = i as f64 - 14.0;
+                        v + 30.0 + 0.25 * t + 0.01 * t * t
+                    })
+                    .collect();
+                let c = (0..41).max_by(|&a, &b| y[a].total_cmp(&y[b])).unwrap();
+                let p = gauss_fit_at(&y, c, None).unwrap();
+                assert!(
+                    (p.location - x0).abs() < 1e-8,
+                    "s {s} x0 {x0}: {}",
+                    p.location
+                );
+            }
+        }
+    }
+
+    #[test]
     fn fit_is_exact_on_clipped_stripes() {
         for x0 in [20.0, 20.31, 20.5] {
             let y: Vec<f64> = integrated(41, x0, 2.5, 600.0, 5.0)
@@ -243,5 +563,18 @@ mod tests {
             let p = gauss_fit_at(&y, c, Some(255.0)).unwrap();
             assert!((p.location - x0).abs() < 1e-8, "x0 {x0}: {}", p.location);
         }
+    }
+
+    #[test]
+    fn censored_row_tends_to_the_one_sided_residual() {
+        // Far below the level the censored term is the squared shortfall; far above, nothing.
+        let (w, r, _) = censored_row(-50.0, Censoring::Gaussian(0.5)).unwrap();
+        assert!(
+            (w - 1.0).abs() < 1e-3 && (w * r + 50.0).abs() < 0.05,
+            "{w} {r}"
+        );
+        assert!(censored_row(50.0, Censoring::Gaussian(0.5)).is_none());
+        assert_eq!(censored_row(-2.0, Censoring::Hard), Some((1.0, -2.0, 4.0)));
+        assert!(censored_row(0.5, Censoring::Hard).is_none());
     }
 }

@@ -26,12 +26,13 @@
 //! # Methods
 //!
 //! [`Method::Ni`] (default), [`Method::Parabolic3`], [`Method::Gauss3`], [`Method::Com`],
-//! [`Method::BlaisRioux`] and [`Method::GaussFit`]. `gauss-fit` is the accurate one: it is the
-//! least-squares (maximum-likelihood under Gaussian noise) fit of the pixel-integrated Gaussian
-//! with a background, so it has no bias on exact stripes, reaches the Cramér–Rao bound in
-//! noise, and leaves clipped samples (at or above [`DetectorOptions::saturation`], set to the
-//! image's full scale automatically) out of the fit, so it stays unbiased on saturated,
-//! flat-topped stripes. The non-NI methods start from the local maxima (the middle of a
+//! [`Method::BlaisRioux`] and [`Method::GaussFit`]. `gauss-fit` is the accurate one, the method to use for
+//! accuracy: it is the least-squares (maximum-likelihood under Gaussian noise) fit of the
+//! pixel-integrated Gaussian on a local linear or quadratic background (window +-5 sigma), so it
+//! has no bias on exact stripes over sloped, curved backgrounds and comes near the Cramér–Rao
+//! bound in noise; clipped samples (at or above [`DetectorOptions::saturation`], set to the
+//! image's full scale automatically) enter as censored ("at least the level"), so it stays
+//! accurate on saturated, flat-topped stripes (the rules are in the `fit` module's source). The non-NI methods start from the local maxima (the middle of a
 //! plateau) at or above the threshold that have a lower sample on each side (`com`: from the
 //! runs of samples at or above the threshold) and report a peak only when its amplitude is at
 //! or above the threshold. `gauss-fit` fits at most [`GAUSS_FIT_MAX_CANDIDATES`] (16)

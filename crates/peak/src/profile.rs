@@ -12,7 +12,7 @@ use crate::fit;
 use crate::noise::{RowNoise, median_in_place};
 
 /// The most candidates [`Method::GaussFit`] fits in one profile: the local maxima with the
-/// highest samples. A fit costs about 0.1 ms, so a row of noise with a threshold at or below
+/// highest samples. A fit costs a few microseconds, so a row of noise with a threshold at or below
 /// its background (hundreds of local maxima) costs at most ~2 ms rather than tens.
 pub const GAUSS_FIT_MAX_CANDIDATES: usize = 16;
 
@@ -41,8 +41,10 @@ pub enum Method {
     /// `g(i) = y(i-2) + y(i-1) - y(i+1) - y(i+2)`, linearly interpolated.
     BlaisRioux,
     /// Least-squares fit (Levenberg–Marquardt, analytic Jacobian) of a pixel-integrated
-    /// Gaussian plus a constant background; samples at or above the saturation level are
-    /// left out, so it stays unbiased on clipped, flat-topped stripes.
+    /// Gaussian plus a local background (quadratic over its +-5 sigma window when at least 12
+    /// samples are unclipped, linear from 7, constant from 6); samples at or above the
+    /// saturation level enter as censored (the model must reach the level there), so it stays
+    /// accurate on clipped, flat-topped stripes. The method to use for accuracy.
     GaussFit,
 }
 

@@ -11,7 +11,8 @@ use laserprof_cli::args::{finite, non_negative, positive};
 use laserprof_cli::{AtomicFile, EXIT_OK, EXIT_SOME_FAILED, progress_bar, write_atomic};
 use laserprof_sim::encode::{ImageFormat, encode_raster};
 use laserprof_sim::stripes::{
-    BackgroundTexture, Reflection, StripeSet, StripeStyle, par_render_set, write_truth_csv,
+    BackgroundTexture, BeamShape, Reflection, StripeSet, StripeStyle, par_render_set,
+    write_truth_csv,
 };
 
 const EXAMPLE: &str = "\
@@ -40,6 +41,16 @@ pub enum FormatArg {
     Bmp,
     /// OpenEXR, f32 RGB, values in DN of --full-scale, unquantised.
     Exr,
+}
+
+/// The laser line's cross-section.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BeamArg {
+    /// Gaussian of --width-px, integrated exactly over each pixel.
+    Gaussian,
+    /// Flat top of half-width --top-hat-half-width-px blurred by a Gaussian of --width-px,
+    /// box-filtered from 8 sub-samples per pixel (not the Gaussian detectors' model).
+    TopHat,
 }
 
 /// Stripe images with a known centre per row, and truth.csv.
@@ -104,6 +115,18 @@ pub struct Args {
     /// Typical wavelength of the background texture (px).
     #[arg(long, value_name = "PX", default_value_t = 300.0, value_parser = positive, allow_negative_numbers = true)]
     pub texture_wavelength_px: f64,
+    /// Ambient light gradient across the image (DN per column, about the middle column).
+    #[arg(long, value_name = "DN", default_value_t = 0.0, value_parser = finite, allow_negative_numbers = true)]
+    pub background_slope: f64,
+    /// Ambient light curvature across the image (DN per column^2, about the middle column).
+    #[arg(long, value_name = "DN", default_value_t = 0.0, value_parser = finite, allow_negative_numbers = true)]
+    pub background_curvature: f64,
+    /// Beam cross-section.
+    #[arg(long, value_enum, default_value_t = BeamArg::Gaussian)]
+    pub beam: BeamArg,
+    /// Half-width of the top-hat beam's flat top (px), with --beam top-hat.
+    #[arg(long, value_name = "PX", default_value_t = 2.0, value_parser = non_negative, allow_negative_numbers = true)]
+    pub top_hat_half_width_px: f64,
     /// Saturation level (DN): values clip here; PNG/BMP/JPEG map it to their maximum.
     #[arg(long, value_name = "DN", default_value_t = 255.0, value_parser = positive, allow_negative_numbers = true)]
     pub full_scale: f64,
@@ -164,6 +187,14 @@ impl Args {
                 amplitude: self.amplitude,
                 background: self.background,
                 texture,
+                background_slope: self.background_slope,
+                background_curvature: self.background_curvature,
+                beam: match self.beam {
+                    BeamArg::Gaussian => BeamShape::Gaussian,
+                    BeamArg::TopHat => BeamShape::TopHat {
+                        half_width_px: self.top_hat_half_width_px,
+                    },
+                },
                 full_scale: self.full_scale,
                 shot_noise_gain: self.shot_gain,
                 read_noise: self.noise,

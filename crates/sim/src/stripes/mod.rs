@@ -32,7 +32,8 @@
 //!   figures in the literature).
 //! - 2-D: [`render_stripe`] renders one [`RgbRaster`] from a slice of per-row centres (`None` =
 //!   no laser in that row) and a [`StripeStyle`] (width, amplitude, background and its
-//!   [`BackgroundTexture`], shot and read noise, clipping at full scale, speckle, a
+//!   [`BackgroundTexture`], an ambient gradient and curvature across the image, the
+//!   [`BeamShape`] (Gaussian, or a blurred top-hat that is not the Gaussian detectors' model), shot and read noise, clipping at full scale, speckle, a
 //!   [`Reflection`], crosstalk of the red laser into green and blue). [`StripeLine`] gives
 //!   centres `x0 + slope t + curvature t^2` with `t = row - height / 2`.
 //! - Sets: [`StripeSet`] draws a random, seeded [`StripeLine`] per image index and renders it
@@ -91,7 +92,7 @@ pub use render::{PROFILE_WINDOW_SIGMAS, render_stripe};
 #[cfg(feature = "images")]
 pub use set::write_truth_csv;
 pub use set::{RenderedStripe, StripeSet, par_render_set};
-pub use style::{BackgroundTexture, Reflection, StripeStyle};
+pub use style::{BackgroundTexture, BeamShape, Reflection, StripeStyle};
 
 fn check_finite(name: &str, value: f64) -> Result<(), SimError> {
     if value.is_finite() {

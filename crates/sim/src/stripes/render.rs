@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use super::noise::{SensorNoise, Speckle};
 use super::profile::pixel_integrated_gaussian;
 use super::raster::{RgbRaster, check_size};
-use super::style::{BackgroundTexture, StripeStyle};
+use super::style::{BackgroundTexture, BeamShape, StripeStyle};
 use crate::SimError;
 
 /// Beyond `PROFILE_WINDOW_SIGMAS * sigma + 1` px from the centre the renderer leaves the beam out:
@@ -75,7 +75,16 @@ pub fn render_stripe(
         laser.fill(0.0);
         let mut lit = 0..0;
         if let Some(c) = *centre {
-            lit = add_beam(&mut laser, c, style.sigma_px, style.amplitude);
+            lit = match style.beam {
+                BeamShape::Gaussian => add_beam(&mut laser, c, style.sigma_px, style.amplitude),
+                BeamShape::TopHat { half_width_px } => add_top_hat(
+                    &mut laser,
+                    c,
+                    half_width_px,
+                    style.sigma_px,
+                    style.amplitude,
+                ),
+            };
             if let Some(r) = &style.reflection
                 && r.rows.contains(&v)
             {
@@ -97,7 +106,9 @@ pub fn render_stripe(
             .collect();
         let row = &mut raster.as_mut_slice()[v * width * 3..(v + 1) * width * 3];
         for (u, pixel) in row.chunks_exact_mut(3).enumerate() {
-            let mut ambient = style.background;
+            let d = u as f64 - width as f64 / 2.0;
+            let mut ambient =
+                style.background + style.background_slope * d + style.background_curvature * d * d;
             if !waves.is_empty() {
                 let sum: f64 = wave_u
                     .iter()
@@ -152,6 +163,40 @@ fn add_beam(row: &mut [f64], centre: f64, sigma: f64, amplitude: f64) -> Range<u
     let range = lo as usize..(hi as usize).min(row.len());
     for (u, value) in row.iter_mut().enumerate().take(range.end).skip(range.start) {
         *value += amplitude * pixel_integrated_gaussian(u as f64 - centre, sigma);
+    }
+    range
+}
+
+/// Sub-samples per pixel of a beam rendered by box-filtering (the top-hat).
+const SUPERSAMPLING: usize = 8;
+
+/// Adds the top-hat of half-width `half_width` blurred by a Gaussian of `sigma`,
+/// `amplitude [Phi((x - centre + a) / sigma) - Phi((x - centre - a) / sigma)]`, sampled at
+/// `SUPERSAMPLING` points per pixel and averaged; returns the window written.
+fn add_top_hat(
+    row: &mut [f64],
+    centre: f64,
+    half_width: f64,
+    sigma: f64,
+    amplitude: f64,
+) -> Range<usize> {
+    let reach = half_width + PROFILE_WINDOW_SIGMAS * sigma + 1.0;
+    let lo = (centre - reach).ceil().max(0.0);
+    let hi = (centre + reach).floor() + 1.0;
+    if hi <= 0.0 || lo >= row.len() as f64 {
+        return 0..0;
+    }
+    let range = lo as usize..(hi as usize).min(row.len());
+    let scale = sigma * std::f64::consts::SQRT_2;
+    for (u, value) in row.iter_mut().enumerate().take(range.end).skip(range.start) {
+        let sum: f64 = (0..SUPERSAMPLING)
+            .map(|k| {
+                let x = u as f64 - 0.5 + (k as f64 + 0.5) / SUPERSAMPLING as f64 - centre;
+                // Phi(a) - Phi(b) = (erf(a / sqrt 2) - erf(b / sqrt 2)) / 2.
+                0.5 * (libm::erf((x + half_width) / scale) - libm::erf((x - half_width) / scale))
+            })
+            .sum();
+        *value += amplitude * sum / SUPERSAMPLING as f64;
     }
     range
 }
@@ -354,6 +399,52 @@ mod tests {
     }
 
     #[test]
+    fn top_hat_is_symmetric_flat_topped_and_centred() {
+        let style = StripeStyle {
+            beam: BeamShape::TopHat { half_width_px: 3.0 },
+            sigma_px: 0.8,
+            amplitude: 150.0,
+            background: 0.0,
+            ..StripeStyle::default()
+        };
+        let raster = render_stripe(80, 1, &[Some(40.3)], &style, 0).unwrap();
+        let row = raster.channel_row(0, 0);
+        // Flat in the middle of the top, at the amplitude.
+        assert!(
+            (row[40] - 150.0).abs() < 0.5 && (row[41] - 150.0).abs() < 0.5,
+            "{row:?}"
+        );
+        // Its centroid is the centre (symmetric profile), to the 8x sampling's accuracy.
+        let (m0, m1) = row
+            .iter()
+            .enumerate()
+            .fold((0.0, 0.0), |(a, b), (u, &v)| (a + v, b + u as f64 * v));
+        assert!((m1 / m0 - 40.3).abs() < 1e-3, "{}", m1 / m0);
+        // The whole beam holds 2 a A of light.
+        assert!((m0 - 2.0 * 3.0 * 150.0).abs() < 1e-6 * m0, "{m0}");
+    }
+
+    #[test]
+    fn ambient_gradient_is_linear_plus_quadratic_about_the_middle_column() {
+        let style = StripeStyle {
+            amplitude: 0.0,
+            background: 50.0,
+            background_slope: 0.25,
+            background_curvature: -1e-3,
+            ..StripeStyle::default()
+        };
+        let raster = render_stripe(100, 2, &[None, None], &style, 0).unwrap();
+        let row = raster.channel_row(0, 1);
+        for (u, &v) in row.iter().enumerate() {
+            let d = u as f64 - 50.0;
+            assert!(
+                (v - (50.0 + 0.25 * d - 1e-3 * d * d)).abs() < 1e-12,
+                "u {u}: {v}"
+            );
+        }
+    }
+
+    #[test]
     fn bad_parameters_are_errors() {
         assert!(stripe_profile(5, 2.0, 0.0, 1.0, 0.0).is_err());
         assert!(stripe_profile(5, f64::NAN, 1.0, 1.0, 0.0).is_err());
@@ -368,5 +459,13 @@ mod tests {
         };
         let err = render_stripe(10, 1, &[None], &bad, 0).unwrap_err();
         assert!(err.to_string().contains("read_noise"), "{err}");
+        let bad = StripeStyle {
+            beam: BeamShape::TopHat {
+                half_width_px: -1.0,
+            },
+            ..StripeStyle::default()
+        };
+        let err = render_stripe(10, 1, &[None], &bad, 0).unwrap_err();
+        assert!(err.to_string().contains("half_width_px"), "{err}");
     }
 }

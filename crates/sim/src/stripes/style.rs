@@ -16,6 +16,23 @@ pub struct BackgroundTexture {
     pub wavelength_px: f64,
 }
 
+/// The laser line's cross-section.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum BeamShape {
+    /// A Gaussian of standard deviation [`StripeStyle::sigma_px`], integrated exactly over each
+    /// pixel (the model `gauss-fit` fits).
+    #[default]
+    Gaussian,
+    /// A top-hat of half-width `half_width_px` blurred by a Gaussian of standard deviation
+    /// [`StripeStyle::sigma_px`], `A [Phi((x + a) / sigma) - Phi((x - a) / sigma)]`, rendered
+    /// at 8 sub-samples per pixel and box-filtered: a flat-topped beam that no Gaussian detector
+    /// models, for measuring the bias of a wrong model.
+    TopHat {
+        /// Half-width of the flat top (px).
+        half_width_px: f64,
+    },
+}
+
 /// A spurious secondary stripe (a reflection): a weaker copy of the laser line, offset across the
 /// rows, over a band of rows. It is not part of the truth.
 #[derive(Debug, Clone, PartialEq)]
@@ -42,6 +59,13 @@ pub struct StripeStyle {
     pub background: f64,
     /// Smooth shading added to the ambient level, if any.
     pub texture: Option<BackgroundTexture>,
+    /// Ambient light gradient across the image (DN per column), about the middle column: the
+    /// ambient level at column `u` is `background + slope d + curvature d^2`, `d = u - width / 2`.
+    pub background_slope: f64,
+    /// Ambient light curvature across the image (DN per column squared), about the middle column.
+    pub background_curvature: f64,
+    /// The beam's cross-section.
+    pub beam: BeamShape,
     /// Saturation level (DN): values are clipped to `[0, full_scale]`; the encoders map it to the
     /// format's maximum (255, 65535).
     pub full_scale: f64,
@@ -61,14 +85,17 @@ pub struct StripeStyle {
 }
 
 impl Default for StripeStyle {
-    /// A clean, noise-free 8-bit stripe: sigma 2 px, amplitude 200, background 10, no texture,
-    /// noise, speckle, reflection or crosstalk.
+    /// A clean, noise-free 8-bit stripe: a Gaussian beam of sigma 2 px, amplitude 200, a flat
+    /// background of 10, no texture, noise, speckle, reflection or crosstalk.
     fn default() -> Self {
         Self {
             sigma_px: 2.0,
             amplitude: 200.0,
             background: 10.0,
             texture: None,
+            background_slope: 0.0,
+            background_curvature: 0.0,
+            beam: BeamShape::Gaussian,
             full_scale: 255.0,
             shot_noise_gain: 0.0,
             read_noise: 0.0,
@@ -89,6 +116,11 @@ impl StripeStyle {
         check_positive("sigma_px", self.sigma_px)?;
         check_non_negative("amplitude", self.amplitude)?;
         check_finite("background", self.background)?;
+        check_finite("background_slope", self.background_slope)?;
+        check_finite("background_curvature", self.background_curvature)?;
+        if let BeamShape::TopHat { half_width_px } = self.beam {
+            check_non_negative("top-hat half_width_px", half_width_px)?;
+        }
         check_positive("full_scale", self.full_scale)?;
         check_non_negative("shot_noise_gain", self.shot_noise_gain)?;
         check_non_negative("read_noise", self.read_noise)?;
