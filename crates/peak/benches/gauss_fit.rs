@@ -1,12 +1,13 @@
-//! Criterion bench: the cost per row of `gauss-fit`'s own Levenberg–Marquardt against the
-//! workspace's general solver, `laserprof_stats::nls`, on the same pixel-integrated Gaussian
-//! rows, the same window and the same starting point.
+//! Criterion bench: the cost per row of `gauss-fit`'s own Levenberg–Marquardt (streamed Givens
+//! QR, no allocation) against the workspace's general solver, `laserprof_stats::nls`, on the
+//! same pixel-integrated Gaussian rows, the same model (quadratic background over +-5 sigma),
+//! window and starting point.
 //!
 //! `cargo bench -p laserprof-peak --bench gauss_fit -- --warm-up-time 1 --measurement-time 3`
 //!
 //! Each iteration fits every row of the batch; divide by [`ROWS`] for the time per row. The
 //! `specialised` case is the detector as the tools run it (candidate search, start, fit); the
-//! `stats_nls` case repeats the same candidate search and start and fits with
+//! `stats_nls` case repeats the same start and window and fits with
 //! `laserprof_stats::nls::levenberg_marquardt`, so the difference is the solver's.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // Bench setup: a failed unwrap is a failed bench.
@@ -54,7 +55,8 @@ fn pixel_integral(i: f64, x0: f64, s: f64) -> (f64, f64, f64) {
     (g, em - ep, zm * em - zp * ep + g / s)
 }
 
-/// `gauss-fit`'s window and start (the half-maximum width around the highest sample), then
+/// `gauss-fit`'s start (the interpolated half-maximum crossings around the highest sample),
+/// window (+-5 start widths) and model (a quadratic background over the window), then
 /// `laserprof_stats::nls`: the centre found.
 fn nls_fit(y: &[f64]) -> f64 {
     let n = y.len();
@@ -71,25 +73,41 @@ fn nls_fit(y: &[f64]) -> f64 {
     while right < hi && y[right + 1] > half {
         right += 1;
     }
-    let s0 = ((right - left + 1) as f64 / 2.3548).clamp(0.5, 30.0);
-    let half_window = (4.0 * s0).ceil() as usize + 1;
-    let xs: Vec<f64> = (c.saturating_sub(half_window)..=(c + half_window).min(n - 1))
+    let x_left = left as f64 - (y[left] - half) / (y[left] - y[left - 1]);
+    let x_right = right as f64 + (y[right] - half) / (y[right] - y[right + 1]);
+    let sigma = (x_right - x_left) / (8.0 * std::f64::consts::LN_2).sqrt();
+    let s0 = (sigma * sigma - 1.0 / 12.0).max(0.25).sqrt();
+    let half_window = (5.0 * s0).ceil() as usize;
+    let scale = 1.0 / half_window as f64;
+    let xs: Vec<f64> = (c - half_window..=c + half_window)
         .map(|i| i as f64)
         .collect();
     let ys: Vec<f64> = xs.iter().map(|&x| y[x as usize]).collect();
-    let b0 = ys.iter().copied().fold(f64::INFINITY, f64::min);
-    let start = [b0, y[c] - b0, 0.5 * (left + right) as f64, s0];
+    let (first, last) = (ys[0], ys[ys.len() - 1]);
+    let slope = (last - first) / 2.0;
+    let b0 = 0.5 * (first + last);
+    let x0 = 0.5 * (x_left + x_right);
+    let h0 = (y[c] - b0) / pixel_integral(c as f64, x0, s0).0;
+    let start = [x0, s0, h0, b0, slope, 0.0];
     let fit = levenberg_marquardt(&start, &NlsOptions::default(), |p| {
-        let mut e = Evaluation::zeros(xs.len(), 4);
+        let mut e = Evaluation::zeros(xs.len(), 6);
         for (k, (&x, &yk)) in xs.iter().zip(&ys).enumerate() {
-            let (g, d_x0, d_s) = pixel_integral(x, p[2], p[3]);
-            e.residuals[k] = p[0] + p[1] * g - yk;
-            e.jacobian[4 * k..4 * k + 4].copy_from_slice(&[1.0, g, p[1] * d_x0, p[1] * d_s]);
+            let (g, d_x0, d_s) = pixel_integral(x, p[0], p[1]);
+            let u = (x - c as f64) * scale;
+            e.residuals[k] = p[2] * g + p[3] + p[4] * u + p[5] * u * u - yk;
+            e.jacobian[6 * k..6 * k + 6].copy_from_slice(&[
+                p[2] * d_x0,
+                p[2] * d_s,
+                g,
+                1.0,
+                u,
+                u * u,
+            ]);
         }
         Ok::<_, laserprof_stats::StatsError>(e)
     })
     .expect("the fit converges on a clean stripe");
-    fit.params[2]
+    fit.params[0]
 }
 
 fn specialised_fit(y: &[f64], options: &DetectorOptions) -> f64 {

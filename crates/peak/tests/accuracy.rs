@@ -1,9 +1,13 @@
-//! Accuracy of the detectors against laserprof-sim's pixel-integrated Gaussian stripes.
+//! Accuracy of the detectors against laserprof-sim's stripes: pixel-integrated Gaussians, and
+//! the harder renderings (ambient gradients, a top-hat beam that is no detector's model,
+//! speckle).
 
 #![allow(clippy::unwrap_used)] // Test code: a failed unwrap is a failed test.
 
 use laserprof_peak::{DetectorOptions, Method, detect};
-use laserprof_sim::stripes::{sampled_stripe_profile, stripe_profile};
+use laserprof_sim::stripes::{
+    BeamShape, StripeStyle, render_stripe, sampled_stripe_profile, stripe_profile,
+};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -117,4 +121,146 @@ fn gauss_fit_noise_is_within_thirty_percent_of_the_cramer_rao_bound() {
     assert!(rms <= 1.3 * crb, "rms {rms} vs CRB {crb}");
     // No unbiased estimator beats the bound by more than sampling error.
     assert!(rms >= 0.9 * crb, "rms {rms} vs CRB {crb}");
+}
+
+/// Rows of one rendered 1024-column image of a vertical line at centres `300.5 + k / rows`
+/// (one row per sub-pixel offset), and those centres.
+fn rendered_rows(style: &StripeStyle, rows: usize, seed: u64) -> (Vec<Vec<f64>>, Vec<f64>) {
+    let centres: Vec<f64> = (0..rows).map(|k| 300.5 + k as f64 / rows as f64).collect();
+    let some: Vec<Option<f64>> = centres.iter().copied().map(Some).collect();
+    let raster = render_stripe(1024, rows, &some, style, seed).unwrap();
+    let rows = (0..rows).map(|v| raster.channel_row(0, v)).collect();
+    (rows, centres)
+}
+
+/// Largest and RMS |location - truth| of `method` over the rendered rows.
+fn rendered_errors(method: Method, style: &StripeStyle, rows: usize, seed: u64) -> (f64, f64) {
+    let (rows, centres) = rendered_rows(style, rows, seed);
+    let opts = DetectorOptions {
+        saturation: Some(style.full_scale),
+        threshold: Some(style.background + 0.3 * style.amplitude),
+        ..options(method, 5)
+    };
+    let errors: Vec<f64> = rows
+        .iter()
+        .zip(&centres)
+        .map(|(row, c)| {
+            detect(row, &opts)
+                .unwrap()
+                .peaks
+                .first()
+                .map_or(1.0, |p| p.location - c)
+        })
+        .collect();
+    let max = errors.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+    let rms = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt();
+    (max, rms)
+}
+
+/// The ambient gradient of laserprof-sim: 0.25 DN/px at the middle column and a curvature that
+/// changes it by 0.1 DN/px over the 200 columns to the stripe.
+fn sloped_style() -> StripeStyle {
+    StripeStyle {
+        background: 80.0,
+        background_slope: 0.25,
+        background_curvature: -2.5e-4,
+        full_scale: 1e6,
+        ..StripeStyle::default()
+    }
+}
+
+#[test]
+#[ignore = "prints the figures of every method on laserprof-sim's harder stripes"]
+fn print_rendered_figures() {
+    let top_hat = StripeStyle {
+        beam: BeamShape::TopHat { half_width_px: 2.0 },
+        sigma_px: 1.0,
+        ..sloped_style()
+    };
+    let speckled = StripeStyle {
+        speckle_contrast: 0.1,
+        read_noise: 3.0,
+        ..sloped_style()
+    };
+    println!("| method | sloped, max bias | top-hat, max bias | speckle 0.1 + noise 3, RMS |");
+    for method in Method::ALL {
+        let sloped = rendered_errors(method, &sloped_style(), 40, 0).0;
+        let hat = rendered_errors(method, &top_hat, 40, 0).0;
+        let speckle = rendered_errors(method, &speckled, 2000, 5).1;
+        println!("| {method} | {sloped:.4} | {hat:.4} | {speckle:.4} |");
+    }
+}
+
+#[test]
+#[ignore = "prints the cost per 1024-sample row (test profile: no timing is asserted)"]
+fn print_cost_per_row() {
+    let style = StripeStyle {
+        read_noise: 3.0,
+        ..StripeStyle::default()
+    };
+    let (rows, _) = rendered_rows(&style, 768, 3);
+    let opts = DetectorOptions {
+        threshold: Some(60.0),
+        ..options(Method::GaussFit, 5)
+    };
+    let started = std::time::Instant::now();
+    let mut sum = 0.0;
+    for row in &rows {
+        sum += detect(row, &opts).unwrap().peaks[0].location;
+    }
+    let fit = started.elapsed().as_secs_f64() / rows.len() as f64;
+    // OpenCV-style argmax + 3-point parabola over the whole row.
+    let started = std::time::Instant::now();
+    for row in &rows {
+        let c = (1..row.len() - 1)
+            .max_by(|&a, &b| row[a].total_cmp(&row[b]))
+            .unwrap();
+        let (l, m, r) = (row[c - 1], row[c], row[c + 1]);
+        sum += c as f64 + 0.5 * (l - r) / (l - 2.0 * m + r);
+    }
+    let parabola = started.elapsed().as_secs_f64() / rows.len() as f64;
+    println!(
+        "gauss-fit {:.2} us/row, argmax + parabola {:.2} us/row ({sum:.0})",
+        fit * 1e6,
+        parabola * 1e6
+    );
+}
+
+#[test]
+fn gauss_fit_is_unbiased_on_rendered_ambient_gradients() {
+    let bias = rendered_errors(Method::GaussFit, &sloped_style(), 21, 0).0;
+    assert!(bias <= 0.005, "{bias}");
+    // A detector without a background model is moved by the gradient.
+    assert!(rendered_errors(Method::Gauss3, &sloped_style(), 21, 0).0 > 0.005);
+}
+
+#[test]
+fn a_top_hat_beam_biases_gauss_fit_a_little_and_the_centroid_more() {
+    // Not the fitter's model: a flat top of 4 px blurred by sigma 1, box-filtered from 8x.
+    let top_hat = StripeStyle {
+        beam: BeamShape::TopHat { half_width_px: 2.0 },
+        sigma_px: 1.0,
+        ..sloped_style()
+    };
+    let fit = rendered_errors(Method::GaussFit, &top_hat, 21, 0).0;
+    let com = rendered_errors(Method::Com, &top_hat, 21, 0).0;
+    // Measured 0.0011 px: the wrong model shows (far above the 1e-8 of an exact one) but stays
+    // within the certification's 0.005 px; the centre of mass over the sloped background is off
+    // by a tenth of a pixel.
+    assert!(fit > 1e-4 && fit <= 0.005, "{fit}");
+    assert!(com > 10.0 * fit, "{com} vs {fit}");
+}
+
+#[test]
+fn gauss_fit_beats_the_centroid_and_ni_under_speckle() {
+    let speckled = StripeStyle {
+        speckle_contrast: 0.1,
+        read_noise: 3.0,
+        ..sloped_style()
+    };
+    let fit = rendered_errors(Method::GaussFit, &speckled, 300, 5).1;
+    for method in [Method::Com, Method::Ni] {
+        let other = rendered_errors(method, &speckled, 300, 5).1;
+        assert!(fit < other, "gauss-fit {fit} vs {method} {other}");
+    }
 }
