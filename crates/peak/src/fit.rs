@@ -148,10 +148,14 @@ impl Triangle {
             let norm = rkk.hypot(a[k]);
             let (c, s) = (rkk / norm, a[k] / norm);
             self.r[k][k] = norm;
-            for j in k + 1..self.params {
-                let (rkj, aj) = (self.r[k][j], a[j]);
-                self.r[k][j] = c * rkj + s * aj;
-                a[j] = c * aj - s * rkj;
+            let (row_k, a_rest) = (
+                &mut self.r[k][k + 1..self.params],
+                &mut a[k + 1..self.params],
+            );
+            for (rkj, aj) in row_k.iter_mut().zip(a_rest) {
+                let (r_old, a_old) = (*rkj, *aj);
+                *rkj = c * r_old + s * a_old;
+                *aj = c * a_old - s * r_old;
             }
             let qk = self.qtr[k];
             self.qtr[k] = c * qk + s * b;
@@ -163,10 +167,12 @@ impl Triangle {
     fn step(&self) -> Option<[f64; MAX_PARAMS]> {
         let mut delta = [0.0; MAX_PARAMS];
         for k in (0..self.params).rev() {
-            let mut sum = -self.qtr[k];
-            for j in k + 1..self.params {
-                sum -= self.r[k][j] * delta[j];
-            }
+            let known: f64 = self.r[k][k + 1..self.params]
+                .iter()
+                .zip(&delta[k + 1..self.params])
+                .map(|(r, d)| r * d)
+                .sum();
+            let sum = -self.qtr[k] - known;
             let d = sum / self.r[k][k];
             if !d.is_finite() {
                 return None;
@@ -290,7 +296,8 @@ fn censored_row(excess: f64, censoring: Censoring) -> Option<(f64, f64, f64)> {
                 (cdf.ln(), INV_SQRT_2PI * (-0.5 * z * z).exp() / cdf)
             };
             let w = mills * (z + mills);
-            if !(w > 1e-12) {
+            // Far above the level (or NaN) the term is flat: no row.
+            if w.is_nan() || w <= 1e-12 {
                 return None;
             }
             let root = w.sqrt();
