@@ -36,10 +36,12 @@
 //! model up where it falls below. The fit runs twice: first in the limit `sigma_n -> 0` (a
 //! one-sided residual `min(m(i) - L, 0)`), then with `sigma_n` estimated from the unclipped
 //! residuals. The unclipped flanks locate the stripe; the clipped run's width and the known
-//! level fix its height, so the centre stays at the unclipped fit's accuracy while at least
-//! about two samples per flank lie between the background and `L` (a clipped run wider than
-//! about `2 (W - 1) s`, i.e. `A / (L - b)` above `exp((W - 1)^2 / 2)`, leaves too few
-//! samples and the fit returns `None`).
+//! level fix its height. The limit: the window is `±5 s0` with `s0` from the half-maximum
+//! width of the clipped profile (wider than the beam), so some flank always lies inside it,
+//! but the fit returns `None` when fewer than `MIN_SAMPLES` unclipped samples remain, and as
+//! the clipped run widens (amplitude many times the headroom `L - b`) only the beam's tails
+//! are left to locate it and the error grows. Measured (sigma 2, read noise 3 DN, 8-bit):
+//! 0.016 px RMS at amplitude 400 over a headroom of 225 DN (about five samples clipped).
 //!
 //! # Solver
 //!

@@ -258,3 +258,58 @@ fn out_of_range_numbers_exit_2_with_the_range() {
 fn top_level_help_says_what_the_tool_is_for_with_examples() {
     tool_checks::assert_help_is_for_users(env!("CARGO_BIN_EXE_laserprof-sim"), "laserprof-sim");
 }
+
+#[test]
+fn ambient_gradient_and_top_hat_beam_flags_shape_the_image() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("hat");
+    stripes(
+        &out,
+        &[
+            "--count",
+            "1",
+            "--size",
+            "64x4",
+            "--format",
+            "png16",
+            "--noise",
+            "0",
+            "--background",
+            "100",
+            "--background-slope",
+            "0.5",
+            "--background-curvature",
+            "0.001",
+            "--beam",
+            "top-hat",
+            "--top-hat-half-width-px",
+            "4",
+            "--width-px",
+            "0.5",
+            "--amplitude",
+            "100",
+        ],
+    );
+    let img = image::open(out.join("stripe_00000.png"))
+        .unwrap()
+        .to_rgb16();
+    let red = |u: u32| f64::from(img.get_pixel(u, 1)[0]) * 255.0 / 65535.0;
+    // Far from the stripe (centred in the middle half) the ambient level is 100 + 0.5 d + 0.001 d^2.
+    for u in [0u32, 63] {
+        let d = f64::from(u) - 32.0;
+        let want = 100.0 + 0.5 * d + 0.001 * d * d;
+        assert!(
+            (red(u) - want).abs() < 0.01,
+            "column {u}: {} vs {want}",
+            red(u)
+        );
+    }
+    // The flat top: at least five columns within 1 DN of ambient + 100 at their place.
+    let flat = (0..64u32)
+        .filter(|&u| {
+            let d = f64::from(u) - 32.0;
+            (red(u) - (200.0 + 0.5 * d + 0.001 * d * d)).abs() < 1.0
+        })
+        .count();
+    assert!(flat >= 5, "{flat} flat columns");
+}
