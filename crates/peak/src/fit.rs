@@ -487,6 +487,13 @@ mod tests {
             .collect()
     }
 
+    /// The fit around the highest sample (on a clipped plateau the last of them: the window
+    /// still reaches both flanks).
+    fn fit_at_maximum(y: &[f64], saturation: Option<f64>) -> Peak {
+        let c = (0..y.len()).max_by(|&a, &b| y[a].total_cmp(&y[b])).unwrap();
+        gauss_fit_at(y, c, saturation).unwrap()
+    }
+
     #[test]
     fn jacobian_matches_finite_differences() {
         for (x0, s) in [(3.3, 1.2), (2.0, 2.5), (4.9, 0.7)] {
@@ -524,8 +531,7 @@ mod tests {
         for s in [0.8, 1.0, 2.0, 3.0] {
             for x0 in [20.0, 20.13, 20.5, 20.77] {
                 let y = integrated(41, x0, s, 150.0, 12.0);
-                let c = (0..41).max_by(|&a, &b| y[a].total_cmp(&y[b])).unwrap();
-                let p = gauss_fit_at(&y, c, None).unwrap();
+                let p = fit_at_maximum(&y, None);
                 assert!(
                     (p.location - x0).abs() < 1e-8,
                     "s {s} x0 {x0}: {}",
@@ -549,8 +555,7 @@ mod tests {
                         v + 30.0 + 0.25 * t + 0.01 * t * t
                     })
                     .collect();
-                let c = (0..41).max_by(|&a, &b| y[a].total_cmp(&y[b])).unwrap();
-                let p = gauss_fit_at(&y, c, None).unwrap();
+                let p = fit_at_maximum(&y, None);
                 assert!(
                     (p.location - x0).abs() < 1e-8,
                     "s {s} x0 {x0}: {}",
@@ -568,8 +573,7 @@ mod tests {
                 .map(|v| v.min(255.0))
                 .collect();
             assert!(y.iter().filter(|v| **v == 255.0).count() >= 3);
-            let c = (0..41).max_by(|&a, &b| y[a].total_cmp(&y[b])).unwrap();
-            let p = gauss_fit_at(&y, c, Some(255.0)).unwrap();
+            let p = fit_at_maximum(&y, Some(255.0));
             assert!((p.location - x0).abs() < 1e-8, "x0 {x0}: {}", p.location);
         }
     }
