@@ -12,7 +12,7 @@ use crate::fit;
 use crate::noise::{RowNoise, median_in_place};
 
 /// The most candidates [`Method::GaussFit`] fits in one profile: the local maxima with the
-/// highest samples. A fit costs a few microseconds, so a row of noise with a threshold at or below
+/// highest samples. A fit costs about 0.1 ms, so a row of noise with a threshold at or below
 /// its background (hundreds of local maxima) costs at most ~2 ms rather than tens.
 pub const GAUSS_FIT_MAX_CANDIDATES: usize = 16;
 
