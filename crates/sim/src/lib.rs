@@ -16,6 +16,9 @@
 //!
 //! # Features
 //!
+//! [`laser_scene`] renders a red laser line across a printed chessboard with its laser-off
+//! twin, for channel and background tests.
+//!
 //! `images` (default): image files, [`encode`] (PNG, JPEG, BMP, OpenEXR), [`chessboard`] views
 //! and the stripe truth table; it brings `image`, `exr` and `csv`. Without it the rendering,
 //! jig, accelerometer and pipe simulations stay (`default-features = false` for a user that
@@ -39,6 +42,7 @@ pub mod chessboard;
 #[cfg(feature = "images")]
 pub mod encode;
 pub mod jig;
+pub mod laser_scene;
 pub mod pipe;
 pub mod stripes;
 
