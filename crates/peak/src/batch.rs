@@ -4,8 +4,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Condvar, Mutex, PoisonError, mpsc};
 
+use crate::background::{Background, BackgroundFrames, LaserRows};
 use crate::profile::detect_reusing;
-use crate::raster::{Channel, RowSpec, read_rows};
+use crate::raster::{Channel, RowSpec};
 use crate::{DetectorOptions, Peak, PeakError};
 
 /// Everything that says how to find the laser in an image file.
@@ -19,6 +20,8 @@ pub struct PeakOptions {
     pub rows: RowSpec,
     /// Average rows `row - band ..= row + band` (clipped to the image) into each profile.
     pub band: usize,
+    /// A laser-off frame to subtract from each image's profiles (see [`Background`]).
+    pub background: Option<Background>,
 }
 
 /// The outcome of one (image, row).
@@ -84,10 +87,20 @@ impl RowRecord {
 /// Finds the laser in the requested rows of one image file: one record per requested row,
 /// in request order, or, when the file cannot be read, one error record per requested row
 /// (a single record with `row: None` for the centre row or all rows). Never fails and never
-/// panics on bad input: every problem becomes an error record.
+/// panics on bad input: every problem becomes an error record, a background frame that is
+/// missing or does not match the image included.
 pub fn detect_file(path: &Path, options: &PeakOptions) -> Vec<RowRecord> {
-    let image = match read_rows(path, options.channel, &options.rows, options.band) {
-        Ok(image) => image,
+    detect_file_with(path, options, &BackgroundFrames::prepare(options))
+}
+
+/// [`detect_file`] with the run's background frames already prepared.
+fn detect_file_with(
+    path: &Path,
+    options: &PeakOptions,
+    backgrounds: &BackgroundFrames,
+) -> Vec<RowRecord> {
+    let LaserRows { image, clip_levels } = match backgrounds.read_laser_rows(path, options) {
+        Ok(rows) => rows,
         Err(err) => {
             return match options.rows.known_rows() {
                 Some(rows) => rows
@@ -106,7 +119,12 @@ pub fn detect_file(path: &Path, options: &PeakOptions) -> Vec<RowRecord> {
     image
         .rows
         .into_iter()
-        .map(|(row, profile)| {
+        .enumerate()
+        .map(|(k, (row, profile))| {
+            // Difference channels and subtracted rows carry their own clip level per row.
+            if let Some(levels) = &clip_levels {
+                detector.saturation = levels[k];
+            }
             match profile.and_then(|p| detect_reusing(&p, &detector, &mut scratch)) {
                 Err(err) => RowRecord::error(path, Some(row), &err),
                 Ok(found) => RowRecord {
@@ -181,6 +199,7 @@ where
             detail: e.to_string(),
         })?;
     let threads = pool.current_num_threads().max(1);
+    let backgrounds = BackgroundFrames::prepare(options);
     let window = threads * IMAGES_PER_THREAD_IN_FLIGHT;
     let claims = Mutex::new(Claims {
         next: 0,
@@ -195,7 +214,7 @@ where
     pool.in_place_scope(|scope| {
         for _ in 0..threads {
             let done_tx = done_tx.clone();
-            let (lock, turn) = (&lock, &turn);
+            let (lock, turn, backgrounds) = (&lock, &turn, &backgrounds);
             scope.spawn(move |_| {
                 loop {
                     let index = {
@@ -209,7 +228,7 @@ where
                         c.next += 1;
                         c.next - 1
                     };
-                    let records = detect_file(paths[index].as_ref(), options);
+                    let records = detect_file_with(paths[index].as_ref(), options, backgrounds);
                     if done_tx.send((index, records)).is_err() {
                         break;
                     }

@@ -21,7 +21,12 @@
 
 use laserprof_cli::args::{finite, positive, usize_in};
 
-use crate::{Channel, DetectorOptions, Method, PeakOptions, Polarity, RowSpec, Selection};
+use std::path::PathBuf;
+
+use crate::{
+    Background, BackgroundPattern, Channel, DetectorOptions, Method, PeakOptions, Polarity,
+    RowSpec, Selection,
+};
 
 /// The largest row index accepted (no camera has a million rows).
 pub const MAX_ROW: usize = 999_999;
@@ -51,9 +56,24 @@ pub struct PeakArgs {
     #[arg(long, value_name = "K", default_value_t = 0, value_parser = usize_in(0..=MAX_BAND))]
     pub band: usize,
 
-    /// Channel: red, green, blue, luma (Rec. 601) or an index
+    /// Channel: red, green, blue, luma (Rec. 601), an index, or a weighted sum of r, g, b for a
+    /// red laser on a bright scene: r-g, 'r-(g+b)/2', '1.0*r-0.5*g-0.5*b' (colour images; kept
+    /// negative; a sample is clipped when a channel of positive weight is)
     #[arg(long, default_value = "red", value_parser = clap::value_parser!(ChannelArg))]
     pub channel: ChannelArg,
+
+    /// Subtract this laser-off frame of the same scene (same size, bit depth and channels) from
+    /// every image, after the channel is taken; a missing or mismatched frame is an error
+    /// record of each image
+    #[arg(long, value_name = "FILE", conflicts_with = "background_pattern")]
+    pub background: Option<PathBuf>,
+
+    /// Subtract each image's own laser-off frame, named from the image's name in its folder:
+    /// `seed` (the dissertation's pairs: 12FB37.png for 12FL37.png) or a template of text and
+    /// {name}, {stem}, {ext}, each optionally {stem/FROM/TO} (the last FROM replaced by TO),
+    /// e.g. '{stem/_on/_off}.{ext}' or 'dark/{name}'
+    #[arg(long, value_name = "PATTERN", value_parser = parse_background_pattern)]
+    pub background_pattern: Option<BackgroundPattern>,
 
     /// Which peak(s) to keep: max-amplitude, first, last, all
     #[arg(long = "select", default_value = "max-amplitude", value_parser = clap::value_parser!(SelectionArg))]
@@ -91,8 +111,9 @@ pub struct DetectorArgs {
     #[arg(long)]
     pub no_fallback: bool,
 
-    /// Samples at or above this level are clipped (gauss-fit leaves them out) [default: the
-    /// full scale of an integer image, 255 or 65535; none for EXR and series]
+    /// Samples at or above this level are clipped (gauss-fit leaves them out); with a
+    /// weighted --channel or a background, the level of the laser image's colours [default:
+    /// the full scale of an integer image, 255 or 65535; none for EXR and series]
     #[arg(long, value_name = "LEVEL", value_parser = positive, allow_negative_numbers = true)]
     pub saturation: Option<f64>,
 }
@@ -145,6 +166,10 @@ impl DetectorArgs {
     }
 }
 
+fn parse_background_pattern(s: &str) -> Result<BackgroundPattern, String> {
+    s.parse()
+}
+
 fn parse_row_range(s: &str) -> Result<(usize, usize), String> {
     let bad = || {
         format!(
@@ -186,6 +211,11 @@ impl PeakArgs {
             channel: self.channel.0,
             rows: self.row_spec(),
             band: self.band,
+            background: match (&self.background, &self.background_pattern) {
+                (Some(frame), _) => Some(Background::Frame(frame.clone())),
+                (None, Some(pattern)) => Some(Background::Pattern(pattern.clone())),
+                (None, None) => None,
+            },
         }
     }
 }
@@ -253,6 +283,31 @@ mod tests {
         assert!(Cli::try_parse_from(["t", "--rows", "20-10"]).is_err());
         assert!(Cli::try_parse_from(["t", "--row", "3", "--all-rows"]).is_err());
         assert!(Cli::try_parse_from(["t", "--method", "bogus"]).is_err());
+    }
+
+    #[test]
+    fn channel_and_background_flags() {
+        let parse = |args: &[&str]| {
+            let mut argv = vec!["t"];
+            argv.extend_from_slice(args);
+            Cli::try_parse_from(argv).map(|c| c.peak.to_options())
+        };
+        let o = parse(&["--channel", "r-(g+b)/2", "--background", "dark.png"]).unwrap();
+        assert_eq!(o.channel, Channel::Weighted([1.0, -0.5, -0.5]));
+        assert_eq!(o.background, Some(Background::Frame("dark.png".into())));
+        let o = parse(&["--channel", "1.0*r", "--background-pattern", "seed"]).unwrap();
+        assert_eq!(o.channel, Channel::Red);
+        assert_eq!(
+            o.background,
+            Some(Background::Pattern(BackgroundPattern::Seed))
+        );
+        let refused = |args: &[&str]| parse(args).err().unwrap().to_string();
+        assert!(refused(&["--channel", "r*g"]).contains("product of two channels"));
+        assert!(refused(&["--background-pattern", "dark.png"]).contains("no field"));
+        assert!(
+            refused(&["--background", "a.png", "--background-pattern", "seed"])
+                .contains("cannot be used with")
+        );
     }
 
     #[test]

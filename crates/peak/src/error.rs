@@ -66,6 +66,33 @@ pub enum PeakError {
         /// How many channels the image has.
         channels: usize,
     },
+    /// An image's background frame cannot be named (its name does not fit the pattern).
+    #[error("{path}: no background frame: {detail}", path = path.display())]
+    BackgroundName {
+        /// The laser image.
+        path: PathBuf,
+        /// Why the pattern does not apply to its name.
+        detail: String,
+    },
+    /// An image's background frame cannot be read (the message names the frame's file).
+    #[error("{path}: background frame: {detail}", path = path.display())]
+    Background {
+        /// The laser image.
+        path: PathBuf,
+        /// The reader's error, naming the frame.
+        detail: String,
+    },
+    /// An image's background frame is not of the same size, bit depth and channels.
+    #[error("{path}: background frame {background} does not match: {detail}",
+            path = path.display(), background = background.display())]
+    BackgroundMismatch {
+        /// The laser image.
+        path: PathBuf,
+        /// The background frame.
+        background: PathBuf,
+        /// What differs.
+        detail: String,
+    },
     /// The worker thread pool could not be started.
     #[error("cannot start {jobs} worker thread(s): {detail}")]
     ThreadPool {

@@ -17,6 +17,8 @@
 //!   width_used }`; [`ni_peaks`] and [`find_peaks`] for all peaks of one method; [`select`].
 //! - Images: [`read_rows`] -> [`ImageRows`] (profiles of a [`Channel`] for a [`RowSpec`], band
 //!   averaged).
+//! - Backgrounds: [`PeakOptions::background`], a laser-off frame ([`Background`]) subtracted
+//!   from every image, or each image's own, named by a [`BackgroundPattern`].
 //! - Files: [`detect_file`] (`&Path`, [`PeakOptions`]) -> `Vec<`[`RowRecord`]`>`, and
 //!   [`detect_batch`] (paths, options, jobs, sink) — the same records in input order on any
 //!   number of threads, streamed to `sink(index, records)`.
@@ -100,7 +102,9 @@
 //! assert_eq!(fit.peaks.len(), 2);
 //! ```
 
+mod background;
 mod batch;
+mod channel_expr;
 #[cfg(feature = "cli")]
 pub mod cli;
 mod completeness;
@@ -111,6 +115,7 @@ mod noise;
 mod profile;
 mod raster;
 
+pub use background::{Background, BackgroundPattern, NameField, TemplatePiece};
 pub use batch::{PeakOptions, RowRecord, RowStatus, detect_batch, detect_file};
 pub use completeness::image_truncation;
 pub use error::PeakError;

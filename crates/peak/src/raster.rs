@@ -13,10 +13,11 @@ use std::path::Path;
 use std::str::FromStr;
 
 use crate::PeakError;
+use crate::channel_expr::parse_weighted_sum;
 use crate::completeness::{Format, image_truncation};
 
 /// Which channel of the image makes the profile.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum Channel {
     /// Red (the dissertation's); the grey value of a grey image; EXR channel `R` (else `Y`).
     #[default]
@@ -31,6 +32,13 @@ pub enum Channel {
     /// The channel of this index in grey(, alpha) or R, G, B(, A) order, whatever the file
     /// stores (BMP: B, G, R); EXR: alphabetical, as stored.
     Index(usize),
+    /// A weighted sum of red, green and blue (weights in that order), such as `r-g` or
+    /// `r-(g+b)/2` for a red laser on a white or grey scene: the scene's colour largely
+    /// cancels and the laser's red stands out. Negative values are kept. Colour images only
+    /// (EXR: channels `R`, `G` and `B`). A sample is clipped when the brightest channel of
+    /// positive weight, averaged over the band like the profile, is at or above the saturation
+    /// level (see [`ImageRows::clip_probes`]).
+    Weighted([f64; 3]),
 }
 
 impl fmt::Display for Channel {
@@ -41,6 +49,28 @@ impl fmt::Display for Channel {
             Channel::Blue => f.write_str("blue"),
             Channel::Luma => f.write_str("luma"),
             Channel::Index(i) => write!(f, "{i}"),
+            Channel::Weighted(weights) => {
+                // As parsed back by `FromStr`: `r-0.5*g-0.5*b`.
+                let mut first = true;
+                for (w, name) in weights.iter().zip(["r", "g", "b"]) {
+                    if *w == 0.0 {
+                        continue;
+                    }
+                    let sign = match (w.is_sign_negative(), first) {
+                        (true, _) => "-",
+                        (false, true) => "",
+                        (false, false) => "+",
+                    };
+                    let size = w.abs();
+                    if size == 1.0 {
+                        write!(f, "{sign}{name}")?;
+                    } else {
+                        write!(f, "{sign}{size}*{name}")?;
+                    }
+                    first = false;
+                }
+                Ok(())
+            }
         }
     }
 }
@@ -53,9 +83,22 @@ impl FromStr for Channel {
             "green" | "g" => Ok(Channel::Green),
             "blue" | "b" => Ok(Channel::Blue),
             "luma" | "y" => Ok(Channel::Luma),
-            _ => s.parse().map(Channel::Index).map_err(|_| {
-                format!("unknown channel '{s}': expected red, green, blue, luma or an index")
-            }),
+            "" => Err(
+                "empty channel: expected red, green, blue, luma, an index or a \
+                       weighted sum of r, g, b such as r-g or r-(g+b)/2"
+                    .to_string(),
+            ),
+            _ if s.bytes().all(|b| b.is_ascii_digit()) => s
+                .parse()
+                .map(Channel::Index)
+                .map_err(|_| format!("channel index '{s}' is too large")),
+            _ => match parse_weighted_sum(s)? {
+                // A lone colour of weight 1 is that colour (grey images keep working).
+                [1.0, 0.0, 0.0] => Ok(Channel::Red),
+                [0.0, 1.0, 0.0] => Ok(Channel::Green),
+                [0.0, 0.0, 1.0] => Ok(Channel::Blue),
+                weights => Ok(Channel::Weighted(weights)),
+            },
         }
     }
 }
@@ -110,9 +153,19 @@ pub struct ImageRows {
     pub height: usize,
     /// Full scale of an integer image (255 or 65535); `None` for floating point.
     pub full_scale: Option<f64>,
+    /// How many channels the file stores per pixel (grey 1, grey + alpha 2, RGB 3, RGBA 4;
+    /// EXR: its channel count).
+    pub channels: usize,
     /// One entry per requested row, in request order: the row and its profile (averaged over
     /// the band), or the row's error (out of range).
     pub rows: Vec<(usize, Result<Vec<f64>, PeakError>)>,
+    /// For a [`Channel::Weighted`] profile, one entry per requested row (empty for a row in
+    /// error): at each sample the brightest of the channels of positive weight, averaged over
+    /// the band like the profile. A sample is clipped when its probe is at or above the
+    /// saturation level: the profile's own value cannot say so, since `r - g` of a clipped red
+    /// is below full scale. `None` for the other channels, whose own value is compared with
+    /// the level.
+    pub clip_probes: Option<Vec<Vec<f64>>>,
 }
 
 /// How a decoded row's bytes are laid out.
@@ -166,6 +219,16 @@ impl Layout {
         let colour = self.channels >= 3;
         let rgb = |k: usize| if self.bgr { 2 - k } else { k };
         Ok(match channel {
+            // A difference of colours on a grey image would be a multiple of the grey value:
+            // refused rather than silently meaningless.
+            Channel::Weighted(_) if !colour => {
+                return Err(PeakError::ChannelMissing {
+                    path: path.to_path_buf(),
+                    channel: channel.to_string(),
+                    channels: self.channels,
+                });
+            }
+            Channel::Weighted(w) => colour_terms(w, rgb),
             Channel::Red if colour => vec![(rgb(0), 1.0)],
             Channel::Green if colour => vec![(rgb(1), 1.0)],
             Channel::Blue if colour => vec![(rgb(2), 1.0)],
@@ -184,12 +247,39 @@ impl Layout {
     }
 }
 
+/// The non-zero terms of red, green and blue weights, at the stored channel `index(colour)`.
+fn colour_terms(weights: [f64; 3], index: impl Fn(usize) -> usize) -> Vec<(usize, f64)> {
+    (0..3)
+        .filter(|&k| weights[k] != 0.0)
+        .map(|k| (index(k), weights[k]))
+        .collect()
+}
+
+/// The stored channels whose clipping clips a sample of `channel`: those of positive weight
+/// of a [`Channel::Weighted`]; `None` for the other channels (their value is compared with the
+/// level itself).
+fn probe_channels(channel: Channel, weights: &[(usize, f64)]) -> Option<Vec<usize>> {
+    matches!(channel, Channel::Weighted(_))
+        .then(|| weights.iter().filter(|t| t.1 > 0.0).map(|t| t.0).collect())
+}
+
+/// One requested row's running sums.
+struct BandTarget {
+    row: usize,
+    sum: Vec<f64>,
+    /// Running sum of the clip probe (see [`ImageRows::clip_probes`]); empty without one.
+    probe: Vec<f64>,
+    count: usize,
+}
+
 /// Accumulates the band sums of the requested rows as decoded rows stream past.
 struct BandAccumulator {
     width: usize,
     height: usize,
-    /// (requested row, running sum, rows summed), in request order.
-    targets: Vec<(usize, Vec<f64>, usize)>,
+    /// The requested rows' sums, in request order.
+    targets: Vec<BandTarget>,
+    /// The stored channels of the clip probe, if the profile has one.
+    probe_channels: Option<Vec<usize>>,
     /// For each image row, the targets whose band holds it.
     by_row: Vec<Vec<usize>>,
     /// Last decoded row any target needs; decoding can stop after it.
@@ -197,8 +287,27 @@ struct BandAccumulator {
 }
 
 impl BandAccumulator {
-    fn new(width: usize, height: usize, rows: &[usize], band: usize) -> Self {
-        let targets: Vec<_> = rows.iter().map(|&r| (r, Vec::new(), 0)).collect();
+    /// The sums of `rows` of an image of `width x height` for `channel`, made of the stored
+    /// channels `weights`.
+    fn new(
+        width: usize,
+        height: usize,
+        rows: &RowSpec,
+        band: usize,
+        channel: Channel,
+        weights: &[(usize, f64)],
+    ) -> Self {
+        let rows = rows.rows(height);
+        let probe_channels = probe_channels(channel, weights);
+        let targets: Vec<_> = rows
+            .iter()
+            .map(|&row| BandTarget {
+                row,
+                sum: Vec::new(),
+                probe: Vec::new(),
+                count: 0,
+            })
+            .collect();
         let mut by_row = vec![Vec::new(); height];
         for (t, &r) in rows.iter().enumerate() {
             if r < height {
@@ -213,6 +322,7 @@ impl BandAccumulator {
             width,
             height,
             targets,
+            probe_channels,
             by_row,
             last_needed,
         }
@@ -234,25 +344,45 @@ impl BandAccumulator {
                     .sum()
             })
             .collect();
+        let probe: Vec<f64> = match &self.probe_channels {
+            Some(channels) => (0..self.width)
+                .map(|x| {
+                    channels
+                        .iter()
+                        .map(|&c| layout.sample(bytes, x * layout.channels + c))
+                        .fold(f64::NEG_INFINITY, f64::max)
+                })
+                .collect(),
+            None => Vec::new(),
+        };
         for &t in targets {
-            let (_, sum, count) = &mut self.targets[t];
-            if sum.is_empty() {
-                sum.clone_from(&values);
-            } else {
-                for (s, v) in sum.iter_mut().zip(&values) {
-                    *s += v;
-                }
-            }
-            *count += 1;
+            let target = &mut self.targets[t];
+            add_into(&mut target.sum, &values);
+            add_into(&mut target.probe, &probe);
+            target.count += 1;
         }
     }
 
-    fn finish(self, path: &Path, full_scale: Option<f64>) -> ImageRows {
+    fn finish(self, path: &Path, full_scale: Option<f64>, channels: usize) -> ImageRows {
         let height = self.height;
+        let mut probes = self.probe_channels.as_ref().map(|_| Vec::new());
         let rows = self
             .targets
             .into_iter()
-            .map(|(r, mut sum, count)| {
+            .map(|target| {
+                let BandTarget {
+                    row: r,
+                    mut sum,
+                    mut probe,
+                    count,
+                } = target;
+                let scale = 1.0 / count.max(1) as f64;
+                if let Some(probes) = &mut probes {
+                    for v in &mut probe {
+                        *v *= scale;
+                    }
+                    probes.push(probe);
+                }
                 if r >= height {
                     return (
                         r,
@@ -273,7 +403,6 @@ impl BandAccumulator {
                         }),
                     );
                 }
-                let scale = 1.0 / count as f64;
                 for v in &mut sum {
                     *v *= scale;
                 }
@@ -284,7 +413,20 @@ impl BandAccumulator {
             width: self.width,
             height,
             full_scale,
+            channels,
             rows,
+            clip_probes: probes,
+        }
+    }
+}
+
+/// Adds `values` into the running `sum` (which starts empty).
+fn add_into(sum: &mut Vec<f64>, values: &[f64]) {
+    if sum.is_empty() {
+        sum.extend_from_slice(values);
+    } else {
+        for (s, v) in sum.iter_mut().zip(values) {
+            *s += v;
         }
     }
 }
@@ -434,8 +576,7 @@ fn decode_whole(
     let (width, height) = (img.width() as usize, img.height() as usize);
     let weights = layout.weights(channel, path)?;
     check_size(path, width, height)?;
-    let wanted = rows.rows(height);
-    let mut acc = BandAccumulator::new(width, height, &wanted, band);
+    let mut acc = BandAccumulator::new(width, height, rows, band, channel, &weights);
     let bytes = img.as_bytes();
     let stride = width * usize::from(color.bytes_per_pixel());
     for r in 0..height {
@@ -443,7 +584,7 @@ fn decode_whole(
             acc.add(r, &bytes[r * stride..(r + 1) * stride], &layout, &weights);
         }
     }
-    Ok(acc.finish(path, layout.full_scale()))
+    Ok(acc.finish(path, layout.full_scale(), channels))
 }
 
 /// An I/O error while reading `path`: running out of data is a truncated (undecodable) file,
@@ -505,8 +646,7 @@ fn read_png_streaming(
     let (width, height) = (info.width as usize, info.height as usize);
     let weights = layout.weights(channel, path)?;
     check_size(path, width, height)?;
-    let wanted = rows.rows(height);
-    let mut acc = BandAccumulator::new(width, height, &wanted, band);
+    let mut acc = BandAccumulator::new(width, height, rows, band, channel, &weights);
     if let Some(last) = acc.last_needed {
         for r in 0..=last {
             let row = reader.next_row().map_err(|e| png_error(path, e))?;
@@ -521,7 +661,7 @@ fn read_png_streaming(
             }
         }
     }
-    Ok(acc.finish(path, layout.full_scale()))
+    Ok(acc.finish(path, layout.full_scale(), layout.channels))
 }
 
 fn le_u16(b: &[u8], at: usize) -> u16 {
@@ -587,8 +727,7 @@ fn read_bmp_seeking(
         bgr: true,
     };
     let weights = layout.weights(channel, path)?;
-    let wanted = rows.rows(height);
-    let mut acc = BandAccumulator::new(width, height, &wanted, band);
+    let mut acc = BandAccumulator::new(width, height, rows, band, channel, &weights);
     let mut buf = vec![0u8; stride];
     if let Some(last) = acc.last_needed {
         for r in 0..=last {
@@ -602,7 +741,7 @@ fn read_bmp_seeking(
             acc.add(r, &buf, &layout, &weights);
         }
     }
-    Ok(Some(acc.finish(path, layout.full_scale())))
+    Ok(Some(acc.finish(path, layout.full_scale(), layout.channels)))
 }
 
 /// Reads rows of the first layer of an OpenEXR file (every sample converted to f64).
@@ -659,6 +798,16 @@ fn read_exr(
                 (find(&["B"]).ok_or_else(missing)?, 0.114),
             ],
         },
+        Channel::Weighted(w) => {
+            let rgb = [find(&["R"]), find(&["G"]), find(&["B"])];
+            let mut terms = Vec::new();
+            for (k, stored) in rgb.into_iter().enumerate() {
+                if w[k] != 0.0 {
+                    terms.push((stored.ok_or_else(missing)?, w[k]));
+                }
+            }
+            terms
+        }
         Channel::Index(k) if k < list.len() => vec![(k, 1.0)],
         Channel::Index(_) => return Err(missing()),
     };
@@ -674,8 +823,7 @@ fn read_exr(
         .map(|(k, &(_, w))| (k, w))
         .collect();
     check_size(path, width, height)?;
-    let wanted = rows.rows(height);
-    let mut acc = BandAccumulator::new(width, height, &wanted, band);
+    let mut acc = BandAccumulator::new(width, height, rows, band, channel, &packed_weights);
     let mut buf = Vec::with_capacity(width * weights.len() * 4);
     for r in 0..height {
         if !acc.needs(r) {
@@ -693,5 +841,5 @@ fn read_exr(
         }
         acc.add(r, &buf, &layout, &packed_weights);
     }
-    Ok(acc.finish(path, None))
+    Ok(acc.finish(path, None, list.len()))
 }
