@@ -328,8 +328,15 @@ mod tests {
             ..LaserScene::default()
         };
         let out = render_laser_scene(&scene, 2).unwrap();
-        let far = out.laser.pixel(5, 10).unwrap();
-        assert_eq!(far, out.laser_off.pixel(5, 10).unwrap());
+        // 55 px from the line, only the beam's far tail (below 1e-3 DN) is left.
+        let (far, twin) = (
+            out.laser.pixel(5, 10).unwrap(),
+            out.laser_off.pixel(5, 10).unwrap(),
+        );
+        assert!(
+            (0..3).all(|k| (far[k] - twin[k]).abs() < 1e-3),
+            "{far:?} {twin:?}"
+        );
         let centre = out.laser.pixel(60, 15).unwrap();
         assert!(centre[0] > out.laser_off.pixel(60, 15).unwrap()[0]);
     }
