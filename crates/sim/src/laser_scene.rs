@@ -264,8 +264,7 @@ pub fn render_laser_scene(scene: &LaserScene, seed: u64) -> Result<RenderedScene
         .map(|(v, &c)| scene.is_ink(c, v as f64))
         .collect();
     let (lit, dark) = (laser.as_mut_slice(), laser_off.as_mut_slice());
-    for v in 0..h {
-        let centre = centres[v];
+    for (v, &centre) in centres.iter().enumerate() {
         let phase = 2.0 * std::f64::consts::PI * v as f64 / POWER_PERIOD_ROWS;
         let power = 1.0 - scene.brightness_variation * (1.0 + phase.sin()) / 2.0;
         for u in 0..w {
@@ -276,11 +275,12 @@ pub fn render_laser_scene(scene: &LaserScene, seed: u64) -> Result<RenderedScene
             } else {
                 0.0
             };
-            for k in 0..3 {
-                let scene_light = ambient * scene.illuminant[k] * reflectance[k];
-                let i = (v * w + u) * 3 + k;
-                lit[i] = scene.noisy(scene_light + beam * scene.laser_colour[k], &mut rng);
-                dark[i] = scene.noisy(scene_light * (1.0 + scene.ambient_flicker), &mut twin_rng);
+            let pixel = (v * w + u) * 3;
+            for (k, &reflect) in reflectance.iter().enumerate() {
+                let scene_light = ambient * scene.illuminant[k] * reflect;
+                lit[pixel + k] = scene.noisy(scene_light + beam * scene.laser_colour[k], &mut rng);
+                dark[pixel + k] =
+                    scene.noisy(scene_light * (1.0 + scene.ambient_flicker), &mut twin_rng);
             }
         }
     }

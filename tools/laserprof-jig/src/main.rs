@@ -34,7 +34,8 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Fit a head model to jig images at known distances, certify it, write the model file.
-    Calibrate(calibrate::Args),
+    // Boxed: its flags (the shared peak flags among them) make it far larger than the rest.
+    Calibrate(Box<calibrate::Args>),
     /// Map pixels to distances through a model file.
     Apply(apply::Args),
     /// Re-run the certification verdict of a model file for another tolerance.
