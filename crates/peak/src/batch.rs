@@ -4,6 +4,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Condvar, Mutex, PoisonError, mpsc};
 
+use crate::noise::NoiseScratch;
 use crate::profile::detect_reusing;
 use crate::raster::{Channel, RowSpec, read_rows};
 use crate::{DetectorOptions, Peak, PeakError};
@@ -102,7 +103,7 @@ pub fn detect_file(path: &Path, options: &PeakOptions) -> Vec<RowRecord> {
     if detector.saturation.is_none() {
         detector.saturation = image.full_scale;
     }
-    let mut scratch = Vec::new();
+    let mut scratch = NoiseScratch::default();
     image
         .rows
         .into_iter()

@@ -30,10 +30,38 @@ pub(crate) struct RowNoise {
     pub(crate) sigma: f64,
 }
 
+/// Buffers of the noise estimate, reused across rows so that a row allocates nothing.
+#[derive(Debug, Default)]
+pub(crate) struct NoiseScratch {
+    /// Samples or differences, reordered by selection.
+    pub(crate) values: Vec<f64>,
+    /// Histogram bins of the counting medians.
+    counts: Vec<u32>,
+}
+
+/// Widest span of integer values (max - min) whose medians are taken by counting: bins cost
+/// less than selection while they are fewer than a few times the samples; 8-bit rows span at
+/// most 255, their differences 510.
+const MAX_COUNTED_SPAN: f64 = 4096.0;
+
 impl RowNoise {
-    /// Measures the level and noise of `y`, using `scratch` as the selection buffer (its
-    /// contents are overwritten; reuse it across rows to avoid allocating).
-    pub(crate) fn of(y: &[f64], scratch: &mut Vec<f64>) -> Self {
+    /// Measures the level and noise of `y`, using `scratch`'s buffers (overwritten; reuse them
+    /// across rows to avoid allocating).
+    ///
+    /// Rows of integers (8- and 16-bit images without band averaging) of a small span take
+    /// their medians from histograms in O(n); others by selection, also O(n) but with a
+    /// larger constant. Both give the same element, so the same result to the bit.
+    pub(crate) fn of(y: &[f64], scratch: &mut NoiseScratch) -> Self {
+        match integer_span(y) {
+            Some((low, high)) if high - low <= MAX_COUNTED_SPAN => {
+                Self::of_integers(y, low, high, &mut scratch.counts)
+            }
+            _ => Self::of_by_selection(y, &mut scratch.values),
+        }
+    }
+
+    /// [`RowNoise::of`] by selection, for any finite samples.
+    fn of_by_selection(y: &[f64], scratch: &mut Vec<f64>) -> Self {
         scratch.clear();
         scratch.extend_from_slice(y);
         let level = median_in_place(scratch).unwrap_or(0.0);
@@ -46,6 +74,56 @@ impl RowNoise {
             *d = (*d - centre).abs();
         }
         let mad = median_in_place(scratch).unwrap_or(0.0);
+        Self::from_medians(level, mad, || {
+            scratch
+                .iter()
+                .copied()
+                .filter(|&d| d > 0.0)
+                .fold(f64::INFINITY, f64::min)
+        })
+    }
+
+    /// [`RowNoise::of`] by counting, for integer samples in `low..=high` (neither -0.0).
+    fn of_integers(y: &[f64], low: f64, high: f64, counts: &mut Vec<u32>) -> Self {
+        // Spans are at most MAX_COUNTED_SPAN, so every index below is exact and in range.
+        let span = (high - low) as usize;
+        counts.clear();
+        counts.resize(span + 1, 0);
+        for &v in y {
+            counts[(v - low) as usize] += 1;
+        }
+        let level = low + counted_median(counts, y.len()) as f64;
+        if y.len() < 2 {
+            return Self { level, sigma: 0.0 };
+        }
+        // Differences lie in -span..=span: bin d + span.
+        counts.clear();
+        counts.resize(2 * span + 1, 0);
+        for w in y.windows(2) {
+            counts[(w[1] - w[0] + span as f64) as usize] += 1;
+        }
+        let differences = y.len() - 1;
+        let centre = counted_median(counts, differences);
+        // Absolute deviations from the centre bin, 0..=2 span, folded from the same histogram
+        // into the second half of the buffer.
+        counts.resize(2 * (2 * span + 1), 0);
+        let (by_difference, by_deviation) = counts.split_at_mut(2 * span + 1);
+        for (bin, &count) in by_difference.iter().enumerate() {
+            by_deviation[bin.abs_diff(centre)] += count;
+        }
+        let mad = counted_median(by_deviation, differences) as f64;
+        Self::from_medians(level, mad, || {
+            by_deviation
+                .iter()
+                .skip(1)
+                .position(|&c| c > 0)
+                .map_or(f64::INFINITY, |k| (k + 1) as f64)
+        })
+    }
+
+    /// The noise from the median absolute deviation of the differences, or `quantum()` (the
+    /// smallest non-zero deviation) when more than half the differences are exactly equal.
+    fn from_medians(level: f64, mad: f64, quantum: impl FnOnce() -> f64) -> Self {
         let sigma = if mad > 0.0 {
             MAD_TO_SIGMA * mad / SQRT_2
         } else {
@@ -53,11 +131,7 @@ impl RowNoise {
             // resolution (8-bit quantisation of a quiet sensor, or noise-free data). The
             // smallest non-zero step is one quantum; noise of one quantum is assumed, so that
             // a quantised row does not put the threshold on its own median.
-            scratch
-                .iter()
-                .copied()
-                .filter(|&d| d > 0.0)
-                .fold(f64::INFINITY, f64::min)
+            quantum()
         };
         Self {
             level,
@@ -90,7 +164,34 @@ impl RowNoise {
 /// assert!(t > 11.0 && t < 200.0, "{t}");
 /// ```
 pub fn noise_threshold(samples: &[f64]) -> f64 {
-    RowNoise::of(samples, &mut Vec::new()).threshold()
+    RowNoise::of(samples, &mut NoiseScratch::default()).threshold()
+}
+
+/// `(min, max)` of `y` when every sample is an integer (and none is -0.0, which selection
+/// orders apart from 0.0); `None` otherwise or when empty.
+fn integer_span(y: &[f64]) -> Option<(f64, f64)> {
+    let (mut low, mut high) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut integral = true;
+    for &v in y {
+        low = low.min(v);
+        high = high.max(v);
+        integral &= v.fract() == 0.0 && !(v == 0.0 && v.is_sign_negative());
+    }
+    (integral && low <= high).then_some((low, high))
+}
+
+/// The element of rank `len / 2` (the upper middle, as [`median_in_place`]) of `len` values
+/// counted in `bins`, as its bin index; `len` must be the sum of the counts and non-zero.
+fn counted_median(bins: &[u32], len: usize) -> usize {
+    let rank = len / 2;
+    let mut below = 0usize;
+    for (bin, &count) in bins.iter().enumerate() {
+        below += count as usize;
+        if below > rank {
+            return bin;
+        }
+    }
+    bins.len() - 1
 }
 
 /// The median (the upper middle element for an even count) of `values`, reordering them;
@@ -127,10 +228,53 @@ mod tests {
                 50.0 + 0.05 * i as f64 + stripe + noise.sample(&mut rng)
             })
             .collect();
-        let found = RowNoise::of(&y, &mut Vec::new());
+        let found = RowNoise::of(&y, &mut NoiseScratch::default());
         // The MAD of 1023 differences has a relative standard error of about 5 %.
         assert!((found.level - 75.6).abs() < 1.0, "{found:?}");
         assert!((found.sigma - 3.0).abs() < 0.3, "{found:?}");
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(500))]
+
+        #[test]
+        fn counting_medians_give_the_selection_result_to_the_bit(
+            base in 0u32..70_000,
+            spread in 0u32..300,
+            quiet in 0usize..4,
+            samples in proptest::collection::vec(proptest::prelude::any::<u32>(), 0..600),
+        ) {
+            // Integer rows of every span the counting takes, some mostly constant (the MAD of
+            // their differences is 0, the quantum path).
+            let y: Vec<f64> = samples
+                .iter()
+                .map(|&r| {
+                    let jitter = if spread == 0 || r % 4 < quiet as u32 { 0 } else { r % (spread + 1) };
+                    f64::from(base + jitter)
+                })
+                .collect();
+            let counted = RowNoise::of(&y, &mut NoiseScratch::default());
+            let selected = RowNoise::of_by_selection(&y, &mut Vec::new());
+            proptest::prop_assert_eq!(counted.level.to_bits(), selected.level.to_bits());
+            proptest::prop_assert_eq!(counted.sigma.to_bits(), selected.sigma.to_bits());
+        }
+    }
+
+    #[test]
+    fn rows_that_are_not_small_integers_take_the_selection() {
+        let halves: Vec<f64> = (0..50).map(|i| f64::from(i % 7) + 0.5).collect();
+        assert_eq!(integer_span(&halves), None);
+        assert_eq!(integer_span(&[3.0, -0.0, 4.0]), None);
+        assert_eq!(integer_span(&[]), None);
+        assert_eq!(integer_span(&[3.0, 0.0, -4.0]), Some((-4.0, 3.0)));
+        // A span too wide to count is measured by selection, with the same result.
+        let wide: Vec<f64> = (0..300).map(|i| f64::from((i * 7919) % 60_000)).collect();
+        let mut scratch = NoiseScratch::default();
+        assert_eq!(
+            RowNoise::of(&wide, &mut scratch),
+            RowNoise::of_by_selection(&wide, &mut Vec::new())
+        );
+        assert!(scratch.counts.is_empty(), "the wide row was counted");
     }
 
     #[test]
@@ -140,12 +284,18 @@ mod tests {
         for i in (0..300).step_by(17) {
             y[i] = 41.0;
         }
-        let noise = RowNoise::of(&y, &mut Vec::new());
+        let noise = RowNoise::of(&y, &mut NoiseScratch::default());
         assert_eq!(noise.level, 40.0);
         assert_eq!(noise.sigma, 1.0);
         assert_eq!(noise.threshold(), 40.0 + NOISE_THRESHOLD_SIGMAS);
         // A constant row and an empty one have no noise at all.
-        assert_eq!(RowNoise::of(&[7.0; 20], &mut Vec::new()).threshold(), 7.0);
-        assert_eq!(RowNoise::of(&[], &mut Vec::new()).threshold(), 0.0);
+        assert_eq!(
+            RowNoise::of(&[7.0; 20], &mut NoiseScratch::default()).threshold(),
+            7.0
+        );
+        assert_eq!(
+            RowNoise::of(&[], &mut NoiseScratch::default()).threshold(),
+            0.0
+        );
     }
 }

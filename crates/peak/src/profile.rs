@@ -9,7 +9,7 @@ use std::str::FromStr;
 
 use crate::PeakError;
 use crate::fit;
-use crate::noise::{RowNoise, median_in_place};
+use crate::noise::{NoiseScratch, RowNoise, median_in_place};
 
 /// The most candidates [`Method::GaussFit`] fits in one profile: the local maxima with the
 /// highest samples. A fit costs about 0.1 ms, so a row of noise with a threshold at or below
@@ -243,17 +243,24 @@ pub struct Detection {
 /// # Errors
 /// [`PeakError::NonFinite`] when a sample is NaN or infinite.
 pub fn detect(samples: &[f64], options: &DetectorOptions) -> Result<Detection, PeakError> {
-    detect_reusing(samples, options, &mut Vec::new())
+    detect_reusing(samples, options, &mut NoiseScratch::default())
 }
 
-/// [`detect`] with `scratch` as the buffer of the noise estimate (reused across rows).
+/// [`detect`] with `scratch` as the buffers of the noise estimate (reused across rows).
 pub(crate) fn detect_reusing(
     samples: &[f64],
     options: &DetectorOptions,
-    scratch: &mut Vec<f64>,
+    scratch: &mut NoiseScratch,
 ) -> Result<Detection, PeakError> {
-    if let Some((index, &value)) = samples.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(PeakError::NonFinite { index, value });
+    // One branch-free (vectorised) pass for the common case; the index is searched for only
+    // when something is wrong.
+    if !samples
+        .iter()
+        .fold(true, |finite, v| finite & v.is_finite())
+    {
+        if let Some((index, &value)) = samples.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(PeakError::NonFinite { index, value });
+        }
     }
     let negated: Vec<f64>;
     let (y, sign, saturation) = match options.polarity {
@@ -281,7 +288,7 @@ pub(crate) fn detect_reusing(
         (peaks, Some(width))
     } else if let (Method::Com, Some(noise)) = (options.method, noise) {
         (
-            com_peaks_over_background(y, threshold, noise, scratch),
+            com_peaks_over_background(y, threshold, noise, &mut scratch.values),
             None,
         )
     } else {
@@ -357,7 +364,11 @@ fn local_maxima(y: &[f64], threshold: f64) -> Vec<usize> {
     let mut out = Vec::new();
     let mut i = 1;
     while i + 1 < n {
-        if y[i] > y[i - 1] {
+        if y[i] < threshold {
+            // No candidate starts below the threshold, and the first sample at or above it
+            // after such a run is one the sample-by-sample walk would also stop at.
+            i = next_at_or_above(y, i, threshold);
+        } else if y[i] > y[i - 1] {
             let mut j = i;
             while j + 1 < n && y[j + 1] == y[i] {
                 j += 1;
@@ -371,6 +382,27 @@ fn local_maxima(y: &[f64], threshold: f64) -> Vec<usize> {
         }
     }
     out
+}
+
+/// The first index from `from` on whose sample is not below `threshold` (NaN counts as not
+/// below), or `y.len()`. Eight samples are tested at a time without branching, which the
+/// compiler vectorises: most of a row lies below a laser threshold.
+fn next_at_or_above(y: &[f64], from: usize, threshold: f64) -> usize {
+    const LANES: usize = 8;
+    let mut i = from;
+    while i + LANES <= y.len() {
+        let any = y[i..i + LANES]
+            .iter()
+            .fold(false, |any, &v| any | !(v < threshold));
+        if any {
+            break;
+        }
+        i += LANES;
+    }
+    while i < y.len() && y[i] < threshold {
+        i += 1;
+    }
+    i
 }
 
 /// 3-point parabola through `c - 1`, `c`, `c + 1` (needs `1 <= c <= len - 2`).
@@ -539,64 +571,204 @@ struct WindowFit {
 /// 16 windows: errors stay below ~1e-12 of the samples' magnitude (integer samples are exact).
 const SLIDING_SUM_REFRESH: usize = 16;
 
-/// The least-squares quadratic of every window of `width` consecutive samples.
+/// The least-squares quadratics of the windows of `width` consecutive samples of a profile.
 ///
 /// The design matrix `[1, t, t^2]` of a window is the same for every window; its QR
 /// factorisation is the discrete orthogonal (Gram) polynomial basis `1, t, t^2 - mean(t^2)`,
 /// so each coefficient is a projection onto one basis vector — no normal equations. The
 /// projections come from the moments `sum k^p y(s + k)`, `p = 0, 1, 2`, updated in O(1) per
-/// window.
-fn window_fits(y: &[f64], width: usize) -> Vec<WindowFit> {
-    let n = y.len();
-    if width < 3 || n < width {
-        return Vec::new();
+/// window and recomputed exactly at every multiple of [`SLIDING_SUM_REFRESH`], so a run of
+/// windows started at such a multiple gives the same fits, to the bit, as one pass from 0.
+struct WindowSums<'a> {
+    y: &'a [f64],
+    width: usize,
+    half: f64,
+    norm_t: f64,
+    mean_t2: f64,
+    norm_p2: f64,
+}
+
+impl<'a> WindowSums<'a> {
+    /// `None` when there is no window (`width < 3` or the profile is shorter than `width`).
+    fn new(y: &'a [f64], width: usize) -> Option<Self> {
+        if width < 3 || y.len() < width {
+            return None;
+        }
+        let w = width as f64;
+        let half = (w - 1.0) / 2.0;
+        let norm_t: f64 = (0..width).map(|k| (k as f64 - half).powi(2)).sum();
+        let mean_t2 = norm_t / w;
+        let norm_p2: f64 = (0..width)
+            .map(|k| ((k as f64 - half).powi(2) - mean_t2).powi(2))
+            .sum();
+        Some(Self {
+            y,
+            width,
+            half,
+            norm_t,
+            mean_t2,
+            norm_p2,
+        })
     }
-    let w = width as f64;
-    let half = (w - 1.0) / 2.0;
-    let norm_t: f64 = (0..width).map(|k| (k as f64 - half).powi(2)).sum();
-    let mean_t2 = norm_t / w;
-    let norm_p2: f64 = (0..width)
-        .map(|k| ((k as f64 - half).powi(2) - mean_t2).powi(2))
-        .sum();
-    let moments = |s: usize| {
-        y[s..s + width]
-            .iter()
-            .enumerate()
-            .fold((0.0, 0.0, 0.0), |(m0, m1, m2), (k, &v)| {
+
+    /// How many windows the profile has.
+    fn count(&self) -> usize {
+        self.y.len() - self.width + 1
+    }
+
+    fn moments(&self, s: usize) -> (f64, f64, f64) {
+        self.y[s..s + self.width].iter().enumerate().fold(
+            (0.0, 0.0, 0.0),
+            |(m0, m1, m2), (k, &v)| {
                 let k = k as f64;
                 (m0 + v, m1 + k * v, m2 + k * k * v)
-            })
-    };
-    let (mut m0, mut m1, mut m2) = moments(0);
-    let mut fits = Vec::with_capacity(n - width + 1);
-    for s in 0..=n - width {
-        if s > 0 {
+            },
+        )
+    }
+
+    /// The fits of windows `start..end`; `start` must be a multiple of
+    /// [`SLIDING_SUM_REFRESH`], `end` at most [`WindowSums::count`].
+    fn fits(&self, start: usize, end: usize) -> impl Iterator<Item = WindowFit> + '_ {
+        debug_assert!(start % SLIDING_SUM_REFRESH == 0 && end <= self.count());
+        let w = self.width as f64;
+        let half = self.half;
+        let (mut m0, mut m1, mut m2) = (0.0, 0.0, 0.0);
+        (start..end).map(move |s| {
             if s % SLIDING_SUM_REFRESH == 0 {
-                (m0, m1, m2) = moments(s);
+                (m0, m1, m2) = self.moments(s);
             } else {
                 // Slide by one: drop y[s - 1] (local index 0), add y[s + width - 1].
-                let (out, inc) = (y[s - 1], y[s + width - 1]);
+                let (out, inc) = (self.y[s - 1], self.y[s + self.width - 1]);
                 let n0 = m0 - out + inc;
                 let n1 = m1 + w * inc - n0;
                 let n2 = m2 + w * w * inc - 2.0 * (m1 + w * inc) + n0;
                 (m0, m1, m2) = (n0, n1, n2);
             }
-        }
-        let c1 = m1 - half * m0;
-        let t2y = m2 - 2.0 * half * m1 + half * half * m0;
-        let a2 = (t2y - mean_t2 * m0) / norm_p2;
-        fits.push(WindowFit {
-            centre: s as f64 + half,
-            a0: m0 / w - a2 * mean_t2,
-            a1: c1 / norm_t,
-            a2,
-        });
+            let c1 = m1 - half * m0;
+            let t2y = m2 - 2.0 * half * m1 + half * half * m0;
+            let a2 = (t2y - self.mean_t2 * m0) / self.norm_p2;
+            WindowFit {
+                centre: s as f64 + half,
+                a0: m0 / w - a2 * self.mean_t2,
+                a1: c1 / self.norm_t,
+                a2,
+            }
+        })
     }
-    fits
+
+    /// A bound `L` on how far a window's quadratic can rise above its samples anywhere within
+    /// half a width of its centre: the fitted value there is `sum h_k(t) y_k` with
+    /// `sum h_k = 1`, so it is at most `min + (max - min) sum |h_k(t)|`, and `L` bounds that
+    /// sum term by term (so it is at least 1).
+    fn overshoot(&self) -> f64 {
+        let reach = self.width as f64 / 2.0;
+        let reach_p2 = self.mean_t2.max(reach * reach - self.mean_t2);
+        (0..self.width)
+            .map(|k| {
+                let t = k as f64 - self.half;
+                1.0 / self.width as f64
+                    + t.abs() * reach / self.norm_t
+                    + (t * t - self.mean_t2).abs() * reach_p2 / self.norm_p2
+            })
+            .sum()
+    }
+}
+
+/// The least-squares quadratic of every window of `width` consecutive samples, in one pass.
+#[cfg(test)]
+fn window_fits(y: &[f64], width: usize) -> Vec<WindowFit> {
+    WindowSums::new(y, width).map_or_else(Vec::new, |sums| sums.fits(0, sums.count()).collect())
+}
+
+/// The NI detector's walk over the window fits, one window at a time (rules 3-5 of the crate
+/// docs): a range of windows opens at a positive slope (or at the first window, until a slope
+/// is seen), takes the zero slopes after it, and closes at a negative slope, which accepts the
+/// best window of the range.
+struct NiWalk {
+    /// A positive slope not yet followed by a negative one.
+    rising: bool,
+    /// Some window had a non-zero slope.
+    seen_slope: bool,
+    /// The window of the open range with negative curvature whose vertex lies nearest its
+    /// centre (the first of equals), and that vertex.
+    best: Option<(WindowFit, f64)>,
+    threshold: f64,
+    last_sample: f64,
+    half_span: f64,
+    peaks: Vec<Peak>,
+}
+
+impl NiWalk {
+    /// No range is open: windows can only matter again after a positive slope.
+    fn closed(&self) -> bool {
+        !self.rising && self.seen_slope
+    }
+
+    fn consider(&mut self, f: WindowFit) {
+        if f.a2 < 0.0 {
+            let vertex = -f.a1 / (2.0 * f.a2);
+            // Strictly nearer replaces (NaN never does): the first of equals stays.
+            if self.best.is_none_or(|(_, best)| best.abs() > vertex.abs()) {
+                self.best = Some((f, vertex));
+            }
+        }
+    }
+
+    fn accept(&mut self) {
+        if let Some((f, vertex)) = self.best.take() {
+            let location = f.centre + vertex;
+            let amplitude = f.a0 - f.a1 * f.a1 / (4.0 * f.a2);
+            if vertex.abs() <= self.half_span
+                && (0.0..=self.last_sample).contains(&location)
+                && amplitude >= self.threshold
+            {
+                self.peaks.push(Peak {
+                    location,
+                    amplitude,
+                    second_derivative: 2.0 * f.a2,
+                });
+            }
+        }
+    }
+
+    fn step(&mut self, f: WindowFit) {
+        if f.a1 > 0.0 {
+            self.rising = true;
+            self.seen_slope = true;
+            self.best = None;
+            self.consider(f);
+        } else if f.a1 < 0.0 {
+            // A falling first slope: the peak may lie in the first half-window.
+            if self.rising || !self.seen_slope {
+                self.consider(f);
+                self.accept();
+            }
+            self.best = None;
+            self.rising = false;
+            self.seen_slope = true;
+        } else if !self.closed() {
+            self.consider(f);
+        }
+    }
+
+    /// A rising last slope: the peak may lie in the last half-window; when every slope is
+    /// exactly zero (one symmetric window, or flat data), every window is tested.
+    fn finish(mut self) -> Vec<Peak> {
+        if !self.closed() {
+            self.accept();
+        }
+        self.peaks
+    }
 }
 
 /// Every peak of `y` found with NI Peak Detector semantics (width coerced to >= 3), in order
 /// of location. The rules are in the crate docs, "The NI detector".
+///
+/// Only the windows that can matter are fitted: blocks of [`SLIDING_SUM_REFRESH`] windows
+/// whose samples cannot give a fitted amplitude at the threshold
+/// ([`WindowSums::overshoot`]) are skipped while no range is open, so a row with a high
+/// threshold costs little more than a scan of its samples. The peaks are those of fitting
+/// every window, to the bit.
 ///
 /// ```
 /// use laserprof_peak::ni_peaks;
@@ -608,61 +780,64 @@ fn window_fits(y: &[f64], width: usize) -> Vec<WindowFit> {
 /// ```
 pub fn ni_peaks(y: &[f64], width: usize, threshold: f64) -> Vec<Peak> {
     let width = width.max(3);
-    let fits = window_fits(y, width);
-    let mut out = Vec::new();
-    let last_sample = y.len() as f64 - 1.0;
-    let half_span = width as f64 / 2.0;
-    let mut accept = |range: &[WindowFit]| {
-        let best = range
-            .iter()
-            .filter(|f| f.a2 < 0.0)
-            .map(|f| (f, -f.a1 / (2.0 * f.a2)))
-            .min_by(|a, b| {
-                a.1.abs()
-                    .partial_cmp(&b.1.abs())
-                    .unwrap_or(std::cmp::Ordering::Equal)
-            });
-        if let Some((f, vertex)) = best {
-            let location = f.centre + vertex;
-            let amplitude = f.a0 - f.a1 * f.a1 / (4.0 * f.a2);
-            if vertex.abs() <= half_span
-                && (0.0..=last_sample).contains(&location)
-                && amplitude >= threshold
-            {
-                out.push(Peak {
-                    location,
-                    amplitude,
-                    second_derivative: 2.0 * f.a2,
-                });
-            }
-        }
+    let mut walk = NiWalk {
+        rising: false,
+        seen_slope: false,
+        best: None,
+        threshold,
+        last_sample: y.len() as f64 - 1.0,
+        half_span: width as f64 / 2.0,
+        peaks: Vec::new(),
     };
-    // `rising`: index of the latest window with a positive slope not yet followed by a
-    // negative one; `seen_slope`: whether any window had a non-zero slope.
-    let mut rising: Option<usize> = None;
-    let mut seen_slope = false;
-    for (s, f) in fits.iter().enumerate() {
-        if f.a1 > 0.0 {
-            rising = Some(s);
-            seen_slope = true;
-        } else if f.a1 < 0.0 {
-            match rising.take() {
-                Some(r) => accept(&fits[r..=s]),
-                // A falling first slope: the peak may lie in the first half-window.
-                None if !seen_slope => accept(&fits[..=s]),
-                None => {}
+    let Some(sums) = WindowSums::new(y, width) else {
+        return walk.finish();
+    };
+    let windows = sums.count();
+    let block = SLIDING_SUM_REFRESH;
+    let blocks = windows.div_ceil(block);
+    let block_windows = |b: usize| b * block..((b + 1) * block).min(windows);
+    // Skipping needs finite samples and threshold (the bound says nothing about NaN).
+    let may_skip = threshold.is_finite() && y.iter().all(|v| v.is_finite());
+    let overshoot = sums.overshoot();
+    let cold = |b: usize| {
+        let covered = &y[b * block..((b + 1) * block + width - 1).min(y.len())];
+        let (low, high) = covered
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+                (l.min(v), h.max(v))
+            });
+        // The margin covers the rounding of the fits (far below 1e-6 of the samples).
+        let bound = low + (high - low) * overshoot + 1e-6 * (low.abs() + high.abs());
+        bound < threshold
+    };
+    let has_slope = |b: usize| {
+        let range = block_windows(b);
+        sums.fits(range.start, range.end)
+            .any(|f| f.a1 > 0.0 || f.a1 < 0.0)
+    };
+    // The first block skipped since the last one walked.
+    let mut skipped_from: Option<usize> = None;
+    for b in 0..blocks {
+        if may_skip && walk.closed() && cold(b) {
+            skipped_from.get_or_insert(b);
+            continue;
+        }
+        if let Some(first) = skipped_from.take() {
+            // A range may have opened in the skipped blocks and reached this one over zero
+            // slopes: walk again from the last skipped block with a non-zero slope (ranges
+            // that close inside skipped blocks have no window at the threshold).
+            if let Some(from) = (first..b).rev().find(|&p| has_slope(p)) {
+                for f in sums.fits(from * block, b * block) {
+                    walk.step(f);
+                }
             }
-            seen_slope = true;
+        }
+        let range = block_windows(b);
+        for f in sums.fits(range.start, range.end) {
+            walk.step(f);
         }
     }
-    // A rising last slope: the peak may lie in the last half-window.
-    if let Some(r) = rising {
-        accept(&fits[r..]);
-    } else if !seen_slope && !fits.is_empty() {
-        // Every slope is exactly zero (one symmetric window, or flat data).
-        accept(&fits);
-    }
-    out
+    walk.finish()
 }
 
 #[cfg(test)]
@@ -723,6 +898,203 @@ mod tests {
                 assert_eq!(f.centre, s as f64 + half);
             }
         }
+    }
+
+    /// The NI detector as first written: every window fitted into a vector, then the walk over
+    /// slices of it. The reference the windowed search must match to the bit.
+    fn ni_peaks_fitting_every_window(y: &[f64], width: usize, threshold: f64) -> Vec<Peak> {
+        let width = width.max(3);
+        let fits = window_fits(y, width);
+        let mut out = Vec::new();
+        let last_sample = y.len() as f64 - 1.0;
+        let half_span = width as f64 / 2.0;
+        let mut accept = |range: &[WindowFit]| {
+            let best = range
+                .iter()
+                .filter(|f| f.a2 < 0.0)
+                .map(|f| (f, -f.a1 / (2.0 * f.a2)))
+                .min_by(|a, b| {
+                    a.1.abs()
+                        .partial_cmp(&b.1.abs())
+                        .unwrap_or(std::cmp::Ordering::Equal)
+                });
+            if let Some((f, vertex)) = best {
+                let location = f.centre + vertex;
+                let amplitude = f.a0 - f.a1 * f.a1 / (4.0 * f.a2);
+                if vertex.abs() <= half_span
+                    && (0.0..=last_sample).contains(&location)
+                    && amplitude >= threshold
+                {
+                    out.push(Peak {
+                        location,
+                        amplitude,
+                        second_derivative: 2.0 * f.a2,
+                    });
+                }
+            }
+        };
+        let mut rising: Option<usize> = None;
+        let mut seen_slope = false;
+        for (s, f) in fits.iter().enumerate() {
+            if f.a1 > 0.0 {
+                rising = Some(s);
+                seen_slope = true;
+            } else if f.a1 < 0.0 {
+                match rising.take() {
+                    Some(r) => accept(&fits[r..=s]),
+                    None if !seen_slope => accept(&fits[..=s]),
+                    None => {}
+                }
+                seen_slope = true;
+            }
+        }
+        if let Some(r) = rising {
+            accept(&fits[r..]);
+        } else if !seen_slope && !fits.is_empty() {
+            accept(&fits);
+        }
+        out
+    }
+
+    /// The candidate search as first written: every sample visited.
+    fn local_maxima_sample_by_sample(y: &[f64], threshold: f64) -> Vec<usize> {
+        let n = y.len();
+        let mut out = Vec::new();
+        let mut i = 1;
+        while i + 1 < n {
+            if y[i] > y[i - 1] {
+                let mut j = i;
+                while j + 1 < n && y[j + 1] == y[i] {
+                    j += 1;
+                }
+                if j + 1 < n && y[j + 1] < y[i] && y[i] >= threshold {
+                    out.push((i + j) / 2);
+                }
+                i = j + 1;
+            } else {
+                i += 1;
+            }
+        }
+        out
+    }
+
+    /// A laser-like profile from a seed: a background with a slope and noise, a few stripes
+    /// (some clipped flat at `clip`), flat runs (exact zero slopes), integer or not.
+    fn random_profile(seed: u64, len: usize, clip: f64, integer: bool) -> Vec<f64> {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let background = rng.random_range(0.0..60.0);
+        let slope = rng.random_range(-0.05..0.05);
+        let noise = rng.random_range(0.0..6.0);
+        let stripes: Vec<(f64, f64, f64)> = (0..rng.random_range(0..4))
+            .map(|_| {
+                (
+                    rng.random_range(-5.0..len as f64 + 5.0),
+                    rng.random_range(0.5..6.0),
+                    rng.random_range(5.0..400.0),
+                )
+            })
+            .collect();
+        let mut y: Vec<f64> = (0..len)
+            .map(|i| {
+                let x = i as f64;
+                let stripe: f64 = stripes
+                    .iter()
+                    .map(|&(c, s, a)| a * (-(x - c).powi(2) / (2.0 * s * s)).exp())
+                    .sum();
+                let v = background + slope * x + stripe + noise * rng.random_range(-1.0..1.0);
+                v.clamp(0.0, clip)
+            })
+            .collect();
+        for _ in 0..rng.random_range(0..3) {
+            let start = rng.random_range(0..len.max(1));
+            let level = y.get(start).copied().unwrap_or(0.0);
+            let end = (start + rng.random_range(1..40)).min(len);
+            y[start..end].fill(level);
+        }
+        if integer {
+            for v in &mut y {
+                *v = v.round();
+            }
+        }
+        y
+    }
+
+    /// Thresholds that put the skipping to work: a sample's value (ties), just beside one, far
+    /// below and above everything.
+    fn thresholds_for(y: &[f64], pick: usize) -> [f64; 5] {
+        let v = y.get(pick % y.len().max(1)).copied().unwrap_or(0.0);
+        let top = y.iter().copied().fold(0.0, f64::max);
+        [v, v + 0.25, v - 1e-9, -1e9, 0.6 * top]
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(400))]
+
+        #[test]
+        fn windowed_ni_search_gives_the_peaks_of_fitting_every_window(
+            seed in proptest::prelude::any::<u64>(),
+            len in 0usize..400,
+            width in 0usize..14,
+            integer in proptest::prelude::any::<bool>(),
+            pick in proptest::prelude::any::<usize>(),
+        ) {
+            let y = random_profile(seed, len, 255.0, integer);
+            for threshold in thresholds_for(&y, pick) {
+                proptest::prop_assert_eq!(
+                    ni_peaks(&y, width, threshold),
+                    ni_peaks_fitting_every_window(&y, width, threshold),
+                    "width {} threshold {}", width, threshold
+                );
+            }
+        }
+
+        #[test]
+        fn candidate_search_skipping_the_low_samples_finds_the_same_maxima(
+            seed in proptest::prelude::any::<u64>(),
+            len in 0usize..400,
+            integer in proptest::prelude::any::<bool>(),
+            pick in proptest::prelude::any::<usize>(),
+        ) {
+            let y = random_profile(seed, len, 255.0, integer);
+            for threshold in thresholds_for(&y, pick).into_iter().chain([f64::NAN]) {
+                proptest::prop_assert_eq!(
+                    local_maxima(&y, threshold),
+                    local_maxima_sample_by_sample(&y, threshold),
+                    "threshold {}", threshold
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn ni_skips_nothing_it_should_not_on_flat_tops_and_long_zero_slopes() {
+        // A saturated plateau (every window inside it has slope exactly 0) preceded by a long
+        // flat run below the threshold: the range opens far from the samples at the threshold.
+        let mut y = vec![10.0; 300];
+        for (i, v) in y.iter_mut().enumerate().take(240).skip(100) {
+            *v = if (150..200).contains(&i) {
+                255.0
+            } else {
+                10.0 + (i as f64 - 100.0) * 0.01
+            };
+        }
+        for width in [3, 5, 8] {
+            for threshold in [20.0, 200.0, 255.0, 256.0] {
+                assert_eq!(
+                    ni_peaks(&y, width, threshold),
+                    ni_peaks_fitting_every_window(&y, width, threshold),
+                    "width {width} threshold {threshold}"
+                );
+            }
+        }
+        // Non-finite samples are never skipped over.
+        let mut z = y.clone();
+        z[20] = f64::NAN;
+        assert_eq!(
+            ni_peaks(&z, 5, 200.0).len(),
+            ni_peaks_fitting_every_window(&z, 5, 200.0).len()
+        );
     }
 
     #[test]

@@ -194,6 +194,8 @@ struct BandAccumulator {
     by_row: Vec<Vec<usize>>,
     /// Last decoded row any target needs; decoding can stop after it.
     last_needed: Option<usize>,
+    /// One decoded row of the channel, reused from row to row.
+    values: Vec<f64>,
 }
 
 impl BandAccumulator {
@@ -215,6 +217,7 @@ impl BandAccumulator {
             targets,
             by_row,
             last_needed,
+            values: Vec::new(),
         }
     }
 
@@ -226,20 +229,33 @@ impl BandAccumulator {
         let Some(targets) = self.by_row.get(row).filter(|t| !t.is_empty()) else {
             return;
         };
-        let values: Vec<f64> = (0..self.width)
-            .map(|x| {
+        let values = &mut self.values;
+        values.clear();
+        if let ([(c, w)], SampleKind::U8) = (weights, layout.kind) {
+            // One 8-bit channel (the common case): a strided copy, the same values as the
+            // general sum below (which adds one product to -0.0).
+            let (c, w) = (*c, *w);
+            values.extend(
+                bytes[c..]
+                    .iter()
+                    .step_by(layout.channels)
+                    .take(self.width)
+                    .map(|&b| w * f64::from(b)),
+            );
+        } else {
+            values.extend((0..self.width).map(|x| {
                 weights
                     .iter()
                     .map(|&(c, w)| w * layout.sample(bytes, x * layout.channels + c))
-                    .sum()
-            })
-            .collect();
+                    .sum::<f64>()
+            }));
+        }
         for &t in targets {
             let (_, sum, count) = &mut self.targets[t];
             if sum.is_empty() {
-                sum.clone_from(&values);
+                sum.extend_from_slice(values);
             } else {
-                for (s, v) in sum.iter_mut().zip(&values) {
+                for (s, v) in sum.iter_mut().zip(values.iter()) {
                     *s += v;
                 }
             }
@@ -273,9 +289,11 @@ impl BandAccumulator {
                         }),
                     );
                 }
-                let scale = 1.0 / count as f64;
-                for v in &mut sum {
-                    *v *= scale;
+                if count > 1 {
+                    let scale = 1.0 / count as f64;
+                    for v in &mut sum {
+                        *v *= scale;
+                    }
                 }
                 (r, Ok(sum))
             })
