@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Condvar, Mutex, PoisonError, mpsc};
 
 use crate::background::{Background, BackgroundFrames, LaserRows};
+use crate::noise::NoiseScratch;
 use crate::profile::detect_reusing;
 use crate::raster::{Channel, RowSpec};
 use crate::{DetectorOptions, Peak, PeakError};
@@ -115,7 +116,7 @@ fn detect_file_with(
     if detector.saturation.is_none() {
         detector.saturation = image.full_scale;
     }
-    let mut scratch = Vec::new();
+    let mut scratch = NoiseScratch::default();
     image
         .rows
         .into_iter()

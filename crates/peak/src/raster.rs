@@ -284,6 +284,8 @@ struct BandAccumulator {
     by_row: Vec<Vec<usize>>,
     /// Last decoded row any target needs; decoding can stop after it.
     last_needed: Option<usize>,
+    /// One decoded row of the channel, reused from row to row.
+    values: Vec<f64>,
 }
 
 impl BandAccumulator {
@@ -325,6 +327,7 @@ impl BandAccumulator {
             probe_channels,
             by_row,
             last_needed,
+            values: Vec::new(),
         }
     }
 
@@ -336,14 +339,27 @@ impl BandAccumulator {
         let Some(targets) = self.by_row.get(row).filter(|t| !t.is_empty()) else {
             return;
         };
-        let values: Vec<f64> = (0..self.width)
-            .map(|x| {
+        let values = &mut self.values;
+        values.clear();
+        if let ([(c, w)], SampleKind::U8) = (weights, layout.kind) {
+            // One 8-bit channel (the common case): a strided copy, the same values as the
+            // general sum below (which adds one product to -0.0).
+            let (c, w) = (*c, *w);
+            values.extend(
+                bytes[c..]
+                    .iter()
+                    .step_by(layout.channels)
+                    .take(self.width)
+                    .map(|&b| w * f64::from(b)),
+            );
+        } else {
+            values.extend((0..self.width).map(|x| {
                 weights
                     .iter()
                     .map(|&(c, w)| w * layout.sample(bytes, x * layout.channels + c))
-                    .sum()
-            })
-            .collect();
+                    .sum::<f64>()
+            }));
+        }
         let probe: Vec<f64> = match &self.probe_channels {
             Some(channels) => (0..self.width)
                 .map(|x| {
@@ -357,7 +373,7 @@ impl BandAccumulator {
         };
         for &t in targets {
             let target = &mut self.targets[t];
-            add_into(&mut target.sum, &values);
+            add_into(&mut target.sum, values);
             add_into(&mut target.probe, &probe);
             target.count += 1;
         }
