@@ -9,7 +9,6 @@
 //! ordered row-major, x along the board's `cols`, with the board frame right-handed in the
 //! image (never mirrored), starting from the corner nearest the image origin.
 
-use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector2;
@@ -18,6 +17,7 @@ use serde::{Deserialize, Serialize};
 use crate::CameraError;
 use crate::board::BoardSize;
 use crate::channel_image::{ChannelImage, ColourChannel};
+use crate::corner_grid::{Grid, GridFinder, board_window, extent, largest_complete};
 use crate::corner_refinement::{Refinement, refine_corner};
 
 /// Options of [`find_corners`].
@@ -35,6 +35,24 @@ pub struct CornerOptions {
     /// best with a 3 px window: the smoothing keeps the X-junction point-symmetric, so the
     /// saddle stays on it, while averaging the noise).
     pub saddle_sigma: f64,
+    /// Order of the corners of a found board.
+    pub order: CornerOrder,
+}
+
+/// The order in which a board's corners are given: always row-major, `cols` corners per row,
+/// with the board frame (x along a row, y from row to row) right-handed in the image, so a
+/// view is never mirrored. The orders differ in which of the two (for a square board, four)
+/// such orderings is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CornerOrder {
+    /// laserprof's: the ordering whose first corner is nearest the image origin (the top-left
+    /// pixel).
+    #[default]
+    Laserprof,
+    /// OpenCV's `findChessboardCorners` order for the same photo, so corner files swap with
+    /// OpenCV-based tools.
+    Opencv,
 }
 
 impl Default for CornerOptions {
@@ -44,6 +62,7 @@ impl Default for CornerOptions {
             detect_sigma: 1.5,
             window: None,
             saddle_sigma: 2.0,
+            order: CornerOrder::Laserprof,
         }
     }
 }
@@ -148,92 +167,12 @@ fn ring_test(img: &ChannelImage, u: f64, v: f64) -> bool {
     false
 }
 
-type Grid = HashMap<(i32, i32), usize>;
-
-fn nearest(cands: &[Candidate], used: &[bool], p: &Vector2<f64>, tol: f64) -> Option<usize> {
-    cands
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| !used[*i])
-        .map(|(i, c)| (i, (c.p - p).norm()))
-        .filter(|(_, d)| *d < tol)
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(i, _)| i)
-}
-
-/// Grows a grid from one seed candidate.
-fn grow_grid(cands: &[Candidate], seed: usize) -> Option<Grid> {
-    let p0 = cands[seed].p;
-    let mut by_dist: Vec<(usize, f64)> = cands
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| *i != seed)
-        .map(|(i, c)| (i, (c.p - p0).norm()))
-        .collect();
-    by_dist.sort_by(|a, b| a.1.total_cmp(&b.1));
-    let &(n1, d1) = by_dist.first()?;
-    let e1 = cands[n1].p - p0;
-    let (n2, _) = by_dist.iter().take(8).copied().find(|&(i, d)| {
-        let e = cands[i].p - p0;
-        let cos = e.dot(&e1) / (e.norm() * d1);
-        cos.abs() < 0.5 && d < 2.0 * d1
-    })?;
-    let e2 = cands[n2].p - p0;
-    let mut grid: Grid = HashMap::new();
-    let mut used = vec![false; cands.len()];
-    for (key, idx) in [((0, 0), seed), ((1, 0), n1), ((0, 1), n2)] {
-        grid.insert(key, idx);
-        used[idx] = true;
-    }
-    let mut queue: VecDeque<(i32, i32)> = [(0, 0), (1, 0), (0, 1)].into_iter().collect();
-    let step = |g: &Grid, at: (i32, i32), d: (i32, i32)| -> Option<Vector2<f64>> {
-        let p = cands[*g.get(&at)?].p;
-        // Continue the line through the node behind; else copy a parallel neighbour's step.
-        if let Some(&b) = g.get(&(at.0 - d.0, at.1 - d.1)) {
-            return Some(p + (p - cands[b].p));
-        }
-        for side in [(d.1, d.0), (-d.1, -d.0)] {
-            let s0 = (at.0 + side.0, at.1 + side.1);
-            let s1 = (s0.0 + d.0, s0.1 + d.1);
-            if let (Some(&a), Some(&b)) = (g.get(&s0), g.get(&s1)) {
-                return Some(p + (cands[b].p - cands[a].p));
-            }
-        }
-        Some(
-            p + if d.0 != 0 {
-                e1 * f64::from(d.0)
-            } else {
-                e2 * f64::from(d.1)
-            },
-        )
-    };
-    while let Some(at) = queue.pop_front() {
-        for d in [(1, 0), (-1, 0), (0, 1), (0, -1)] {
-            let next = (at.0 + d.0, at.1 + d.1);
-            if grid.contains_key(&next) {
-                continue;
-            }
-            let Some(pred) = step(&grid, at, d) else {
-                continue;
-            };
-            let here = cands[grid[&at]].p;
-            let tol = 0.35 * (pred - here).norm();
-            if let Some(i) = nearest(cands, &used, &pred, tol) {
-                used[i] = true;
-                grid.insert(next, i);
-                queue.push_back(next);
-            }
-        }
-    }
-    Some(grid)
-}
-
 /// Finds the inner corners of a `board`-sized chessboard in `img`, refined to sub-pixel and
 /// ordered row-major (see the module documentation).
 ///
 /// # Errors
-/// [`CameraError::BoardNotFound`] with the reason: no corner-like points, a grid of another size
-/// (a wrong `--board` or a partly visible board), or a grid that is not complete.
+/// [`CameraError::BoardNotFound`] saying what was seen: how many corner-like points, the
+/// largest grid of inner corners and its largest complete part, against the `board` asked.
 pub fn find_corners(
     img: &ChannelImage,
     board: BoardSize,
@@ -246,70 +185,137 @@ pub fn find_corners(
         )));
     }
     let smooth = img.blurred(opts.detect_sigma)?;
-    let cands = saddle_candidates(&smooth);
-    if cands.len() < board.count() {
+    let cands: Vec<Vector2<f64>> = saddle_candidates(&smooth).iter().map(|c| c.p).collect();
+    if cands.len() < 3 {
         return Err(CameraError::BoardNotFound(format!(
-            "{} corner-like points found, the {board} board needs {}",
+            "saw {} X-junctions, the {board} board has {} inner corners",
             cands.len(),
             board.count()
         )));
     }
-    // Seed from the strongest candidates nearest the centroid; keep the largest grid.
-    let centroid = cands.iter().map(|c| c.p).sum::<Vector2<f64>>() / cands.len() as f64;
+    let refine_src = if opts.saddle_sigma > 0.0 {
+        img.blurred(opts.saddle_sigma)?
+    } else {
+        img.clone()
+    };
+    let coarse = find_board_grid(&smooth, &refine_src, &cands, board)?;
+    let coarse = order_corners(&coarse, board, opts.order)?;
+    refine_board(img, &refine_src, &coarse, board, opts)
+}
+
+/// The board's `cols x rows` window of inner corners (unordered: grid x fastest), grown from
+/// seeds nearest the points' centroid until one grid holds a complete board.
+fn find_board_grid(
+    smooth: &ChannelImage,
+    refine_src: &ChannelImage,
+    cands: &[Vector2<f64>],
+    board: BoardSize,
+) -> Result<BoardWindow, CameraError> {
+    let centroid = cands.iter().sum::<Vector2<f64>>() / cands.len() as f64;
     let mut order: Vec<usize> = (0..cands.len()).collect();
     order.sort_by(|&a, &b| {
-        (cands[a].p - centroid)
+        (cands[a] - centroid)
             .norm()
-            .total_cmp(&(cands[b].p - centroid).norm())
+            .total_cmp(&(cands[b] - centroid).norm())
     });
-    let mut best: Option<Grid> = None;
-    for &seed in order.iter().take(5) {
-        if let Some(g) = grow_grid(&cands, seed) {
-            if best.as_ref().is_none_or(|b| g.len() > b.len()) {
-                best = Some(g);
-            }
-            if best.as_ref().is_some_and(|b| b.len() >= board.count()) {
-                break;
+    let finder = GridFinder::new(smooth, cands);
+    let mut in_a_grid = vec![false; cands.len()];
+    let mut best: Option<(BoardWindow, f64)> = None;
+    let mut largest: Option<Grid> = None;
+    let mut tried = 0;
+    for &seed in &order {
+        if tried == MAX_SEEDS {
+            break;
+        }
+        if in_a_grid[seed] {
+            continue;
+        }
+        tried += 1;
+        let Some(grid) = finder.grow(seed, refine_src) else {
+            continue;
+        };
+        for node in grid.values() {
+            if let Some(i) = cands.iter().position(|c| (c - node.p).norm() < 1.0) {
+                in_a_grid[i] = true;
             }
         }
+        if let Some((pts, nx, ny, score)) = board_window(&grid, board.cols, board.rows)
+            && best.as_ref().is_none_or(|(_, s)| score > *s)
+        {
+            best = Some((BoardWindow { pts, nx, ny }, score));
+        }
+        if largest.as_ref().is_none_or(|g| grid.len() > g.len()) {
+            largest = Some(grid);
+        }
     }
-    let grid = best.ok_or_else(|| CameraError::BoardNotFound("no grid of corners found".into()))?;
-    let (imin, imax) = (
-        grid.keys().map(|k| k.0).min().unwrap_or(0),
-        grid.keys().map(|k| k.0).max().unwrap_or(0),
-    );
-    let (jmin, jmax) = (
-        grid.keys().map(|k| k.1).min().unwrap_or(0),
-        grid.keys().map(|k| k.1).max().unwrap_or(0),
-    );
-    let (nx, ny) = ((imax - imin + 1) as usize, (jmax - jmin + 1) as usize);
-    let complete = grid.len() == nx * ny;
-    let fits = (nx == board.cols && ny == board.rows) || (nx == board.rows && ny == board.cols);
-    if !complete || !fits {
-        let found = if complete {
-            format!("a complete {nx}x{ny} grid")
-        } else {
-            format!(
-                "an incomplete grid of {} corners spanning {nx}x{ny}",
-                grid.len()
-            )
-        };
-        let hint = if complete && nx * ny > board.count() {
-            " (is the board size right?)"
-        } else if nx * ny < board.count() {
-            " (is the whole board in view and in focus?)"
-        } else {
-            " (is the board size right?)"
-        };
-        return Err(CameraError::BoardNotFound(format!(
-            "found {found}, expected {board} inner corners{hint}"
-        )));
+    if let Some((window, _)) = best {
+        return Ok(window);
     }
-    let at = |i: i32, j: i32| cands[grid[&(i + imin, j + jmin)]].p;
-    // The eight orderings of the grid; keep those with x along `cols` and a right-handed
-    // (image-like) frame, then the one that starts nearest the image origin.
-    let (sx, sy) = (nx as i32 - 1, ny as i32 - 1);
-    let mut best_order: Option<(f64, Vec<Vector2<f64>>)> = None;
+    Err(CameraError::BoardNotFound(not_found_reason(
+        cands.len(),
+        largest.as_ref(),
+        board,
+    )))
+}
+
+/// Seeds tried before giving up (each grows one grid; clutter off the board makes many points).
+const MAX_SEEDS: usize = 40;
+
+/// A complete window of `nx x ny` grid nodes, x fastest.
+struct BoardWindow {
+    pts: Vec<Vector2<f64>>,
+    nx: usize,
+    ny: usize,
+}
+
+/// What the detector saw, said against the board asked for.
+fn not_found_reason(points: usize, largest: Option<&Grid>, board: BoardSize) -> String {
+    let Some(grid) = largest else {
+        return format!(
+            "saw {points} X-junctions but no three of them form a grid of inner corners \
+             (dark and light cells alternating around each); the {board} board was not seen"
+        );
+    };
+    // Sizes said in the board's orientation, for comparison.
+    let oriented = |(a, b): (usize, usize)| {
+        if (a >= b) == (board.cols >= board.rows) {
+            format!("{a}x{b}")
+        } else {
+            format!("{b}x{a}")
+        }
+    };
+    let (_, _, ex, ey) = extent(grid);
+    let (cx, cy) = largest_complete(grid);
+    let complete = cx * cy == grid.len();
+    let seen = if complete {
+        format!("the largest consistent grid is {} (complete)", oriented((cx, cy)))
+    } else {
+        format!(
+            "the largest consistent grid has {} inner corners spanning {}, its largest complete part {}",
+            grid.len(),
+            oriented((ex, ey)),
+            oriented((cx, cy))
+        )
+    };
+    let (lo, hi) = (cx.min(cy), cx.max(cy));
+    let (blo, bhi) = (board.cols.min(board.rows), board.cols.max(board.rows));
+    let hint = if lo >= blo && hi >= bhi {
+        // Cannot happen (such a grid holds the board); said plainly if it does.
+        String::new()
+    } else if complete && (lo > blo || hi > bhi) {
+        format!("; a complete {} grid was seen: is the board size right?", oriented((cx, cy)))
+    } else {
+        "; is the whole board in view, unobstructed and in focus?".to_string()
+    };
+    format!("saw {points} X-junctions; {seen}, {board} asked{hint}")
+}
+/// The orderings of a `nx x ny` window (x fastest) that put `board.cols` along x and make the
+/// board frame right-handed in the image (never mirrored): two for a non-square board, 180
+/// degrees apart (four for a square one).
+fn right_handed_orderings(window: &BoardWindow, board: BoardSize) -> Vec<Vec<Vector2<f64>>> {
+    let (nx, ny) = (window.nx, window.ny);
+    let at = |i: usize, j: usize| window.pts[j * nx + i];
+    let mut out = Vec::new();
     for transpose in [false, true] {
         let (ncols, nrows) = if transpose { (ny, nx) } else { (nx, ny) };
         if ncols != board.cols || nrows != board.rows {
@@ -317,16 +323,12 @@ pub fn find_corners(
         }
         for (flip_a, flip_b) in [(false, false), (true, false), (false, true), (true, true)] {
             let map = |c: usize, r: usize| {
-                let (mut a, mut b) = if transpose {
-                    (r as i32, c as i32)
-                } else {
-                    (c as i32, r as i32)
-                };
+                let (mut a, mut b) = if transpose { (r, c) } else { (c, r) };
                 if flip_a {
-                    a = sx - a;
+                    a = nx - 1 - a;
                 }
                 if flip_b {
-                    b = sy - b;
+                    b = ny - 1 - b;
                 }
                 at(a, b)
             };
@@ -336,23 +338,42 @@ pub fn find_corners(
             if ex.x * ey.y - ex.y * ey.x <= 0.0 {
                 continue;
             }
-            let pts: Vec<Vector2<f64>> = (0..nrows)
-                .flat_map(|r| (0..ncols).map(move |c| (c, r)))
-                .map(|(c, r)| map(c, r))
-                .collect();
-            let d = origin.norm();
-            if best_order.as_ref().is_none_or(|(bd, _)| d < *bd) {
-                best_order = Some((d, pts));
-            }
+            out.push(
+                (0..nrows)
+                    .flat_map(|r| (0..ncols).map(move |c| (c, r)))
+                    .map(|(c, r)| map(c, r))
+                    .collect(),
+            );
         }
     }
-    let (_, coarse) =
-        best_order.ok_or_else(|| CameraError::BoardNotFound("grid cannot be ordered".into()))?;
-    let refine_src = if opts.saddle_sigma > 0.0 {
-        img.blurred(opts.saddle_sigma)?
-    } else {
-        img.clone()
+    out
+}
+
+/// Orders the board's corners row-major as `order` says.
+fn order_corners(
+    window: &BoardWindow,
+    board: BoardSize,
+    order: CornerOrder,
+) -> Result<Vec<Vector2<f64>>, CameraError> {
+    let candidates = right_handed_orderings(window, board);
+    let key = |pts: &Vec<Vector2<f64>>| match order {
+        CornerOrder::Laserprof => pts[0].norm(),
+        CornerOrder::Opencv => pts[0].norm(),
     };
+    candidates
+        .into_iter()
+        .min_by(|a, b| key(a).total_cmp(&key(b)))
+        .ok_or_else(|| CameraError::BoardNotFound("the grid cannot be ordered".into()))
+}
+
+/// Refines every corner to sub-pixel, the window capped by the local square size.
+fn refine_board(
+    img: &ChannelImage,
+    refine_src: &ChannelImage,
+    coarse: &[Vector2<f64>],
+    board: BoardSize,
+    opts: &CornerOptions,
+) -> Result<Vec<Vector2<f64>>, CameraError> {
     coarse
         .iter()
         .enumerate()
@@ -377,7 +398,7 @@ pub fn find_corners(
             let half = opts.window.unwrap_or(default).min(0.3 * square).max(2.0);
             let src = match opts.refinement {
                 Refinement::Gradient => img,
-                Refinement::Saddle => &refine_src,
+                Refinement::Saddle => refine_src,
             };
             refine_corner(src, *p, half, opts.refinement).ok_or_else(|| {
                 CameraError::BoardNotFound(format!(

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use laserprof_camera::corner_file::{CORNERS_FORMAT, CornersFile, ImageCorners};
 use laserprof_camera::corners::find_corners_batch;
-use laserprof_camera::{BoardSize, ColourChannel, CornerOptions, Refinement};
+use laserprof_camera::{BoardSize, ColourChannel, CornerOptions, CornerOrder, Refinement};
 
 /// Find chessboard corners to sub-pixel accuracy.
 #[derive(Debug, clap::Args)]
@@ -28,9 +28,31 @@ pub struct Args {
     /// Sub-pixel refinement.
     #[arg(long, value_enum, default_value = "saddle")]
     pub refine: RefineArg,
+    /// Corner order: row-major, right-handed in the image, first corner nearest the image
+    /// origin (laserprof), or as OpenCV's findChessboardCorners gives it (opencv).
+    #[arg(long, value_enum, default_value = "laserprof")]
+    pub order: OrderArg,
     /// Output file (JSON); stdout when absent.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+}
+
+/// `--order`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum OrderArg {
+    /// First corner nearest the image origin.
+    Laserprof,
+    /// OpenCV's findChessboardCorners order.
+    Opencv,
+}
+
+impl From<OrderArg> for CornerOrder {
+    fn from(o: OrderArg) -> Self {
+        match o {
+            OrderArg::Laserprof => CornerOrder::Laserprof,
+            OrderArg::Opencv => CornerOrder::Opencv,
+        }
+    }
 }
 
 /// `--channel`.
@@ -79,6 +101,7 @@ impl From<RefineArg> for Refinement {
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let opts = CornerOptions {
         refinement: args.refine.into(),
+        order: args.order.into(),
         ..CornerOptions::default()
     };
     let bar = laserprof_cli::progress_bar(args.images.len() as u64, "corners", false);
