@@ -58,7 +58,12 @@ fn inner_corner_test(
     ey: Vector2<f64>,
 ) -> Option<(f64, i8)> {
     let cell = |sx: f64, sy: f64| cell_level(img, p, (ex * sx + ey * sy) * 0.5);
-    let (pp, mm, pm, mp) = (cell(1.0, 1.0), cell(-1.0, -1.0), cell(1.0, -1.0), cell(-1.0, 1.0));
+    let (pp, mm, pm, mp) = (
+        cell(1.0, 1.0),
+        cell(-1.0, -1.0),
+        cell(1.0, -1.0),
+        cell(-1.0, 1.0),
+    );
     let hi = pp.max(mm).max(pm).max(mp);
     let lo = pp.min(mm).min(pm).min(mp);
     let range = hi - lo;
@@ -73,6 +78,18 @@ fn inner_corner_test(
         (gap_neg, -1)
     };
     (gap >= MIN_CELL_GAP * range).then_some((gap, polarity))
+}
+
+/// Whether the cell at `p - (ex + ey) / 2` (beyond the corner against both grid steps) is the
+/// dark one; `None` when `p` does not pass the inner-corner test.
+pub(crate) fn outer_cell_is_dark(
+    img: &ChannelImage,
+    p: Vector2<f64>,
+    ex: Vector2<f64>,
+    ey: Vector2<f64>,
+) -> Option<bool> {
+    // The -x-y cell has the shade of the +x+y cell.
+    inner_corner_test(img, p, ex, ey).map(|(_, polarity)| polarity < 0)
 }
 
 /// The polarity grid position `key` must have when the origin has `polarity0`.
@@ -123,12 +140,15 @@ impl<'a> GridFinder<'a> {
                 };
                 let at_n1 = inner_corner_test(self.img, self.cands[n1], e1, e2);
                 let at_n2 = inner_corner_test(self.img, self.cands[n2], e1, e2);
-                if let (Some((s1, -1)), Some((s2, -1))) =
-                    (at_n1.map(|(s, p)| (s, p * pol0)), at_n2.map(|(s, p)| (s, p * pol0)))
-                {
+                if let (Some((s1, -1)), Some((s2, -1))) = (
+                    at_n1.map(|(s, p)| (s, p * pol0)),
+                    at_n2.map(|(s, p)| (s, p * pol0)),
+                ) {
                     let mut grid = Grid::new();
                     let mut used = vec![false; self.cands.len()];
-                    for (key, idx, score) in [((0, 0), seed, s0), ((1, 0), n1, s1), ((0, 1), n2, s2)] {
+                    for (key, idx, score) in
+                        [((0, 0), seed, s0), ((1, 0), n1, s1), ((0, 1), n2, s2)]
+                    {
                         grid.insert(
                             key,
                             Node {
@@ -163,7 +183,10 @@ impl<'a> GridFinder<'a> {
                 let cross = grid
                     .get(&(at.0 + across.0, at.1 + across.1))
                     .map(|n| n.p - here)
-                    .or_else(|| grid.get(&(at.0 - across.0, at.1 - across.1)).map(|n| here - n.p))
+                    .or_else(|| {
+                        grid.get(&(at.0 - across.0, at.1 - across.1))
+                            .map(|n| here - n.p)
+                    })
                     .unwrap_or(if d.0 != 0 { e2 } else { e1 });
                 let along = |p: Vector2<f64>| (p - here) * f64::from(d.0 + d.1);
                 let want = expected_polarity(pol0, next);
@@ -192,7 +215,12 @@ impl<'a> GridFinder<'a> {
                     .find_map(|&(i, _)| accept(self.cands[i]).map(|s| (Some(i), self.cands[i], s)))
                     .or_else(|| {
                         // No point there: a corner the detector missed is found by the saddle fit.
-                        let p = refine_corner(refine_src, pred, (0.3 * step).max(2.0), Refinement::Saddle)?;
+                        let p = refine_corner(
+                            refine_src,
+                            pred,
+                            (0.3 * step).max(2.0),
+                            Refinement::Saddle,
+                        )?;
                         let clear = grid.values().all(|n| (n.p - p).norm() > 0.5 * step);
                         if !clear || (p - pred).norm() > tol {
                             return None;
@@ -274,9 +302,16 @@ fn complete_windows(grid: &Grid, w: usize, h: usize) -> Vec<((i32, i32), f64)> {
     out
 }
 
-/// The best complete window of `w x h` nodes (or `h x w`): its nodes as a `nx x ny` array
-/// (x fastest), with its size.
-pub(crate) fn board_window(grid: &Grid, w: usize, h: usize) -> Option<(Vec<Vector2<f64>>, usize, usize, f64)> {
+/// The best complete window of `w x h` nodes (or `h x w`): its nodes (x fastest), its size and
+/// score. A window is taken out of a grid with complete extra rows or columns only when the
+/// nodes left out are clearly less distinct than the window's (junctions at the board's edge
+/// that passed the test); such a grid whose extra nodes are as distinct as the rest is another
+/// board size, and gives `None`. Partial extra rows never make a board.
+pub(crate) fn board_window(
+    grid: &Grid,
+    w: usize,
+    h: usize,
+) -> Option<(Vec<Vector2<f64>>, usize, usize, f64)> {
     let mut best: Option<((i32, i32), usize, usize, f64)> = None;
     for (a, b) in [(w, h), (h, w)] {
         for (origin, score) in complete_windows(grid, a, b) {
@@ -286,12 +321,32 @@ pub(crate) fn board_window(grid: &Grid, w: usize, h: usize) -> Option<(Vec<Vecto
         }
     }
     let ((i0, j0), a, b, score) = best?;
+    let inside =
+        |k: &(i32, i32)| (i0..i0 + a as i32).contains(&k.0) && (j0..j0 + b as i32).contains(&k.1);
+    let outside: Vec<f64> = grid
+        .iter()
+        .filter(|(k, _)| !inside(k))
+        .map(|(_, n)| n.score)
+        .collect();
+    // Only a complete extra row or column can be a larger board; partial ones are edge junctions.
+    let larger = !complete_windows(grid, a + 1, b).is_empty()
+        || !complete_windows(grid, a, b + 1).is_empty();
+    if larger && !outside.is_empty() {
+        let mean_out = outside.iter().sum::<f64>() / outside.len() as f64;
+        if mean_out > MAX_LEFT_OUT_SCORE * score / (a * b) as f64 {
+            return None;
+        }
+    }
     let pts = (0..b as i32)
         .flat_map(|j| (0..a as i32).map(move |i| (i0 + i, j0 + j)))
         .map(|k| grid[&k].p)
         .collect();
     Some((pts, a, b, score))
 }
+
+/// Nodes left out of a board window must be less distinct than this fraction of the window's
+/// mean.
+const MAX_LEFT_OUT_SCORE: f64 = 0.6;
 
 /// The largest complete rectangle of a grid (by node count), as (nx, ny).
 pub(crate) fn largest_complete(grid: &Grid) -> (usize, usize) {

@@ -3,11 +3,21 @@
 //! Detection: the image (8- or 16-bit, scaled to 0..1) is smoothed (Gaussian, sigma 1.5 px);
 //! the saddle response `Ixy^2 - Ixx Iyy` of its Hessian marks X-junctions; local maxima that pass
 //! a ring test (four alternations of dark and light on a circle, point-symmetric) are candidate
-//! corners. A grid is grown from the candidate nearest their centroid by predicting each
-//! neighbour from the two before it (which follows perspective), and must have exactly the
-//! board's `cols x rows` nodes. Each corner is then refined ([`Refinement`]) and the grid is
-//! ordered row-major, x along the board's `cols`, with the board frame right-handed in the
-//! image (never mirrored), starting from the corner nearest the image origin.
+//! corners. A grid is grown from candidates near their centroid, and a point joins it only as an
+//! inner corner of that grid: its four cells, sampled along the grid's diagonals, alternate dark
+//! and light with the polarity of its grid position. Junctions of the outer squares with the
+//! paper's edge or the background fail that test, so a board with no white margin, or cut by the
+//! image frame, does not grow past its edge (`corner_grid`). The board is the complete
+//! `cols x rows` window of a grid (its other nodes, if any, clearly less distinct). Each corner
+//! is then refined ([`Refinement`]).
+//!
+//! Order ([`CornerOrder`]): row-major, `cols` corners per row, x along a row, with the board
+//! frame right-handed in the image (never mirrored). That leaves two orderings, 180 degrees
+//! apart (four for a square board): [`CornerOrder::Laserprof`], the default, takes the one whose
+//! first corner is nearest the image origin; [`CornerOrder::Opencv`] the one OpenCV's
+//! `findChessboardCorners` gives, whose first corner is a corner of a dark outer square (for a
+//! board with one count odd and one even that fixes it; otherwise, as OpenCV does for even
+//! boards, the first row is the one above the last in the image).
 
 use std::path::{Path, PathBuf};
 
@@ -17,7 +27,9 @@ use serde::{Deserialize, Serialize};
 use crate::CameraError;
 use crate::board::BoardSize;
 use crate::channel_image::{ChannelImage, ColourChannel};
-use crate::corner_grid::{Grid, GridFinder, board_window, extent, largest_complete};
+use crate::corner_grid::{
+    Grid, GridFinder, board_window, extent, largest_complete, outer_cell_is_dark,
+};
 use crate::corner_refinement::{Refinement, refine_corner};
 
 /// Options of [`find_corners`].
@@ -199,7 +211,7 @@ pub fn find_corners(
         img.clone()
     };
     let coarse = find_board_grid(&smooth, &refine_src, &cands, board)?;
-    let coarse = order_corners(&coarse, board, opts.order)?;
+    let coarse = order_corners(&smooth, &coarse, board, opts.order)?;
     refine_board(img, &refine_src, &coarse, board, opts)
 }
 
@@ -288,7 +300,10 @@ fn not_found_reason(points: usize, largest: Option<&Grid>, board: BoardSize) -> 
     let (cx, cy) = largest_complete(grid);
     let complete = cx * cy == grid.len();
     let seen = if complete {
-        format!("the largest consistent grid is {} (complete)", oriented((cx, cy)))
+        format!(
+            "the largest consistent grid is {} (complete)",
+            oriented((cx, cy))
+        )
     } else {
         format!(
             "the largest consistent grid has {} inner corners spanning {}, its largest complete part {}",
@@ -300,12 +315,11 @@ fn not_found_reason(points: usize, largest: Option<&Grid>, board: BoardSize) -> 
     let (lo, hi) = (cx.min(cy), cx.max(cy));
     let (blo, bhi) = (board.cols.min(board.rows), board.cols.max(board.rows));
     let hint = if lo >= blo && hi >= bhi {
-        // Cannot happen (such a grid holds the board); said plainly if it does.
-        String::new()
-    } else if complete && (lo > blo || hi > bhi) {
-        format!("; a complete {} grid was seen: is the board size right?", oriented((cx, cy)))
+        "; its corners are all as distinct, so it is not the board with extra rows: is the board size right?"
+    } else if lo > blo || hi > bhi {
+        "; is the board size right, and the whole board in view?"
     } else {
-        "; is the whole board in view, unobstructed and in focus?".to_string()
+        "; is the whole board in view, unobstructed and in focus?"
     };
     format!("saw {points} X-junctions; {seen}, {board} asked{hint}")
 }
@@ -351,18 +365,32 @@ fn right_handed_orderings(window: &BoardWindow, board: BoardSize) -> Vec<Vec<Vec
 
 /// Orders the board's corners row-major as `order` says.
 fn order_corners(
+    smooth: &ChannelImage,
     window: &BoardWindow,
     board: BoardSize,
     order: CornerOrder,
 ) -> Result<Vec<Vector2<f64>>, CameraError> {
     let candidates = right_handed_orderings(window, board);
-    let key = |pts: &Vec<Vector2<f64>>| match order {
-        CornerOrder::Laserprof => pts[0].norm(),
-        CornerOrder::Opencv => pts[0].norm(),
+    let cols = board.cols;
+    let key = |pts: &Vec<Vector2<f64>>| -> (bool, f64) {
+        match order {
+            CornerOrder::Laserprof => (false, pts[0].norm()),
+            // OpenCV starts at a corner of a dark outer square (its quads are the dark
+            // squares); where both orderings do (both counts odd or both even), its rule for
+            // such boards: the first row above the last.
+            CornerOrder::Opencv => {
+                let dark = outer_cell_is_dark(smooth, pts[0], pts[1] - pts[0], pts[cols] - pts[0]);
+                let last_row = pts[pts.len() - cols];
+                (dark != Some(true), pts[0].y - last_row.y)
+            }
+        }
     };
     candidates
         .into_iter()
-        .min_by(|a, b| key(a).total_cmp(&key(b)))
+        .min_by(|a, b| {
+            let (ka, kb) = (key(a), key(b));
+            ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+        })
         .ok_or_else(|| CameraError::BoardNotFound("the grid cannot be ordered".into()))
 }
 

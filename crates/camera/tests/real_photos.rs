@@ -43,8 +43,7 @@ fn corners_of(path: &Path, order: CornerOrder) -> Vec<Vector2<f64>> {
         order,
         ..CornerOptions::default()
     };
-    find_corners(&img, BOARD, &opts)
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    find_corners(&img, BOARD, &opts).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 #[test]
@@ -57,7 +56,11 @@ fn every_board_is_found_in_opencv_order_within_half_a_pixel_of_opencv() {
             .zip(&reference)
             .map(|(a, b)| (a - b).norm())
             .fold(0.0, f64::max);
-        assert!(worst < 0.5, "{}: worst corner {worst:.3} px from OpenCV's", path.display());
+        assert!(
+            worst < 0.5,
+            "{}: worst corner {worst:.3} px from OpenCV's",
+            path.display()
+        );
         // The default order is the same corners, the first nearest the image origin.
         let default = corners_of(&path, CornerOrder::Laserprof);
         let same = (0..54).all(|k| (default[k] - ours[k]).norm() < 1e-9);
@@ -67,7 +70,11 @@ fn every_board_is_found_in_opencv_order_within_half_a_pixel_of_opencv() {
     }
 }
 
-fn view_rms(camera: &laserprof_camera::PinholeCamera, board: &BoardGeometry, c: &[Vector2<f64>]) -> f64 {
+fn view_rms(
+    camera: &laserprof_camera::PinholeCamera,
+    board: &BoardGeometry,
+    c: &[Vector2<f64>],
+) -> f64 {
     let pose = estimate_pose(camera, board, c).unwrap();
     let ss: f64 = board
         .object_points()
@@ -114,7 +121,10 @@ fn per_view_reprojection_is_no_worse_than_opencvs_corners() {
     };
     // Intrinsics fitted once, from our corners; each view's pose refitted to each corner set.
     let cal = calibrate_intrinsics(&views, &board, 640, 480, &opts).unwrap();
-    let ours_rms: Vec<f64> = ours.iter().map(|c| view_rms(&cal.camera, &board, c)).collect();
+    let ours_rms: Vec<f64> = ours
+        .iter()
+        .map(|c| view_rms(&cal.camera, &board, c))
+        .collect();
     let opencv_rms: Vec<f64> = reference
         .iter()
         .map(|(_, c)| view_rms(&cal.camera, &board, c))
@@ -123,5 +133,8 @@ fn per_view_reprojection_is_no_worse_than_opencvs_corners() {
     eprintln!(
         "per-view reprojection RMS, median over 13 views: ours {m_ours:.4} px, OpenCV's {m_opencv:.4} px\n ours {ours_rms:.3?}\n opencv {opencv_rms:.3?}"
     );
-    assert!(m_ours <= m_opencv, "ours {m_ours:.4} px, OpenCV's {m_opencv:.4} px");
+    assert!(
+        m_ours <= m_opencv,
+        "ours {m_ours:.4} px, OpenCV's {m_opencv:.4} px"
+    );
 }

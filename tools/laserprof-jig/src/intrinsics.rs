@@ -10,8 +10,8 @@ use laserprof_camera::corners::find_corners_batch;
 use laserprof_camera::cross_validation::cross_validate;
 use laserprof_camera::intrinsics_report::intrinsics_report;
 use laserprof_camera::{
-    BoardGeometry, BoardSize, CalibrationOptions, ChannelImage, ColourChannel, CornerOptions,
-    LensModel, View, calibrate_intrinsics,
+    BoardGeometry, BoardSize, CalibrationOptions, ColourChannel, CornerOptions, LensModel, View,
+    calibrate_intrinsics,
 };
 use laserprof_cli::Length;
 use nalgebra::Vector2;
@@ -24,7 +24,9 @@ laserprof-jig intrinsics --corners corners.json --board 9x6 --square 0.4in --len
 --fix k3 --cross-validate --out camera.json --report camera.html\n\n\
 camera.json has fx, fy, cx, cy, distortion (OpenCV order), rms_px, std (same layout) and\n\
 per_view_rms. Corner files: laserprof corners JSON, a JSON list of {image, corners}, or\n\
-mrgingham's 'filename x y level' lines (give --image-size unless the images can be read)."
+mrgingham's 'filename x y level' lines (give --image-size unless the images can be read).\n\
+Exit 0 when every view had the board, 1 when some were skipped, 2 on a usage error or when\n\
+fewer than 3 views have the whole board."
 )]
 pub struct Args {
     /// Chessboard images (or use --corners).
@@ -53,6 +55,15 @@ pub struct Args {
     /// Image size WxH for corner files that do not record it.
     #[arg(long)]
     pub image_size: Option<String>,
+    /// Corner order when corners are found in images (as `corners --order`): it sets the
+    /// numbering of the worst corner.
+    #[arg(
+        long,
+        value_enum,
+        default_value = "laserprof",
+        conflicts_with = "corners"
+    )]
+    pub order: crate::corners::OrderArg,
     /// Camera file to write (JSON).
     #[arg(long)]
     pub out: PathBuf,
@@ -112,11 +123,19 @@ fn views_from_corners(
     Ok((views, size, skipped))
 }
 
+/// The size an image file's header gives (the image is not decoded).
 fn image_size_of(path: &Path) -> Option<[u32; 2]> {
-    ChannelImage::open(path, ColourChannel::Luma)
+    image::ImageReader::open(path)
+        .ok()?
+        .with_guessed_format()
+        .ok()?
+        .into_dimensions()
         .ok()
-        .map(|g| [g.width as u32, g.height as u32])
+        .map(|(w, h)| [w, h])
 }
+
+/// Views with the whole board that Zhang's closed form needs.
+const MIN_VIEWS: usize = 3;
 
 /// Runs the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
@@ -128,7 +147,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 &args.images,
                 args.board,
                 ColourChannel::Luma,
-                &CornerOptions::default(),
+                &CornerOptions {
+                    order: args.order.into(),
+                    ..CornerOptions::default()
+                },
                 &|| bar.inc(1),
             );
             bar.finish_and_clear();
@@ -158,10 +180,23 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                     }
                 }
             }
+            // The files give the size even when no board was found in them.
+            if size.is_none() {
+                size = args.images.iter().find_map(|p| image_size_of(p));
+            }
             (views, size, skipped)
         }
         (None, true) => bail!("give chessboard images or --corners FILE"),
     };
+    let total = views.len() + skipped;
+    if views.len() < MIN_VIEWS {
+        bail!(
+            "the {} board was found in {} of {total} images ({} without it): intrinsics need at least {MIN_VIEWS} views with the whole board",
+            args.board,
+            views.len(),
+            skipped
+        );
+    }
     if let Some(s) = &args.image_size {
         size = Some(parse_size(s)?);
     }

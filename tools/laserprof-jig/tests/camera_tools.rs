@@ -87,10 +87,14 @@ fn corners_intrinsics_export_and_their_errors() {
     );
     assert!(images[6]["corners"].is_null() && images[6]["error"].is_string());
 
-    // Wrong board size: every image fails with the size found.
+    // Wrong board size: every image fails with the size seen and the size asked.
     let out = tool(&["corners", "--board", "8x6", &views[0]]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("expected 8x6"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("9x6") && stderr.contains("8x6 asked") && stderr.contains("board size"),
+        "{stderr}"
+    );
 
     // Intrinsics from the corners file (the failed images are skipped: exit 1).
     let camera = tmp.path().join("camera.json");
@@ -137,7 +141,31 @@ fn corners_intrinsics_export_and_their_errors() {
         &views[1],
     ]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("at least 3 views"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("found in 2 of 2 images") && stderr.contains("at least 3 views"),
+        "{stderr}"
+    );
+
+    // No board in any image: says so first, and knows the image size from the files.
+    let out = tool(&[
+        "intrinsics",
+        "--board",
+        "9x6",
+        "--square",
+        "20mm",
+        "--out",
+        camera.to_str().unwrap(),
+        &views[6],
+        &views[6],
+        &views[6],
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("found in 0 of 3 images") && !stderr.contains("--image-size"),
+        "{stderr}"
+    );
 
     // Export to each format and back through export (import of the same): same numbers.
     for to in ["opencv", "ros", "mrcal"] {

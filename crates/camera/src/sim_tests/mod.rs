@@ -2,6 +2,7 @@
 //! simulation), with the helpers they share.
 
 mod corners;
+mod hard_boards;
 mod head;
 mod intrinsics;
 
