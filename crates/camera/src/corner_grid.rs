@@ -24,6 +24,10 @@ const MIN_CELL_CONTRAST: f64 = 0.03;
 /// fraction of the four cells' range.
 const MIN_CELL_GAP: f64 = 0.35;
 
+/// Largest ratio of the two grid steps at a seed: a board tilted 60 degrees is foreshortened
+/// by 2 across the tilt, and perspective adds to it.
+const MAX_STEP_RATIO: f64 = 3.0;
+
 /// A grid node: its pixel and how distinct its cells are (the light-dark gap).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Node {
@@ -132,7 +136,11 @@ impl<'a> GridFinder<'a> {
             for &(n2, d2) in near {
                 let e2 = self.cands[n2] - p0;
                 let cos = e1.dot(&e2) / (d1 * d2);
-                if n2 == n1 || cos.abs() > 0.5 || d2 > 2.0 * d1 || d1 > 2.0 * d2 {
+                if n2 == n1
+                    || cos.abs() > 0.5
+                    || d2 > MAX_STEP_RATIO * d1
+                    || d1 > MAX_STEP_RATIO * d2
+                {
                     continue;
                 }
                 let Some((s0, pol0)) = inner_corner_test(self.img, p0, e1, e2) else {
