@@ -10,8 +10,8 @@ use laserprof_camera::corners::find_corners_batch;
 use laserprof_camera::cross_validation::cross_validate;
 use laserprof_camera::intrinsics_report::intrinsics_report;
 use laserprof_camera::{
-    BoardGeometry, BoardSize, CalibrationOptions, ColourChannel, CornerOptions, LensModel, View,
-    calibrate_intrinsics,
+    BoardGeometry, BoardSize, CalibrationOptions, ChannelImage, ColourChannel, CornerOptions,
+    LensModel, View, calibrate_intrinsics,
 };
 use laserprof_cli::Length;
 use nalgebra::Vector2;
@@ -123,15 +123,10 @@ fn views_from_corners(
     Ok((views, size, skipped))
 }
 
-/// The size an image file's header gives (the image is not decoded).
 fn image_size_of(path: &Path) -> Option<[u32; 2]> {
-    image::ImageReader::open(path)
-        .ok()?
-        .with_guessed_format()
-        .ok()?
-        .into_dimensions()
+    ChannelImage::open(path, ColourChannel::Luma)
         .ok()
-        .map(|(w, h)| [w, h])
+        .map(|g| [g.width as u32, g.height as u32])
 }
 
 /// Views with the whole board that Zhang's closed form needs.
