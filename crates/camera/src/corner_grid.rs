@@ -105,6 +105,16 @@ fn expected_polarity(polarity0: i8, key: (i32, i32)) -> i8 {
     }
 }
 
+/// A seeded grid: its three nodes, the points they use, the two grid steps at the seed and the
+/// seed's polarity.
+struct SeedGrid {
+    grid: Grid,
+    used: Vec<bool>,
+    e1: Vector2<f64>,
+    e2: Vector2<f64>,
+    pol0: i8,
+}
+
 /// The grid grower over one image's candidate points.
 pub(crate) struct GridFinder<'a> {
     img: &'a ChannelImage,
@@ -120,7 +130,7 @@ impl<'a> GridFinder<'a> {
     /// The seed triple (seed, +x neighbour, +y neighbour) and the seed's polarity: the nearest
     /// points that form two grid steps and pass the inner-corner test with alternating
     /// polarity.
-    fn seed_grid(&self, seed: usize) -> Option<(Grid, Vec<bool>, Vector2<f64>, Vector2<f64>, i8)> {
+    fn seed_grid(&self, seed: usize) -> Option<SeedGrid> {
         let p0 = self.cands[seed];
         let mut by_dist: Vec<(usize, f64)> = self
             .cands
@@ -166,7 +176,13 @@ impl<'a> GridFinder<'a> {
                         );
                         used[idx] = true;
                     }
-                    return Some((grid, used, e1, e2, pol0));
+                    return Some(SeedGrid {
+                        grid,
+                        used,
+                        e1,
+                        e2,
+                        pol0,
+                    });
                 }
             }
         }
@@ -175,7 +191,13 @@ impl<'a> GridFinder<'a> {
 
     /// Grows a grid from one seed point; `None` when the seed is not an inner corner of a grid.
     pub(crate) fn grow(&self, seed: usize, refine_src: &ChannelImage) -> Option<Grid> {
-        let (mut grid, mut used, e1, e2, pol0) = self.seed_grid(seed)?;
+        let SeedGrid {
+            mut grid,
+            mut used,
+            e1,
+            e2,
+            pol0,
+        } = self.seed_grid(seed)?;
         let mut queue: VecDeque<(i32, i32)> = [(0, 0), (1, 0), (0, 1)].into_iter().collect();
         while let Some(at) = queue.pop_front() {
             for d in [(1, 0), (-1, 0), (0, 1), (0, -1)] {

@@ -1,7 +1,7 @@
 //! Chessboards in real photographs: OpenCV's 13 classic left-camera samples (640x480 JPEG, a
 //! printed 9x6 board with almost no white margin, held at up to ~45 degrees under uneven
 //! light), with OpenCV's own corners for comparison (see `tests/data/README.md`).
-#![allow(clippy::unwrap_used)]
+#![allow(clippy::unwrap_used, clippy::panic)]
 
 use std::path::{Path, PathBuf};
 
