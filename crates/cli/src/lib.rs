@@ -30,6 +30,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 pub mod args;
 pub mod output;
+pub mod shard;
 pub use output::{AtomicFile, CommitError, Output, OutputSet, write_atomic};
 
 /// Exit code for a run in which every item succeeded.
