@@ -57,14 +57,9 @@ impl BumpRun {
 /// The bump-scan table as CSV.
 ///
 /// # Errors
-/// [`ScanError::BumpTableWrite`] if the CSV writer fails (it writes to memory).
+/// [`ScanError::TableWrite`] if the CSV writer fails (it writes to memory).
 pub fn bump_table_csv(runs: &[BumpRun]) -> Result<Vec<u8>, ScanError> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    for run in runs {
-        w.serialize(run).map_err(ScanError::BumpTableWrite)?;
-    }
-    w.into_inner()
-        .map_err(|e| ScanError::BumpTableWrite(e.into_error().into()))
+    crate::table_csv("bump", runs)
 }
 
 /// The bump-scan table's header.

@@ -73,9 +73,41 @@ pub enum ScanError {
         /// The raw data file.
         path: PathBuf,
     },
-    /// The bump-scan table could not be written (to memory).
-    #[error("writing the bump table")]
-    BumpTableWrite(#[source] csv::Error),
+    /// A table (the bump-scan table, the table over scans) could not be written (to memory).
+    #[error("writing the {table} table")]
+    TableWrite {
+        /// Which table: `bump` or `scan`.
+        table: &'static str,
+        /// The CSV writer's error.
+        source: csv::Error,
+    },
+    /// A scan list has no scan for this task or shard (an array larger than the list).
+    #[error(
+        "{list}: no scan for {task}: the list has {scans} scans (tasks 0 to {last})",
+        list = list.display(),
+        last = scans.saturating_sub(1)
+    )]
+    ScanIndex {
+        /// The scan list.
+        list: PathBuf,
+        /// The task asked for, `task 7` or `shard 7/8`.
+        task: String,
+        /// Scans in the list.
+        scans: usize,
+    },
+    /// Some scans of a list have no status record under the output root.
+    #[error(
+        "{list}: {count} scans without outputs (their tasks did not run or did not finish; run them again): {names}",
+        list = list.display(),
+        count = missing.len(),
+        names = missing.join("; ")
+    )]
+    MissingScans {
+        /// The scan list.
+        list: PathBuf,
+        /// One line per missing scan, naming its list line, task and folder.
+        missing: Vec<String>,
+    },
     /// An output file could not be written.
     #[error("writing {path}", path = path.display())]
     Write {

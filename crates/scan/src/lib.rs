@@ -58,6 +58,7 @@ mod error;
 mod laser;
 mod outputs;
 mod process;
+pub mod scan_list;
 
 pub use attitude::accelerometer_stops;
 pub use error::ScanError;
@@ -67,3 +68,14 @@ pub use laser::{
 };
 pub use outputs::{OutputOptions, WrittenOutputs, write_outputs};
 pub use process::{AttitudeSource, ScanInputs, ScanOptions, ScanRecords, ScanResult, process_scan};
+
+/// A table of `rows` as CSV, one row per item, the header from the row type's fields; `table`
+/// names it in the error.
+fn table_csv<T: serde::Serialize>(table: &'static str, rows: &[T]) -> Result<Vec<u8>, ScanError> {
+    let fail = |source| ScanError::TableWrite { table, source };
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for row in rows {
+        w.serialize(row).map_err(fail)?;
+    }
+    w.into_inner().map_err(|e| fail(e.into_error().into()))
+}

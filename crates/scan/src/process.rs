@@ -189,14 +189,37 @@ impl ScanResult {
     /// True when something was lost: an image missing, unreadable or without a model
     /// distance, a missing record, a point left unrepaired or a stop without a pose.
     pub fn has_failures(&self) -> bool {
-        self.image_counts
-            .values()
-            .any(|c| c.missing + c.unreadable + c.model_failed > 0)
-            || self.missing_records > 0
-            || self
-                .series
-                .iter()
-                .any(|s| s.repair.unrepaired > 0 || s.stops_without_pose() > 0)
+        !self.failures().is_empty()
+    }
+
+    /// What was lost, one line per kind and head or source (what [`ScanResult::has_failures`]
+    /// looks at): `front images: 3 missing, 1 unreadable, 0 without a model distance`.
+    pub fn failures(&self) -> Vec<String> {
+        let mut lines = Vec::new();
+        for (head, c) in &self.image_counts {
+            if c.missing + c.unreadable + c.model_failed > 0 {
+                lines.push(format!(
+                    "{head} images: {} missing, {} unreadable, {} without a model distance",
+                    c.missing, c.unreadable, c.model_failed
+                ));
+            }
+        }
+        if self.missing_records > 0 {
+            lines.push(format!(
+                "{} (stop, head, angular stop) slots without a record",
+                self.missing_records
+            ));
+        }
+        for s in &self.series {
+            let (unrepaired, without_pose) = (s.repair.unrepaired, s.stops_without_pose());
+            if unrepaired + without_pose > 0 {
+                lines.push(format!(
+                    "{}: {unrepaired} points unrepaired, {without_pose} stops without a pose",
+                    s.source.word()
+                ));
+            }
+        }
+        lines
     }
 
     /// The first problems of each head's images, front then rear, each naming its file.

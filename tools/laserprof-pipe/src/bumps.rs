@@ -7,7 +7,6 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use laserprof_cli::{EXIT_OK, Length, Output};
-use laserprof_pipe::Source;
 use laserprof_scan::bumps::{BumpRun, bump_table_csv};
 
 /// Measured ovality of each processed bump scan, as the CSV `process --bumps` reads.
@@ -37,7 +36,7 @@ pub struct Args {
 }
 
 /// The row of one `DIR=HEIGHT` run.
-fn row_of(run: &str, source: Source) -> anyhow::Result<BumpRun> {
+fn row_of(run: &str, source: laserprof_pipe::Source) -> anyhow::Result<BumpRun> {
     let Some((dir, height)) = run.rsplit_once('=') else {
         bail!("run '{run}': expected DIR=HEIGHT, e.g. out_bump3=0.75in");
     };
@@ -58,11 +57,7 @@ fn row_of(run: &str, source: Source) -> anyhow::Result<BumpRun> {
 
 /// Runs the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    let source = if args.source == "tactile" {
-        Source::Tactile
-    } else {
-        Source::Laser
-    };
+    let source = crate::source_of(&args.source);
     let rows: Vec<BumpRun> = args
         .runs
         .iter()
