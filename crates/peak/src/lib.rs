@@ -20,6 +20,9 @@
 //! - Files: [`detect_file`] (`&Path`, [`PeakOptions`]) -> `Vec<`[`RowRecord`]`>`, and
 //!   [`detect_batch`] (paths, options, jobs, sink) — the same records in input order on any
 //!   number of threads, streamed to `sink(index, records)`.
+//! - Tables (feature `table`): [`table::write_detect_table`] writes the records as CSV or JSON
+//!   lines, whole or as one shard of a run, and [`table::merge_shards`] puts shards back
+//!   together byte for byte.
 //! - Command line (feature `cli`): [`cli::PeakArgs`] and [`cli::DetectorArgs`], the flags of
 //!   every tool that detects peaks, mapping onto [`PeakOptions`] and [`DetectorOptions`].
 //!
@@ -110,6 +113,8 @@ mod folder;
 mod noise;
 mod profile;
 mod raster;
+#[cfg(feature = "table")]
+pub mod table;
 
 pub use batch::{PeakOptions, RowRecord, RowStatus, detect_batch, detect_file};
 pub use completeness::image_truncation;

@@ -1,14 +1,15 @@
 //! `laserprof-peak detect`: the laser's position along rows of image files.
 
-use std::io::{self, BufRead, Write};
+use std::io::{self, BufRead};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
-use laserprof_cli::{EXIT_OK, EXIT_SOME_FAILED, Output, path_text, progress_bar};
+use laserprof_cli::shard::Shard;
+use laserprof_cli::{EXIT_OK, EXIT_SOME_FAILED, Output, progress_bar};
 use laserprof_peak::cli::PeakArgs;
-use laserprof_peak::{RowRecord, RowStatus, Selection, detect_batch, list_image_folder};
-use serde::Serialize;
+use laserprof_peak::list_image_folder;
+use laserprof_peak::table::{ShardPart, TableFormat, TableSummary, write_detect_table};
 
 /// Output table format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -17,6 +18,20 @@ pub enum Format {
     Csv,
     /// One JSON object per line.
     Jsonl,
+    /// An Apache Parquet file (the CSV's columns; needs -o FILE).
+    #[cfg(feature = "parquet")]
+    Parquet,
+}
+
+impl Format {
+    fn table_format(self) -> TableFormat {
+        match self {
+            Format::Csv => TableFormat::Csv,
+            Format::Jsonl => TableFormat::Jsonl,
+            #[cfg(feature = "parquet")]
+            Format::Parquet => TableFormat::Parquet,
+        }
+    }
 }
 
 /// Find the laser along rows of image files (PNG, JPEG, BMP, TIFF 8/16-bit, OpenEXR).
@@ -59,6 +74,12 @@ pub struct Args {
     /// No progress bar
     #[arg(long, short = 'q')]
     pub quiet: bool,
+
+    /// Detect only shard K of N (0 <= K < N) of the expanded, ordered input list, writing a
+    /// shard file for `merge`; `auto` takes K and N from a Slurm job array, `auto/N` K from a
+    /// Kubernetes Indexed Job (JOB_COMPLETION_INDEX)
+    #[arg(long, value_name = "K/N|auto|auto/N")]
+    pub shard: Option<Shard>,
 }
 
 /// Expands the inputs into the list of image paths, in order.
@@ -87,116 +108,6 @@ fn collect_paths(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
     Ok(paths)
 }
 
-/// A peak column: one number, a `;`-separated list (--select all), or empty.
-fn joined(record: &RowRecord, value: impl Fn(&laserprof_peak::Peak) -> f64) -> String {
-    record
-        .peaks
-        .iter()
-        .map(|p| value(p).to_string())
-        .collect::<Vec<_>>()
-        .join(";")
-}
-
-/// A peak field of a JSON line: a number (or null), or an array with --select all.
-#[derive(Serialize)]
-#[serde(untagged)]
-enum JsonPeaks {
-    One(Option<f64>),
-    All(Vec<f64>),
-}
-
-#[derive(Serialize)]
-struct JsonRecord<'a> {
-    path: String,
-    row: Option<usize>,
-    status: &'a str,
-    peaks_found: usize,
-    location: JsonPeaks,
-    amplitude: JsonPeaks,
-    second_derivative: JsonPeaks,
-    width_used: Option<usize>,
-    message: &'a str,
-    threshold: Option<f64>,
-}
-
-fn json_peaks(
-    record: &RowRecord,
-    all: bool,
-    value: impl Fn(&laserprof_peak::Peak) -> f64,
-) -> JsonPeaks {
-    if all {
-        JsonPeaks::All(record.peaks.iter().map(value).collect())
-    } else {
-        JsonPeaks::One(record.peaks.first().map(value))
-    }
-}
-
-/// The column names, in order.
-pub const COLUMNS: [&str; 10] = [
-    "path",
-    "row",
-    "status",
-    "peaks_found",
-    "location",
-    "amplitude",
-    "second_derivative",
-    "width_used",
-    "message",
-    "threshold",
-];
-
-enum Table {
-    Csv(Box<csv::Writer<Output>>),
-    Jsonl(Output),
-}
-
-impl Table {
-    fn write(&mut self, record: &RowRecord, all: bool) -> anyhow::Result<()> {
-        let opt = |v: Option<usize>| v.map(|v| v.to_string()).unwrap_or_default();
-        match self {
-            Table::Csv(w) => w.write_record([
-                path_text(&record.path).into_owned(),
-                opt(record.row),
-                record.status.as_str().to_string(),
-                record.peaks_found.to_string(),
-                joined(record, |p| p.location),
-                joined(record, |p| p.amplitude),
-                joined(record, |p| p.second_derivative),
-                opt(record.width_used),
-                record.message.clone(),
-                record.threshold.map(|t| t.to_string()).unwrap_or_default(),
-            ])?,
-            Table::Jsonl(w) => {
-                let line = JsonRecord {
-                    path: path_text(&record.path).into_owned(),
-                    row: record.row,
-                    status: record.status.as_str(),
-                    peaks_found: record.peaks_found,
-                    location: json_peaks(record, all, |p| p.location),
-                    amplitude: json_peaks(record, all, |p| p.amplitude),
-                    second_derivative: json_peaks(record, all, |p| p.second_derivative),
-                    width_used: record.width_used,
-                    message: &record.message,
-                    threshold: record.threshold,
-                };
-                let mut bytes = serde_json::to_vec(&line)?;
-                bytes.push(b'\n');
-                w.write_all(&bytes)?;
-            }
-        }
-        Ok(())
-    }
-
-    fn finish(self) -> anyhow::Result<()> {
-        let out = match self {
-            Table::Csv(w) => w.into_inner().map_err(|e| e.into_error())?,
-            Table::Jsonl(w) => w,
-        };
-        out.finish()?;
-        Ok(())
-    }
-}
-
 /// Runs `detect`.
 ///
 /// # Errors
@@ -209,37 +120,62 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             "no input images: the directories hold no .png/.jpg/.bmp/.tif/.exr files and stdin gave no paths"
         );
     }
-    let shown = args.output.as_deref().unwrap_or(Path::new("-")).display();
-    let out = Output::open(args.output.as_deref()).with_context(|| format!("opening {shown}"))?;
-    let mut table = match args.format {
-        Format::Csv => {
-            let mut w = csv::Writer::from_writer(out);
-            w.write_record(COLUMNS)?;
-            Table::Csv(Box::new(w))
-        }
-        Format::Jsonl => Table::Jsonl(out),
-    };
-    let all = options.detector.selection == Selection::All;
-    let bar = progress_bar(paths.len() as u64, "detect", args.quiet);
-    let mut all_ok = true;
-    detect_batch(
+    let format = args.format.table_format();
+    let shard = args.shard.map(|shard| ShardPart {
+        index: shard.index(),
+        count: shard.count(),
+        inputs: shard.slice(paths.len()),
+    });
+    let images = shard.as_ref().map_or(paths.len(), |s| s.inputs.len());
+    let binary = format.is_binary() && shard.is_none();
+    let out = open_output(args.output.as_deref(), binary)?;
+    let bar = progress_bar(images as u64, "detect", args.quiet);
+    let (out, summary) = write_detect_table(
         &paths,
         &options,
+        format,
         args.jobs,
-        |_, records| -> anyhow::Result<()> {
-            for record in &records {
-                all_ok &= record.status == RowStatus::Ok;
-                table.write(record, all)?;
-            }
-            bar.inc(1);
-            Ok(())
-        },
-    )?;
+        shard.as_ref(),
+        out,
+        || bar.inc(1),
+    )
+    .with_context(|| shown(args.output.as_deref()).to_string())?;
     bar.finish_and_clear();
-    table.finish().with_context(|| format!("writing {shown}"))?;
-    Ok(ExitCode::from(if all_ok {
+    finish_output(out, args.output.as_deref())?;
+    Ok(exit_code(summary))
+}
+
+/// Opens `-o FILE` (atomic) or stdout; a binary table (Parquet) is never sent to stdout.
+///
+/// # Errors
+/// When the file cannot be created, or stdout is asked for a binary table.
+pub fn open_output(path: Option<&Path>, binary: bool) -> anyhow::Result<Output> {
+    let to_stdout = path.is_none_or(|p| p == Path::new("-"));
+    if to_stdout && binary {
+        anyhow::bail!("--format parquet writes a binary file: give it with -o FILE");
+    }
+    Output::open(path).with_context(|| format!("opening {}", shown(path)))
+}
+
+/// Commits the output file (or flushes stdout).
+///
+/// # Errors
+/// When flushing or renaming fails.
+pub fn finish_output(out: Output, path: Option<&Path>) -> anyhow::Result<()> {
+    out.finish()
+        .with_context(|| format!("writing {}", shown(path)))
+}
+
+/// The output's name for messages (`-` for stdout).
+pub fn shown(path: Option<&Path>) -> std::path::Display<'_> {
+    path.unwrap_or(Path::new("-")).display()
+}
+
+/// 0 when every record is ok, 1 when some are not.
+pub fn exit_code(summary: TableSummary) -> ExitCode {
+    ExitCode::from(if summary.not_ok == 0 {
         EXIT_OK
     } else {
         EXIT_SOME_FAILED
-    }))
+    })
 }

@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod detect;
+mod merge;
 mod series;
 
 /// Find the laser line in images with sub-pixel accuracy, in bulk, or the peaks of a series.
@@ -16,7 +17,7 @@ mod series;
     version,
     about = "Find the laser line in images with sub-pixel accuracy, in bulk, or the peaks of a series.",
     long_about = "laserprof-peak finds where the laser stripe crosses each image row, to a fraction of a pixel, for whole folders of bench or scan images: the same detectors the jig calibration and the scan processing use, with one record per image row (ok, no_peak, or an error naming the file).",
-    after_help = "Examples:\n  laserprof-peak detect scan/ -o peaks.csv\n  laserprof-peak detect --method gauss-fit --threshold 40 --all-rows --band 1 --format jsonl image.png\n  laserprof-peak series raster.csv --column red --width 7 --threshold 50\n\nExit status: 0 every record ok, 1 some records failed (written as error records), 2 usage or\nfatal error."
+    after_help = "Examples:\n  laserprof-peak detect scan/ -o peaks.csv\n  laserprof-peak detect --method gauss-fit --threshold 40 --all-rows --band 1 --format jsonl image.png\n  laserprof-peak detect --shard 3/8 scan/ -o part3.shard   # one of 8 machines\n  laserprof-peak merge part*.shard -o peaks.csv\n  laserprof-peak series raster.csv --column red --width 7 --threshold 50\n\nExit status: 0 every record ok, 1 some records failed (written as error records), 2 usage or\nfatal error."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -27,6 +28,8 @@ struct Cli {
 enum Command {
     /// The laser's position along rows of image files: one record per (image, row).
     Detect(detect::Args),
+    /// Merge the shard files of a `detect --shard` run into the unsharded run's table.
+    Merge(merge::Args),
     /// Every peak of a 1-D series (one number per line, or a column of a CSV).
     Series(series::Args),
 }
@@ -38,6 +41,7 @@ fn main() -> ExitCode {
 fn run() -> anyhow::Result<ExitCode> {
     match Cli::parse().command {
         Command::Detect(args) => detect::run(&args),
+        Command::Merge(args) => merge::run(&args),
         Command::Series(args) => series::run(&args),
     }
 }
