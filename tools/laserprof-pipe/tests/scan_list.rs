@@ -45,6 +45,19 @@ fn run(args: &[&str]) -> (i32, String, String) {
     run_env(args, &[])
 }
 
+/// `laserprof-pipe summary` over the outputs under `results` of the scans of `list`.
+fn summary(list: &Path, results: &Path, table: &Path) -> (i32, String, String) {
+    run(&[
+        "summary",
+        "--scan-list",
+        s(list),
+        "--out",
+        s(results),
+        "-o",
+        s(table),
+    ])
+}
+
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
@@ -171,15 +184,7 @@ fn each_task_processes_its_scan_and_the_summary_lists_every_scan() {
     );
 
     let table = dir.path().join("table.csv");
-    let (code, _, stderr) = run(&[
-        "summary",
-        "--scan-list",
-        s(&list),
-        "--out",
-        s(&results),
-        "-o",
-        s(&table),
-    ]);
+    let (code, _, stderr) = summary(&list, &results, &table);
     assert_eq!(code, 1, "a failed scan makes the summary exit 1: {stderr}");
     assert!(
         stderr.contains("failed ") && stderr.contains("not-copied does not exist"),
@@ -315,15 +320,7 @@ fn a_summary_over_outputs_missing_a_scan_names_it_and_writes_no_table() {
     )
     .unwrap();
     let table = dir.path().join("table.csv");
-    let (code, stdout, stderr) = run(&[
-        "summary",
-        "--scan-list",
-        s(&list),
-        "--out",
-        s(&results),
-        "-o",
-        s(&table),
-    ]);
+    let (code, stdout, stderr) = summary(&list, &results, &table);
     assert_eq!(code, 2, "{stdout}{stderr}");
     assert!(
         stderr.contains("1 scans without outputs")
