@@ -54,8 +54,18 @@ pub struct RadiusEstimate {
     pub point: [f64; 3],
     /// Radius from the stepper axis.
     pub radius: f64,
-    /// Standard uncertainty of the radius (plane, head frame and pixel noise, first order).
+    /// Standard uncertainty of the radius, first order: plane, head frame and pixel noise, and,
+    /// when the plane carries a joint camera covariance ([`LaserPlane::camera_covariance`]),
+    /// the camera's own parameters with their correlation to the plane.
     pub u: f64,
+}
+
+/// `g^T C g` for a square matrix `C` given by rows.
+fn quadratic_form(c: &[Vec<f64>], g: &[f64]) -> f64 {
+    c.iter()
+        .zip(g)
+        .map(|(row, gi)| gi * row.iter().zip(g).map(|(cij, gj)| cij * gj).sum::<f64>())
+        .sum()
 }
 
 fn plane_basis(plane: &LaserPlane) -> (Vector3<f64>, Vector3<f64>) {
@@ -74,15 +84,45 @@ impl PinholeHead {
                 "the head is not tied to a jig: no radial direction and offset".into(),
             )
         })?;
-        let (x, cov) =
-            self.plane
-                .intersect_with_covariance(&self.camera, pixel, self.pixel_sigma)?;
+        let x = self.plane.intersect(&self.camera, pixel)?;
         let radius = frame.radial.dot(&x) - frame.offset;
+        let pixel_cov = self
+            .plane
+            .pixel_covariance(&self.camera, &x, self.pixel_sigma)?;
+        let jp = self.plane.point_jacobian(&x);
+        let g_plane = jp.transpose() * frame.radial;
+        let camera_plane_var = match &self.plane.camera_covariance {
+            // Camera and plane together: d radius / d camera parameter by central differences
+            // of the intersection (the ray goes through the undistortion), then the plane's.
+            Some(c) => {
+                let mut g: Vec<f64> = (0..self.camera.params.len())
+                    .map(|p| {
+                        let h = 1e-6 * self.camera.params[p].abs().max(1.0);
+                        let at = |e: f64| {
+                            let mut cam = self.camera.clone();
+                            cam.params[p] += e;
+                            self.plane
+                                .intersect(&cam, pixel)
+                                .map(|x| frame.radial.dot(&x))
+                        };
+                        Ok((at(h)? - at(-h)?) / (2.0 * h))
+                    })
+                    .collect::<Result<_, CameraError>>()?;
+                g.extend(g_plane.iter());
+                quadratic_form(c, &g)
+            }
+            None => {
+                let cp = nalgebra::Matrix3::from_fn(|i, j| self.plane.covariance[i][j]);
+                (g_plane.transpose() * cp * g_plane)[0]
+            }
+        };
         // Frame parameters: angle (radial turns about the plane normal) and offset.
         let tangent = self.plane.normal.cross(&frame.radial);
         let g = Vector2::new(tangent.dot(&x), -1.0);
         let cf = nalgebra::Matrix2::from_fn(|i, j| frame.covariance[i][j]);
-        let var = (frame.radial.transpose() * cov * frame.radial)[0] + (g.transpose() * cf * g)[0];
+        let var = camera_plane_var
+            + (frame.radial.transpose() * pixel_cov * frame.radial)[0]
+            + (g.transpose() * cf * g)[0];
         Ok(RadiusEstimate {
             point: [x.x, x.y, x.z],
             radius,

@@ -92,22 +92,23 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
-/// The least-squares problem over intrinsics and poses.
-struct Problem<'a> {
-    obj: &'a [Vector3<f64>],
-    views: &'a [View],
-    inlier: &'a [Vec<bool>],
+/// The least-squares problem over intrinsics and poses (the corner block of the joint
+/// refinement too, [`crate::joint`]).
+pub(crate) struct Problem<'a> {
+    pub(crate) obj: &'a [Vector3<f64>],
+    pub(crate) views: &'a [View],
+    pub(crate) inlier: &'a [Vec<bool>],
     /// Free intrinsic parameter indices.
-    free: Vec<usize>,
+    pub(crate) free: Vec<usize>,
     /// Whether poses are free.
-    poses_free: bool,
+    pub(crate) poses_free: bool,
 }
 
 impl Problem<'_> {
-    fn n_rows(&self) -> usize {
+    pub(crate) fn n_rows(&self) -> usize {
         2 * self.inlier.iter().flatten().filter(|b| **b).count()
     }
-    fn n_cols(&self) -> usize {
+    pub(crate) fn n_cols(&self) -> usize {
         self.free.len()
             + if self.poses_free {
                 6 * self.views.len()
@@ -116,7 +117,7 @@ impl Problem<'_> {
             }
     }
 
-    fn evaluate(
+    pub(crate) fn evaluate(
         &self,
         cam: &PinholeCamera,
         poses: &[Pose],
@@ -244,7 +245,7 @@ fn solve(
     Ok(())
 }
 
-fn free_params(lens: LensModel, fixed: &[String]) -> Result<Vec<usize>, CameraError> {
+pub(crate) fn free_params(lens: LensModel, fixed: &[String]) -> Result<Vec<usize>, CameraError> {
     let names = lens.param_names();
     for f in fixed {
         if !names.contains(&f.as_str()) {

@@ -64,6 +64,7 @@ pub fn board_points(
         residual_sd: 0.0,
         n_points: 0,
         n_rejected: 0,
+        camera_covariance: None,
     };
     let s = board.square;
     let (xmax, ymax) = (

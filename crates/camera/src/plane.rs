@@ -35,6 +35,11 @@ pub struct LaserPlane {
     pub n_points: usize,
     /// Points rejected by the 3-sigma rule.
     pub n_rejected: usize,
+    /// When the camera and the plane were refined together ([`crate::joint`]): the covariance
+    /// of the camera parameters (their vector order, fixed ones zero) followed by this plane's
+    /// `(a, b, d)`, cross terms included; [`crate::PinholeHead::radius_at`] propagates it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera_covariance: Option<Vec<Vec<f64>>>,
 }
 
 impl LaserPlane {
@@ -93,14 +98,30 @@ impl LaserPlane {
         sigma_px: f64,
     ) -> Result<(Vector3<f64>, Matrix3<f64>), CameraError> {
         let x = self.intersect(camera, pixel)?;
+        let jp = self.point_jacobian(&x);
+        let cp = Matrix3::from_fn(|i, j| self.covariance[i][j]);
+        let cov = jp * cp * jp.transpose() + self.pixel_covariance(camera, &x, sigma_px)?;
+        Ok((x, cov))
+    }
+
+    /// The 3x3 covariance of the plane point `x` from an isotropic pixel standard uncertainty
+    /// `sigma_px` alone (camera and plane held fixed).
+    ///
+    /// # Errors
+    /// [`CameraError::Calibration`] when `x` is behind the camera or the projection is
+    /// singular there.
+    pub fn pixel_covariance(
+        &self,
+        camera: &PinholeCamera,
+        x: &Vector3<f64>,
+        sigma_px: f64,
+    ) -> Result<Matrix3<f64>, CameraError> {
         let ray = x / x.z;
         let nr = self.normal.dot(&ray);
         let d = self.distance;
-        let jp = self.point_jacobian(&x);
-        let cp = Matrix3::from_fn(|i, j| self.covariance[i][j]);
         // Pixel: d ray / d pixel through the inverse of the projection's Jacobian at X.
         let proj = camera
-            .project_with_jacobian(&x)
+            .project_with_jacobian(x)
             .ok_or_else(|| CameraError::Calibration("point behind the camera".into()))?;
         // Ray r = (x, y, 1): d pixel / d (x, y) = d_point restricted to z = 1 (times z).
         let dpix_dxy = proj.d_point.fixed_columns::<2>(0) * x.z;
@@ -110,9 +131,34 @@ impl LaserPlane {
         // dX/dr for X = d r / (n . r), with r = (x, y, 1).
         let dx_dr = (Matrix3::identity() - ray * self.normal.transpose() / nr) * (d / nr);
         let dx_dpix = dx_dr.fixed_columns::<2>(0) * dxy_dpix;
-        let cov = jp * cp * jp.transpose() + dx_dpix * dx_dpix.transpose() * (sigma_px * sigma_px);
-        Ok((x, cov))
+        Ok(dx_dpix * dx_dpix.transpose() * (sigma_px * sigma_px))
     }
+
+    /// The plane after a small step `(a, b, dd)`: normal `n + a e1 + b e2` renormalised,
+    /// distance `d + dd`, with the tangent directions of the new normal.
+    pub fn perturbed(&self, a: f64, b: f64, dd: f64) -> Self {
+        let normal = (self.normal + self.e1 * a + self.e2 * b).normalize();
+        let (e1, e2) = tangent_basis(&normal);
+        Self {
+            normal,
+            distance: self.distance + dd,
+            e1,
+            e2,
+            ..self.clone()
+        }
+    }
+}
+
+/// Two unit vectors orthogonal to `normal` and to each other, `e2 = normal x e1`: the tilt
+/// directions of the plane's covariance parameterisation.
+pub(crate) fn tangent_basis(normal: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if normal.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let e1 = normal.cross(&helper).normalize();
+    (e1, normal.cross(&e1))
 }
 
 /// Fits a plane to points by SVD of the centred points, with the 3-sigma rejection rule.
@@ -156,13 +202,7 @@ pub fn fit_plane(points: &[Vector3<f64>]) -> Result<LaserPlane, CameraError> {
         .map(|p| (normal.dot(p) - distance).powi(2))
         .sum();
     let var = ss / (n - 3) as f64;
-    let helper = if normal.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let e1 = normal.cross(&helper).normalize();
-    let e2 = normal.cross(&e1);
+    let (e1, e2) = tangent_basis(&normal);
     let j = DMatrix::from_fn(n, 3, |i, c| match c {
         0 => e1.dot(used[i]),
         1 => e2.dot(used[i]),
@@ -196,6 +236,7 @@ pub fn fit_plane(points: &[Vector3<f64>]) -> Result<LaserPlane, CameraError> {
         residual_sd: var.sqrt(),
         n_points: n,
         n_rejected: rejected,
+        camera_covariance: None,
     })
 }
 

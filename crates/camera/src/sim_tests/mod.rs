@@ -4,6 +4,7 @@
 mod corners;
 mod head;
 mod intrinsics;
+mod joint;
 
 use laserprof_sim::camera::{Camera, Intrinsics};
 use laserprof_sim::chessboard::{self, Board, Look, PoseRange};
