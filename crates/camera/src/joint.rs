@@ -327,9 +327,11 @@ pub fn refine_jointly(
         // Recomputes the tangent directions the plane is stepped along.
         plane: seed_plane.perturbed(0.0, 0.0, 0.0),
     };
+    // Every trial point costs a full (partly numerical) Jacobian: a step below 1e-12 of the
+    // scaled parameters, or 10 rejected trials, ends the fit (far below any standard error).
     let options = NlsOptions {
         max_iterations: 200,
-        step_tolerance: 1e-14,
+        max_trials_per_iteration: 10,
         ..NlsOptions::default()
     };
     let mut rejected = 0;

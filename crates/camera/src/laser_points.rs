@@ -98,12 +98,52 @@ pub fn board_points(
     Ok(out)
 }
 
-/// The laser points (camera frame) of one image of the laser line on the chessboard: corners in
-/// the green channel, the board pose from them, laser pixels from red minus green, back-projected
-/// onto the board plane.
+/// What one image of the laser line on the chessboard gives: its corners, the board pose, the
+/// laser pixels and their back-projections onto the board (the points the plane is fitted to).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LaserView {
+    /// Corner pixels, row-major as the board's object points.
+    pub corners: Vec<Vector2<f64>>,
+    /// Board -> camera, the camera fixed.
+    pub pose: Pose,
+    /// Laser pixels `(u, v)`, one per row where the line was found.
+    pub pixels: Vec<Vector2<f64>>,
+    /// The laser points on the board (camera frame), clear of the squares' edges.
+    pub points: Vec<Vector3<f64>>,
+}
+
+/// One image of the laser line on the chessboard: corners in the green channel, the board pose
+/// from them, laser pixels from red minus green, back-projected onto the board plane.
 ///
 /// # Errors
 /// The image cannot be read, the board is not found, or the pose cannot be estimated.
+pub fn laser_view_from_image(
+    camera: &PinholeCamera,
+    board: &BoardGeometry,
+    path: &Path,
+    threshold: f64,
+    opts: &CornerOptions,
+) -> Result<LaserView, CameraError> {
+    let img = decode_image_file(path)?;
+    let green = ChannelImage::from_dynamic(&img, ColourChannel::Green);
+    let red = ChannelImage::from_dynamic(&img, ColourChannel::Red);
+    let corners = find_corners(&green, board.size, opts)?;
+    let pose = estimate_pose(camera, board, &corners)?;
+    let pixels = laser_pixels(&red, &green, threshold);
+    let points = board_points(camera, &pose, board, &pixels)?;
+    Ok(LaserView {
+        corners,
+        pose,
+        pixels,
+        points,
+    })
+}
+
+/// The laser points (camera frame) of one image of the laser line on the chessboard (the
+/// `points` of [`laser_view_from_image`]).
+///
+/// # Errors
+/// As [`laser_view_from_image`].
 pub fn laser_points_from_image(
     camera: &PinholeCamera,
     board: &BoardGeometry,
@@ -111,27 +151,21 @@ pub fn laser_points_from_image(
     threshold: f64,
     opts: &CornerOptions,
 ) -> Result<Vec<Vector3<f64>>, CameraError> {
-    let img = decode_image_file(path)?;
-    let green = ChannelImage::from_dynamic(&img, ColourChannel::Green);
-    let red = ChannelImage::from_dynamic(&img, ColourChannel::Red);
-    let corners = find_corners(&green, board.size, opts)?;
-    let pose = estimate_pose(camera, board, &corners)?;
-    let pixels = laser_pixels(&red, &green, threshold);
-    board_points(camera, &pose, board, &pixels)
+    laser_view_from_image(camera, board, path, threshold, opts).map(|v| v.points)
 }
 
-/// [`laser_points_from_image`] over many images (`rayon`), one result per image in input order.
-pub fn laser_points_batch(
+/// [`laser_view_from_image`] over many images (`rayon`), one result per image in input order.
+pub fn laser_views_batch(
     camera: &PinholeCamera,
     board: &BoardGeometry,
     paths: &[PathBuf],
     threshold: f64,
     opts: &CornerOptions,
-) -> Vec<Result<Vec<Vector3<f64>>, CameraError>> {
+) -> Vec<Result<LaserView, CameraError>> {
     use rayon::prelude::*;
     paths
         .par_iter()
-        .map(|p| laser_points_from_image(camera, board, p, threshold, opts))
+        .map(|p| laser_view_from_image(camera, board, p, threshold, opts))
         .collect()
 }
 

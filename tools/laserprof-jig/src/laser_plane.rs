@@ -4,14 +4,19 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
+use laserprof_camera::corner_file::read_corners;
 use laserprof_camera::head::fit_head_frame;
 use laserprof_camera::head_file::{HEAD_FORMAT, HeadFile, ImageRecord};
 use laserprof_camera::import::import;
-use laserprof_camera::laser_points::{jig_samples_from_image, laser_points_batch};
+use laserprof_camera::laser_points::{jig_samples_from_image, laser_views_batch};
 use laserprof_camera::plane::fit_plane;
-use laserprof_camera::{BoardGeometry, BoardSize, CornerOptions, PinholeHead};
+use laserprof_camera::{
+    BoardGeometry, BoardSize, CornerOptions, JointInput, PinholeHead, View, estimate_pose,
+    refine_jointly,
+};
 use laserprof_cli::{Length, LengthUnit};
 use laserprof_jig::pinhole_model::{JigImageSamples, pinhole_jig_model};
+use nalgebra::Vector2;
 
 /// Fit the laser plane from images of the laser line on a chessboard.
 #[derive(Debug, clap::Args)]
@@ -20,7 +25,11 @@ use laserprof_jig::pinhole_model::{JigImageSamples, pinhole_jig_model};
 --jig calib-data/front/distances.csv --out head.json\n\n\
 Corners are found in the green channel, the laser line in red minus green. With --jig (CSV\n\
 'image,distance' of jig images, relative to the CSV; the header may say distance_in or\n\
-distance_mm) the head frame is fitted so pixel -> radius works on any row."
+distance_mm) the head frame is fitted so pixel -> radius works on any row.\n\n\
+--joint refines the camera, its distortion, every board pose and the plane together (laser\n\
+residuals in pixels along the row), seeded by the two-step fit; give the intrinsics views'\n\
+corners with --joint-corners so the camera keeps their support. The head file then carries\n\
+the camera-and-plane covariance, and radii their full uncertainty."
 )]
 pub struct Args {
     /// The camera (laserprof camera JSON, OpenCV/ROS YAML or mrcal .cameramodel).
@@ -47,6 +56,13 @@ pub struct Args {
     /// Standard uncertainty of a laser pixel (px) for the propagated radius uncertainty.
     #[arg(long, default_value_t = 0.05, value_parser = laserprof_cli::args::positive, allow_negative_numbers = true)]
     pub pixel_sigma: f64,
+    /// Refine camera, distortion, board poses and laser plane together (pixel residuals).
+    #[arg(long)]
+    pub joint: bool,
+    /// With --joint: the corners of the intrinsics views (a corner file as `intrinsics
+    /// --corners` takes), refined together with the laser views.
+    #[arg(long, requires = "joint")]
+    pub joint_corners: Option<PathBuf>,
     /// Head file to write.
     #[arg(long)]
     pub out: PathBuf,
@@ -134,6 +150,79 @@ fn read_jig_table(path: &Path, unit: LengthUnit) -> anyhow::Result<Vec<(PathBuf,
     Ok(out)
 }
 
+/// `--joint`: the intrinsics views of `--joint-corners` (posed with the seed camera) and the
+/// laser views refined together from the two-step seed; the refined camera, its standard
+/// deviations and the plane with its camera-and-plane covariance.
+fn joint_head(
+    args: &Args,
+    board: &BoardGeometry,
+    camera: &laserprof_camera::PinholeCamera,
+    plane: &laserprof_camera::LaserPlane,
+    laser_views: &[(String, laserprof_camera::laser_points::LaserView)],
+) -> anyhow::Result<(
+    laserprof_camera::PinholeCamera,
+    Vec<f64>,
+    laserprof_camera::LaserPlane,
+)> {
+    let mut views = Vec::new();
+    let mut poses = Vec::new();
+    if let Some(path) = &args.joint_corners {
+        for record in read_corners(path, board.size)? {
+            let Some(corners) = record.corners else {
+                continue;
+            };
+            let corners: Vec<Vector2<f64>> =
+                corners.iter().map(|p| Vector2::new(p[0], p[1])).collect();
+            let pose = estimate_pose(camera, board, &corners)
+                .with_context(|| format!("{}: posing view '{}'", path.display(), record.image))?;
+            views.push(View {
+                name: record.image,
+                corners,
+            });
+            poses.push(pose);
+        }
+    }
+    let mut laser = vec![Vec::new(); views.len()];
+    for (name, view) in laser_views {
+        views.push(View {
+            name: name.clone(),
+            corners: view.corners.clone(),
+        });
+        poses.push(view.pose);
+        // The pixels the two-step plane used: those on the board, clear of the squares' edges
+        // (each point projects back onto its own pixel).
+        laser.push(
+            view.points
+                .iter()
+                .filter_map(|x| camera.project(x))
+                .collect(),
+        );
+    }
+    let inlier: Vec<Vec<bool>> = views.iter().map(|v| vec![true; v.corners.len()]).collect();
+    let joint = refine_jointly(
+        &JointInput {
+            views: &views,
+            inlier: &inlier,
+            laser: &laser,
+            board,
+            fixed: &[],
+        },
+        camera,
+        &poses,
+        plane,
+    )
+    .context("--joint")?;
+    println!(
+        "joint refinement over {} views: corner RMS {:.4} px, laser RMS {:.4} px, sigma {:.4} px, {} laser pixels rejected",
+        views.len(),
+        joint.corner_rms_px,
+        joint.laser_rms_px,
+        joint.sigma_px,
+        joint.plane.n_rejected
+    );
+    Ok((joint.camera, joint.camera_std, joint.plane))
+}
+
 /// Runs the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let unit = match args.unit.as_str() {
@@ -147,17 +236,19 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         square: args.square.to_unit(unit),
     };
     let opts = CornerOptions::default();
-    let results = laser_points_batch(&camera, &board, &args.images, args.threshold, &opts);
+    let results = laser_views_batch(&camera, &board, &args.images, args.threshold, &opts);
     let mut points = Vec::new();
+    let mut laser_views = Vec::new();
     let mut failed = 0;
     let plane_images: Vec<ImageRecord> = args
         .images
         .iter()
         .zip(results)
         .map(|(p, r)| match r {
-            Ok(pts) => {
-                let n = pts.len();
-                points.extend(pts);
+            Ok(view) => {
+                let n = view.points.len();
+                points.extend(view.points.iter().copied());
+                laser_views.push((p.display().to_string(), view));
                 ImageRecord {
                     image: p.display().to_string(),
                     points: n,
@@ -176,9 +267,14 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         })
         .collect();
     let plane = fit_plane(&points)?;
+    let (camera, camera_std, plane) = if args.joint {
+        joint_head(args, &board, &camera, &plane, &laser_views)?
+    } else {
+        (camera, Vec::new(), plane)
+    };
     let mut head = PinholeHead {
         camera,
-        camera_std: Vec::new(),
+        camera_std,
         plane,
         frame: None,
         pixel_sigma: args.pixel_sigma,

@@ -328,8 +328,8 @@ fn joint_refinement_recovers_an_exact_head_from_a_perturbed_seed() {
 fn joint_is_no_worse_than_two_step_and_better_with_few_views() {
     let mut radius_ratio = Vec::new();
     for (i, head) in heads().iter().enumerate() {
-        let (two, joint) = compare(head, 40 + i as u64, 4);
-        // Radius RMS: no worse, to 2 % (four draws per head).
+        let (two, joint) = compare(head, 40 + i as u64, 6);
+        // Radius RMS over six draws per head: no worse, to 2 %.
         assert!(
             joint[2] <= 1.02 * two[2],
             "head {i}: radius {} vs {}",
@@ -417,10 +417,10 @@ fn joint_radius_uncertainty_covers_95_percent_of_recalibrations() {
 /// The coverage figure of BENCHMARKS.md: `cargo test -p laserprof-camera --lib
 /// joint_radius_coverage_study -- --ignored --nocapture`.
 #[test]
-#[ignore = "a study: 400 recalibrations per head"]
+#[ignore = "a study: 100 recalibrations per head"]
 fn joint_radius_coverage_study() {
     for (i, head) in heads().iter().enumerate() {
-        let (coverage, n) = radius_coverage(head, 90 + i as u64, 400);
+        let (coverage, n) = radius_coverage(head, 90 + i as u64, 100);
         println!("head {i}: coverage of 95 % radius intervals {coverage:.4} over {n} intervals");
     }
 }
