@@ -485,17 +485,7 @@ mod tests {
             translation: Vector3::new(-60.0, -40.0, 400.0),
         };
         let normal = Vector3::new(1.0, 0.05, 0.3).normalize();
-        let plane = LaserPlane {
-            normal,
-            distance: normal.dot(&Vector3::new(20.0, 0.0, 400.0)),
-            e1: Vector3::zeros(),
-            e2: Vector3::zeros(),
-            covariance: [[0.0; 3]; 3],
-            residual_sd: 0.0,
-            n_points: 0,
-            n_rejected: 0,
-            camera_covariance: None,
-        };
+        let plane = LaserPlane::exact(normal, normal.dot(&Vector3::new(20.0, 0.0, 400.0)));
         let (x0, dir) = plane_board_line(&plane, &pose).unwrap();
         // The line lies in both planes.
         for s in [-50.0, 0.0, 80.0] {

@@ -55,17 +55,7 @@ pub fn board_points(
     pixels: &[Vector2<f64>],
 ) -> Result<Vec<Vector3<f64>>, CameraError> {
     let n = pose.normal();
-    let plane = LaserPlane {
-        normal: n,
-        distance: n.dot(&pose.translation),
-        e1: Vector3::zeros(),
-        e2: Vector3::zeros(),
-        covariance: [[0.0; 3]; 3],
-        residual_sd: 0.0,
-        n_points: 0,
-        n_rejected: 0,
-        camera_covariance: None,
-    };
+    let plane = LaserPlane::exact(n, n.dot(&pose.translation));
     let s = board.square;
     let (xmax, ymax) = (
         (board.size.cols - 1) as f64 * s,

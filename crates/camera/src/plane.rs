@@ -43,6 +43,23 @@ pub struct LaserPlane {
 }
 
 impl LaserPlane {
+    /// The plane `normal . X = distance` with no uncertainty (a board's plane, a simulated
+    /// truth), its tangent directions from the normal.
+    pub fn exact(normal: Vector3<f64>, distance: f64) -> Self {
+        let (e1, e2) = tangent_basis(&normal);
+        Self {
+            normal,
+            distance,
+            e1,
+            e2,
+            covariance: [[0.0; 3]; 3],
+            residual_sd: 0.0,
+            n_points: 0,
+            n_rejected: 0,
+            camera_covariance: None,
+        }
+    }
+
     /// Intersects the ray through `pixel` with the plane: the 3-D point in the camera frame.
     ///
     /// # Errors

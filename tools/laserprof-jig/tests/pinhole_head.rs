@@ -163,6 +163,45 @@ fn full_pinhole_head_gives_the_jig_distance_on_any_row() {
             );
         }
         let model = HeadFile::open(&head_file).unwrap().head;
+        // --joint on the same laser views: the plane carries the camera-and-plane covariance,
+        // and the radius uncertainty grows by the camera's share.
+        let joint_file = tmp.path().join(format!("{name}_joint_head.json"));
+        let mut joint_args = args.clone();
+        let out_at = joint_args.iter().position(|a| *a == "--out").unwrap();
+        joint_args[out_at + 1] = joint_file.to_str().unwrap();
+        let model_at = joint_args.iter().position(|a| *a == "--model-out").unwrap();
+        joint_args.drain(model_at..model_at + 4);
+        joint_args.push("--joint");
+        let joint_out = jig_tool(&joint_args);
+        assert_eq!(
+            joint_out.status.code(),
+            out.status.code(),
+            "{}",
+            String::from_utf8_lossy(&joint_out.stderr)
+        );
+        let joint = HeadFile::open(&joint_file).unwrap().head;
+        let covariance = joint
+            .plane
+            .camera_covariance
+            .as_ref()
+            .expect("joint covariance");
+        assert_eq!(covariance.len(), joint.camera.params.len() + 3);
+        let probe = Vector2::new(head.column_at_row(5.9, 384.0).unwrap(), 384.0);
+        let (two_step_r, joint_r) = (
+            model.radius_at(&probe).unwrap(),
+            joint.radius_at(&probe).unwrap(),
+        );
+        assert!(
+            (joint_r.radius - 5.9).abs() < 0.002,
+            "{name}: joint radius {}",
+            joint_r.radius
+        );
+        assert!(
+            joint_r.u > two_step_r.u,
+            "{name}: u {} vs {}",
+            joint_r.u,
+            two_step_r.u
+        );
         // The `pinhole` kind works where a jig model does: apply and certify.
         let out = jig_tool(&[
             "certify",
