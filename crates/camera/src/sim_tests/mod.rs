@@ -5,6 +5,7 @@ mod corners;
 mod hard_boards;
 mod head;
 mod intrinsics;
+mod joint;
 
 use laserprof_sim::camera::{Camera, Intrinsics};
 use laserprof_sim::chessboard::{self, Board, Look, PoseRange};
