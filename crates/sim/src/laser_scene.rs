@@ -26,7 +26,7 @@
 //!
 //! ```
 //! use laserprof_sim::laser_scene::{LaserScene, render_laser_scene};
-//! let scene = LaserScene { width: 160, height: 40, ..LaserScene::default() };
+//! let scene = LaserScene { width: 160, height: 40, x0: 80.0, ..LaserScene::default() };
 //! let rendered = render_laser_scene(&scene, 3).unwrap();
 //! let row = 20;
 //! let centre = rendered.centres[row].round() as usize;

@@ -189,13 +189,13 @@ fn missing_duplicated_truncated_and_foreign_shards_are_refused_naming_the_file()
     assert_eq!(whole.status.code(), Some(1), "{}", stderr(&whole));
     assert_refused(
         root.path(),
-        &[plain.clone()],
+        std::slice::from_ref(&plain),
         &["not a laserprof-peak shard", &name(&plain)],
     );
     let absent = root.path().join("absent.shard");
     assert_refused(
         root.path(),
-        &[absent.clone()],
+        std::slice::from_ref(&absent),
         &["cannot read", &name(&absent)],
     );
 }
