@@ -70,8 +70,9 @@ const MAX_ITERATIONS: usize = 40;
 /// Damping increases tried within one iteration before the fit is declared stuck.
 const MAX_DAMPING_TRIALS: usize = 16;
 /// Convergence: the step in `x0` and `s` is below this many pixels, far below any bias that
-/// matters (0.001 px) and above the rounding noise of the cost.
-const STEP_TOLERANCE: f64 = 1e-9;
+/// matters (0.001 px). The step that falls below it is taken, and near the minimum the error
+/// after a Gauss–Newton step is of the order of the step squared, so the result is far closer.
+const STEP_TOLERANCE: f64 = 1e-6;
 /// Half-width of the fit window in start widths `s0` (see the module docs).
 pub(crate) const WINDOW_SIGMAS: f64 = 5.0;
 /// Fewest unclipped samples for the constant-background fit (4 parameters, 2 left over).
@@ -147,7 +148,9 @@ impl Triangle {
                 continue;
             }
             let rkk = self.r[k][k];
-            let norm = rkk.hypot(a[k]);
+            // Not `hypot`: its overflow guard costs a fifth of the fit, and entries are DN-sized
+            // (squares far below f64's range).
+            let norm = (rkk * rkk + a[k] * a[k]).sqrt();
             let (c, s) = (rkk / norm, a[k] / norm);
             self.r[k][k] = norm;
             let (row_k, a_rest) = (
