@@ -453,7 +453,11 @@ fn levenberg_marquardt(
             for (t, d) in trial.iter_mut().zip(&delta) {
                 *t += d;
             }
-            let small_step = delta[0].abs() < STEP_TOLERANCE && delta[1].abs() < STEP_TOLERANCE;
+            if delta[0].abs() < STEP_TOLERANCE && delta[1].abs() < STEP_TOLERANCE {
+                // Converged: a step this small moves the centre by less than the tolerance
+                // whether or not it lowers the cost, so it is taken without evaluating it.
+                return trial[1].is_finite().then_some(trial);
+            }
             if trial[1] > 0.0
                 && let Some(next) = window.evaluate(&trial, censoring)
                 && next.cost <= current.cost
@@ -462,14 +466,7 @@ fn levenberg_marquardt(
                 current = next;
                 lambda = (lambda / 10.0).max(1e-12);
                 improved = true;
-                if small_step {
-                    return Some(p);
-                }
                 break;
-            }
-            if small_step {
-                // No step of negligible size lowers the cost: at the minimum.
-                return Some(p);
             }
             lambda *= 10.0;
         }
