@@ -1,13 +1,43 @@
 //! A self-contained HTML report of an intrinsic calibration (inline SVG).
 
 use std::fmt::Write;
+use std::path::PathBuf;
 
+use crate::View;
 use crate::cross_validation::CrossValidation;
+use crate::detection_drawing::{
+    CornerOverlay, RESIDUAL_SCALE, THUMBNAIL_WIDTH, png_data_uri, thumbnail_of_file,
+};
 use crate::intrinsics::CameraCalibration;
 
+/// One photo offered to the calibration, for the report's thumbnails.
+#[derive(Debug, Clone)]
+pub struct ReportPhoto {
+    /// The photo file, read again for its thumbnail.
+    pub path: PathBuf,
+    /// What became of it.
+    pub outcome: PhotoOutcome,
+}
+
+/// Whether a photo became a calibration view.
+#[derive(Debug, Clone)]
+pub enum PhotoOutcome {
+    /// Used as the view of this index in the calibration.
+    View(usize),
+    /// Not used, and the detector's reason.
+    Rejected(String),
+}
+
 /// The report: parameters with standard deviations, per-view RMS, a residual scatter (rejected
-/// corners in red) and the cross-validation when given.
-pub fn intrinsics_report(cal: &CameraCalibration, cv: Option<&CrossValidation>) -> String {
+/// corners in red), the cross-validation when given, and a thumbnail of every photo in
+/// `photos` with its corners (order and magnified residuals; `views` are the observed
+/// corners `cal` was fitted to) or, for a rejected photo, the detector's reason.
+pub fn intrinsics_report(
+    cal: &CameraCalibration,
+    cv: Option<&CrossValidation>,
+    views: &[View],
+    photos: &[ReportPhoto],
+) -> String {
     let mut h = String::new();
     let names = cal.camera.lens.param_names();
     let _ = write!(
@@ -86,12 +116,86 @@ pub fn intrinsics_report(cal: &CameraCalibration, cv: Option<&CrossValidation>) 
             cv.second.camera.cy()
         );
     }
+    photo_section(&mut h, cal, views, photos);
     h.push_str("</body></html>\n");
     h
+}
+
+/// The thumbnails: accepted photos with their overlay, then rejected ones with the reason.
+fn photo_section(h: &mut String, cal: &CameraCalibration, views: &[View], photos: &[ReportPhoto]) {
+    if photos.is_empty() {
+        return;
+    }
+    let _ = write!(
+        h,
+        "<h2>Detections</h2><p>Thumbnails {THUMBNAIL_WIDTH} px wide. Corners in green (outliers \
+         red), the first corner ringed in magenta, a yellow line along the corner order; the \
+         reprojection residual of each corner in cyan, drawn {RESIDUAL_SCALE}x its length.</p>\
+         <div style=\"display:flex;flex-wrap:wrap;gap:8px\">"
+    );
+    for photo in photos {
+        let PhotoOutcome::View(v) = photo.outcome else {
+            continue;
+        };
+        let overlay = views.get(v).map(|view| CornerOverlay {
+            corners: &view.corners,
+            residuals: cal.residuals.get(v).map_or(&[], Vec::as_slice),
+            inlier: cal.inlier.get(v).map_or(&[], Vec::as_slice),
+        });
+        let caption = match cal.per_view_rms.get(v) {
+            Some(rms) => format!("{} (RMS {rms:.4} px)", photo.path.display()),
+            None => photo.path.display().to_string(),
+        };
+        photo_figure(h, photo, overlay, &caption);
+    }
+    h.push_str("</div>");
+    if photos
+        .iter()
+        .any(|p| matches!(p.outcome, PhotoOutcome::Rejected(_)))
+    {
+        h.push_str("<h2>Rejected photos</h2><div style=\"display:flex;flex-wrap:wrap;gap:8px\">");
+        for photo in photos {
+            if let PhotoOutcome::Rejected(reason) = &photo.outcome {
+                let caption = format!("{}: {reason}", photo.path.display());
+                photo_figure(h, photo, None, &caption);
+            }
+        }
+        h.push_str("</div>");
+    }
+}
+
+/// One `<figure>`: the thumbnail when the photo decodes (else why not) and the caption.
+fn photo_figure(
+    h: &mut String,
+    photo: &ReportPhoto,
+    overlay: Option<CornerOverlay<'_>>,
+    caption: &str,
+) {
+    let image = thumbnail_of_file(&photo.path, overlay)
+        .map_err(|e| e.to_string())
+        .and_then(|t| png_data_uri(&t).map_err(|e| e.to_string()));
+    let _ = write!(
+        h,
+        "<figure style=\"margin:0;max-width:{THUMBNAIL_WIDTH}px\">"
+    );
+    match image {
+        Ok(uri) => {
+            let _ = write!(h, "<img alt=\"{}\" src=\"{uri}\">", html_escape(caption));
+        }
+        Err(e) => {
+            let _ = write!(h, "<p>no thumbnail: {}</p>", html_escape(&e));
+        }
+    }
+    let _ = write!(
+        h,
+        "<figcaption>{}</figcaption></figure>",
+        html_escape(caption)
+    );
 }
 
 fn html_escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }

@@ -47,6 +47,7 @@ mod corner_grid;
 pub mod corner_refinement;
 pub mod corners;
 pub mod cross_validation;
+pub mod detection_drawing;
 mod error;
 pub mod export;
 pub mod head;

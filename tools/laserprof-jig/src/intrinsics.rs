@@ -8,7 +8,7 @@ use laserprof_camera::camera_file::CameraFile;
 use laserprof_camera::corner_file::{CornersFile, read_corners};
 use laserprof_camera::corners::find_corners_batch;
 use laserprof_camera::cross_validation::cross_validate;
-use laserprof_camera::intrinsics_report::intrinsics_report;
+use laserprof_camera::intrinsics_report::{PhotoOutcome, ReportPhoto, intrinsics_report};
 use laserprof_camera::{
     BoardGeometry, BoardSize, CalibrationOptions, ChannelImage, ColourChannel, CornerOptions,
     LensModel, View, calibrate_intrinsics,
@@ -91,10 +91,11 @@ fn parse_size(s: &str) -> anyhow::Result<[u32; 2]> {
     ])
 }
 
-fn views_from_corners(
-    args: &Args,
-    path: &Path,
-) -> anyhow::Result<(Vec<View>, Option<[u32; 2]>, usize)> {
+/// The views with the whole board, the image size when known, and every photo for the report
+/// (the skipped ones are those rejected).
+type FoundViews = (Vec<View>, Option<[u32; 2]>, Vec<ReportPhoto>);
+
+fn views_from_corners(args: &Args, path: &Path) -> anyhow::Result<FoundViews> {
     let records = read_corners(path, args.board)?;
     let mut size = None;
     // A laserprof corners file records the size.
@@ -103,24 +104,30 @@ fn views_from_corners(
     {
         size = f.image_size;
     }
-    let mut skipped = 0;
+    let mut photos = Vec::new();
     let mut views = Vec::new();
     for r in records {
-        match r.corners {
+        // Image names are relative to the corners file.
+        let img = path.parent().unwrap_or(Path::new(".")).join(&r.image);
+        let outcome = match r.corners {
             Some(c) => {
                 if size.is_none() {
-                    let img = path.parent().unwrap_or(Path::new(".")).join(&r.image);
                     size = image_size_of(&img);
                 }
                 views.push(View {
                     name: r.image,
                     corners: c.iter().map(|p| Vector2::new(p[0], p[1])).collect(),
                 });
+                PhotoOutcome::View(views.len() - 1)
             }
-            None => skipped += 1,
-        }
+            None => PhotoOutcome::Rejected(
+                r.error
+                    .unwrap_or_else(|| "no board recorded in the corners file".into()),
+            ),
+        };
+        photos.push(ReportPhoto { path: img, outcome });
     }
-    Ok((views, size, skipped))
+    Ok((views, size, photos))
 }
 
 fn image_size_of(path: &Path) -> Option<[u32; 2]> {
@@ -134,7 +141,7 @@ const MIN_VIEWS: usize = 3;
 
 /// Runs the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    let (views, mut size, skipped) = match (&args.corners, args.images.is_empty()) {
+    let (views, mut size, photos) = match (&args.corners, args.images.is_empty()) {
         (Some(path), _) => views_from_corners(args, path)?,
         (None, false) => {
             let bar = laserprof_cli::progress_bar(args.images.len() as u64, "corners", false);
@@ -150,10 +157,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             );
             bar.finish_and_clear();
             let mut size = None;
-            let mut skipped = 0;
+            let mut photos = Vec::new();
             let mut views = Vec::new();
             for (path, r) in found {
-                match r {
+                let outcome = match r {
                     Ok((c, wh)) => {
                         if size.is_some_and(|s| s != wh) {
                             bail!(
@@ -168,22 +175,25 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                             name: path.display().to_string(),
                             corners: c,
                         });
+                        PhotoOutcome::View(views.len() - 1)
                     }
                     Err(e) => {
                         eprintln!("{}: skipped: {e}", path.display());
-                        skipped += 1;
+                        PhotoOutcome::Rejected(e.to_string())
                     }
-                }
+                };
+                photos.push(ReportPhoto { path, outcome });
             }
             // The files give the size even when no board was found in them.
             if size.is_none() {
                 size = args.images.iter().find_map(|p| image_size_of(p));
             }
-            (views, size, skipped)
+            (views, size, photos)
         }
         (None, true) => bail!("give chessboard images or --corners FILE"),
     };
-    let total = views.len() + skipped;
+    let total = photos.len();
+    let skipped = total - views.len();
     if views.len() < MIN_VIEWS {
         bail!(
             "the {} board was found in {} of {total} images ({} without it): intrinsics need at least {MIN_VIEWS} views with the whole board",
@@ -239,7 +249,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         .stage(&args.out, text.as_bytes())
         .with_context(|| format!("writing {}", args.out.display()))?;
     if let Some(r) = &args.report {
-        let html = intrinsics_report(&cal, cv.as_ref());
+        let html = intrinsics_report(&cal, cv.as_ref(), &views, &photos);
         files
             .stage(r, html.as_bytes())
             .with_context(|| format!("writing {}", r.display()))?;

@@ -126,7 +126,26 @@ fn corners_intrinsics_export_and_their_errors() {
     assert_eq!(cam["std"]["distortion"].as_array().unwrap().len(), 5);
     assert_eq!(cam["per_view_rms"].as_array().unwrap().len(), 6);
     assert!(cam["rms_px"].as_f64().unwrap() < 0.05);
-    assert!(std::fs::read_to_string(&report).unwrap().contains("<svg"));
+    let html = std::fs::read_to_string(&report).unwrap();
+    assert!(html.contains("<svg"));
+    // A thumbnail for each of the 6 views and for the blank photo; the corrupt one cannot be
+    // decoded, so it gets its reason and no image.
+    assert_eq!(
+        html.matches("<img alt=").count(),
+        7,
+        "one thumbnail per decodable photo"
+    );
+    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 7);
+    for record in &images[6..] {
+        let reason = record["error"].as_str().unwrap();
+        assert!(
+            html.contains(reason),
+            "rejected photo's reason '{reason}' not in the report"
+        );
+    }
+    assert!(html.contains("Rejected photos") && html.contains("no thumbnail"));
+    // Thumbnails keep the report small: well under 150 kB per photo.
+    assert!(html.len() < 8 * 150_000, "report is {} bytes", html.len());
 
     // Fewer than 3 views: exit 2 with the reason.
     let out = tool(&[
