@@ -147,18 +147,22 @@ fn corners_intrinsics_export_and_their_errors() {
     // Thumbnails keep the report small: well under 150 kB per photo.
     assert!(html.len() < 8 * 150_000, "report is {} bytes", html.len());
 
-    // Fewer than 3 views: exit 2 with the reason.
-    let out = tool(&[
-        "intrinsics",
-        "--board",
-        "9x6",
-        "--square",
-        "20mm",
-        "--out",
-        camera.to_str().unwrap(),
-        &views[0],
-        &views[1],
-    ]);
+    // Intrinsics from too few usable images: exit 2 with the reason.
+    let intrinsics_of = |images: &[&str]| {
+        let mut args = vec![
+            "intrinsics",
+            "--board",
+            "9x6",
+            "--square",
+            "20mm",
+            "--out",
+            camera.to_str().unwrap(),
+        ];
+        args.extend_from_slice(images);
+        tool(&args)
+    };
+    // Fewer than 3 views.
+    let out = intrinsics_of(&[&views[0], &views[1]]);
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -167,18 +171,7 @@ fn corners_intrinsics_export_and_their_errors() {
     );
 
     // No board in any image: says so first, and knows the image size from the files.
-    let out = tool(&[
-        "intrinsics",
-        "--board",
-        "9x6",
-        "--square",
-        "20mm",
-        "--out",
-        camera.to_str().unwrap(),
-        &views[6],
-        &views[6],
-        &views[6],
-    ]);
+    let out = intrinsics_of(&[&views[6], &views[6], &views[6]]);
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(

@@ -88,12 +88,7 @@ fn detect_finds_the_true_centre_in_a_directory_in_order_for_any_thread_count() {
         ],
         None,
     );
-    assert_eq!(
-        one.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&one.stderr)
-    );
+    tool_checks::assert_exit_code(&one, 0);
     let two = run(
         &[
             "detect",
@@ -149,12 +144,7 @@ fn detect_ni_all_rows_jsonl_to_a_file() {
         ],
         None,
     );
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    tool_checks::assert_exit_code(&out, 0);
     assert!(out.stdout.is_empty());
     let text = std::fs::read_to_string(&out_path).unwrap();
     let records: Vec<serde_json::Value> = text
@@ -228,12 +218,7 @@ fn detect_without_threshold_reports_each_rows_own() {
         ],
         None,
     );
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    tool_checks::assert_exit_code(&out, 0);
     let records = rows(&out);
     assert_eq!(records.len(), 60);
     for (r, rec) in records.iter().enumerate() {
@@ -296,12 +281,7 @@ fn series_lists_every_peak_of_a_column_or_a_list() {
         ],
         None,
     );
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    tool_checks::assert_exit_code(&out, 0);
     let text = String::from_utf8(out.stdout).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines[0], "index,location,amplitude,second_derivative");
@@ -355,12 +335,7 @@ fn a_closed_stdout_ends_detect_quietly_with_exit_0() {
         .unwrap();
     assert_eq!(first.trim_end(), HEADER);
     let out = child.wait_with_output().unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    tool_checks::assert_exit_code(&out, 0);
     assert!(
         out.stderr.is_empty(),
         "{}",
@@ -408,12 +383,7 @@ fn output_through_a_symlink_writes_its_target_and_keeps_the_link() {
     let link = dir.path().join("link.csv");
     std::os::unix::fs::symlink("peaks.csv", &link).unwrap();
     let o = detect_one_into(dir.path(), &link);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    tool_checks::assert_exit_code(&o, 0);
     assert!(
         std::fs::symlink_metadata(&link)
             .unwrap()
@@ -439,12 +409,7 @@ fn output_to_a_fifo_is_written_in_place_and_it_stays_a_fifo() {
         std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
     };
     let o = detect_one_into(dir.path(), &fifo);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    tool_checks::assert_exit_code(&o, 0);
     let read = reader.join().unwrap();
     assert!(
         read.starts_with(HEADER) && read.contains("img000.png"),
@@ -466,12 +431,7 @@ fn output_to_devices_and_stdout_never_replaces_them() {
     let null = Path::new("/dev/null");
     let before = std::fs::symlink_metadata(null).unwrap();
     let o = detect_one_into(dir.path(), null);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    tool_checks::assert_exit_code(&o, 0);
     let after = std::fs::symlink_metadata(null).unwrap();
     assert!(after.file_type().is_char_device());
     assert_eq!((before.ino(), before.rdev()), (after.ino(), after.rdev()));
@@ -488,12 +448,7 @@ fn output_to_devices_and_stdout_never_replaces_them() {
     // /dev/stdout is the process's stdout (here a pipe), written in place.
     let stdout_link = std::fs::symlink_metadata("/dev/stdout").unwrap();
     let o = detect_one_into(dir.path(), Path::new("/dev/stdout"));
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    tool_checks::assert_exit_code(&o, 0);
     assert_eq!(rows(&o).len(), 1);
     let after = std::fs::symlink_metadata("/dev/stdout").unwrap();
     assert_eq!(stdout_link.file_type(), after.file_type());
@@ -587,12 +542,7 @@ fn a_directory_s_dangling_link_and_non_utf8_name_are_records_in_order() {
         .join(std::ffi::OsStr::from_bytes(b"img001\xff.png"));
     std::fs::copy(dir.path().join("img001.png"), &odd).unwrap();
     let o = run(&["detect", "-q", dir.path().to_str().unwrap()], None);
-    assert_eq!(
-        o.status.code(),
-        Some(1),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    tool_checks::assert_exit_code(&o, 1);
     let records = rows(&o);
     let names: Vec<&str> = records
         .iter()

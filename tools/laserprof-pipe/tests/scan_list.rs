@@ -235,30 +235,30 @@ fn a_bad_index_or_list_is_a_usage_error_naming_it() {
             s(&out),
         ])
     };
-    let (code, _, stderr) = base("2", &list);
-    assert_eq!(code, 2);
-    assert!(
-        stderr.contains(&format!(
-            "{}: no scan for task 2: the list has 2 scans (tasks 0 to 1)",
-            list.display()
-        )),
-        "{stderr}"
-    );
-    let (code, _, stderr) = base("3/4", &list);
-    assert_eq!(code, 2);
-    assert!(stderr.contains("no scan for shard 3/4"), "{stderr}");
-    let (code, _, stderr) = base("4/4", &list);
-    assert_eq!(code, 2);
-    assert!(
-        stderr.contains("shard index 4 is not below the shard count 4"),
-        "{stderr}"
-    );
-    let (code, _, stderr) = base("auto", &list);
-    assert_eq!(code, 2);
-    assert!(stderr.contains("neither SLURM_ARRAY_TASK_ID"), "{stderr}");
-    let (code, _, stderr) = base("x", &list);
-    assert_eq!(code, 2);
-    assert!(stderr.contains("'x': expected K/N"), "{stderr}");
+    let usage_errors = [
+        (
+            "2",
+            format!(
+                "{}: no scan for task 2: the list has 2 scans (tasks 0 to 1)",
+                list.display()
+            ),
+        ),
+        ("3/4", "no scan for shard 3/4".to_string()),
+        (
+            "4/4",
+            "shard index 4 is not below the shard count 4".to_string(),
+        ),
+        ("auto", "neither SLURM_ARRAY_TASK_ID".to_string()),
+        ("x", "'x': expected K/N".to_string()),
+    ];
+    for (index, needle) in &usage_errors {
+        let (code, _, stderr) = base(index, &list);
+        assert_eq!(code, 2, "--index {index}");
+        assert!(
+            stderr.contains(needle.as_str()),
+            "--index {index}: {stderr}"
+        );
+    }
     assert!(!out.exists(), "nothing is written on a usage error");
 
     let empty = dir.path().join("empty.csv");

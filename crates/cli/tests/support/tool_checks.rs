@@ -5,7 +5,18 @@
 // Each tool's tests use the checks they need.
 #![allow(dead_code)]
 
-use std::process::Command;
+use std::process::{Command, Output};
+
+/// The tool exited with `code`; on a mismatch the message is its stderr.
+#[track_caller]
+pub fn assert_exit_code(output: &Output, code: i32) {
+    assert_eq!(
+        output.status.code(),
+        Some(code),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
 
 /// The tool's top-level `--help` says what it is for, shows examples and the exit statuses, and
 /// is not the generic crate description.
