@@ -286,6 +286,8 @@ struct BandAccumulator {
     last_needed: Option<usize>,
     /// One decoded row of the channel, reused from row to row.
     values: Vec<f64>,
+    /// One decoded row of the clip probe (empty without one), reused from row to row.
+    probe: Vec<f64>,
 }
 
 impl BandAccumulator {
@@ -328,6 +330,7 @@ impl BandAccumulator {
             by_row,
             last_needed,
             values: Vec::new(),
+            probe: Vec::new(),
         }
     }
 
@@ -360,21 +363,20 @@ impl BandAccumulator {
                     .sum::<f64>()
             }));
         }
-        let probe: Vec<f64> = match &self.probe_channels {
-            Some(channels) => (0..self.width)
-                .map(|x| {
-                    channels
-                        .iter()
-                        .map(|&c| layout.sample(bytes, x * layout.channels + c))
-                        .fold(f64::NEG_INFINITY, f64::max)
-                })
-                .collect(),
-            None => Vec::new(),
-        };
+        let probe = &mut self.probe;
+        if let Some(channels) = &self.probe_channels {
+            probe.clear();
+            probe.extend((0..self.width).map(|x| {
+                channels
+                    .iter()
+                    .map(|&c| layout.sample(bytes, x * layout.channels + c))
+                    .fold(f64::NEG_INFINITY, f64::max)
+            }));
+        }
         for &t in targets {
             let target = &mut self.targets[t];
             add_into(&mut target.sum, values);
-            add_into(&mut target.probe, &probe);
+            add_into(&mut target.probe, probe);
             target.count += 1;
         }
     }
