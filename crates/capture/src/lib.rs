@@ -12,6 +12,8 @@ mod error;
 mod frame;
 #[cfg(feature = "kamera")]
 mod kamera_source;
+pub mod replay_source;
+pub mod sim_source;
 mod spec;
 #[cfg(feature = "v4l")]
 mod v4l_source;
@@ -78,10 +80,14 @@ pub fn built_backends() -> Vec<&'static str> {
 /// backend's error (no camera, busy, unsupported format, a missing replay folder).
 pub fn open(spec: &SourceSpec) -> Result<Box<dyn FrameSource>, CaptureError> {
     match spec {
-        SourceSpec::Sim { .. } | SourceSpec::Replay { .. } => Err(CaptureError::Spec {
-            spec: spec.to_string(),
-            message: "this source is not implemented yet".to_owned(),
-        }),
+        SourceSpec::Sim { options } => Ok(Box::new(sim_source::SimCamera::new(
+            options,
+            &spec.to_string(),
+        )?)),
+        SourceSpec::Replay { dir } => Ok(Box::new(replay_source::ReplaySource::open(
+            dir,
+            &spec.to_string(),
+        )?)),
         SourceSpec::V4l { device, options } => open_v4l(device, options),
         SourceSpec::Kamera { index } => open_kamera(*index),
     }

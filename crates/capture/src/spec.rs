@@ -15,11 +15,63 @@ pub struct SpecOption {
     pub value: String,
 }
 
+impl SpecOption {
+    /// The value as a number within `range`.
+    ///
+    /// # Errors
+    ///
+    /// [`CaptureError::Spec`] naming `spec`, the key and the allowed range.
+    pub fn number(
+        &self,
+        spec: &str,
+        range: std::ops::RangeInclusive<f64>,
+    ) -> Result<f64, CaptureError> {
+        match self.value.parse::<f64>() {
+            Ok(value) if range.contains(&value) => Ok(value),
+            _ => Err(CaptureError::Spec {
+                spec: spec.to_owned(),
+                message: format!(
+                    "{}={} is not a number in {} ..= {}",
+                    self.key,
+                    self.value,
+                    range.start(),
+                    range.end()
+                ),
+            }),
+        }
+    }
+
+    /// The value as a whole number within `range`.
+    ///
+    /// # Errors
+    ///
+    /// [`CaptureError::Spec`] naming `spec`, the key and the allowed range.
+    pub fn whole(
+        &self,
+        spec: &str,
+        range: std::ops::RangeInclusive<u64>,
+    ) -> Result<u64, CaptureError> {
+        match self.value.parse::<u64>() {
+            Ok(value) if range.contains(&value) => Ok(value),
+            _ => Err(CaptureError::Spec {
+                spec: spec.to_owned(),
+                message: format!(
+                    "{}={} is not a whole number in {} ..= {}",
+                    self.key,
+                    self.value,
+                    range.start(),
+                    range.end()
+                ),
+            }),
+        }
+    }
+}
+
 /// A parsed `--source`.
 ///
 /// | text | source |
 /// |---|---|
-/// | `sim` or `sim:key=value,...` | the simulated camera (keys below, in the crate documentation) |
+/// | `sim` or `sim:key=value,...` | the simulated camera (keys in [`crate::sim_source`]) |
 /// | `replay:DIR` | the images of a folder, in name order |
 /// | `v4l:/dev/videoN[,key=value...]` | a V4L2 device (feature `v4l`) |
 /// | `kamera[:N]` | camera `N` (default the first) through `kamera` (feature `kamera`) |
