@@ -73,6 +73,26 @@ pub enum CaptureError {
         /// What is wrong.
         message: String,
     },
+    /// A plan or session file that cannot be used.
+    #[error("{}: {message}", path.display())]
+    Session {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// A jig position whose frames kept being refused.
+    #[error(
+        "position {index}: {reason} ({attempts} attempt(s)); the frames already saved are kept, run again to resume"
+    )]
+    Refused {
+        /// Row of the plan.
+        index: usize,
+        /// Attempts made.
+        attempts: usize,
+        /// Why the last frame was refused.
+        reason: String,
+    },
     /// A file or folder could not be read or written.
     #[error("{}: {source}", path.display())]
     Io {

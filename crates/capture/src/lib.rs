@@ -8,11 +8,14 @@
 //! No source panics: every failure (no camera, busy, unplugged, unsupported pixel format, an
 //! unreadable image, the end of a replay folder) is a [`CaptureError`].
 
+pub mod average;
+pub mod check;
 mod error;
 mod frame;
 #[cfg(feature = "kamera")]
 mod kamera_source;
 pub mod replay_source;
+pub mod session;
 pub mod sim_source;
 mod spec;
 #[cfg(feature = "v4l")]
