@@ -234,6 +234,9 @@ impl AveragedFrame {
                 PixelLayout::Rgb => png::ColorType::Rgb,
             });
             encoder.set_depth(png::BitDepth::Sixteen);
+            // Fast deflate: on a noisy 1024x768 RGB mean the default level took about 0.8 s of
+            // CPU per frame (most of a session's time) for a file 40 % smaller (1.3 vs 2.3 MB).
+            encoder.set_compression(png::Compression::Fast);
             encoder
                 .add_text_chunk("Software".to_owned(), metadata.software.clone())
                 .map_err(fail)?;

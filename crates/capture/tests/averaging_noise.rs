@@ -41,7 +41,10 @@ fn averaging_n_frames_divides_the_location_noise_by_sqrt_n() {
     source.move_to(6.0).unwrap();
     let single = location_sd(&mut *source, 1);
     eprintln!("N = 1: location SD {single:.4} px");
-    assert!(single > 0.005, "the simulated camera must be noisy: {single}");
+    assert!(
+        single > 0.005,
+        "the simulated camera must be noisy: {single}"
+    );
     for n in [4, 16] {
         let sd = location_sd(&mut *source, n);
         let gain = single / sd;
