@@ -7,6 +7,8 @@
 //! each standard deviation and 3 % on a ratio of two, so the 20 % tolerance sits more than six
 //! standard errors away. The seed is fixed, so the figures are the same on every run.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)] // Test helpers: a failed unwrap is a failed test.
+
 use laserprof_capture::average::grab_average;
 use laserprof_capture::check::LaserCheck;
 use laserprof_capture::{FrameSource, SourceSpec, open};

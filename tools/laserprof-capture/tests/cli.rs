@@ -1,5 +1,7 @@
 //! The `laserprof-capture` tool end to end: sources, grab, guided sessions, resume, bad states.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)] // Test helpers: a failed unwrap is a failed test.
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 

@@ -2,6 +2,8 @@
 //! laserprof-jig exactly as `laserprof-jig calibrate --images DIR --distances
 //! DIR/distances.csv --model auto --method gauss-fit --tolerance 0.002in` does.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)] // Test helpers: a failed unwrap is a failed test.
+
 use std::process::Command;
 use std::time::Instant;
 
