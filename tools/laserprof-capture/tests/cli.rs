@@ -5,6 +5,10 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
+#[path = "../../../crates/cli/tests/support/tool_checks.rs"]
+mod tool_checks;
+use tool_checks::assert_exit_code;
+
 fn tool(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_laserprof-capture"))
         .args(args)
@@ -30,14 +34,27 @@ fn tool_with_stdin(args: &[&str], stdin: &str) -> Output {
     child.wait_with_output().unwrap()
 }
 
-fn assert_exit(output: &Output, code: i32) {
-    assert_eq!(
-        output.status.code(),
-        Some(code),
-        "stdout: {}\nstderr: {}",
-        String::from_utf8_lossy(&output.stdout),
-        String::from_utf8_lossy(&output.stderr)
-    );
+/// The arguments of a `jig` session of `head` over `plan` into `out`.
+fn jig_args<'a>(
+    source: &'a str,
+    head: &'a str,
+    plan: &'a Path,
+    frames: &'a str,
+    out: &'a Path,
+) -> Vec<&'a str> {
+    vec![
+        "jig",
+        "--source",
+        source,
+        "--head",
+        head,
+        "--plan",
+        plan.to_str().unwrap(),
+        "--frames",
+        frames,
+        "--out",
+        out.to_str().unwrap(),
+    ]
 }
 
 fn stderr(output: &Output) -> String {
@@ -61,7 +78,7 @@ fn session(dir: &Path) -> serde_json::Value {
 #[test]
 fn list_without_a_camera_says_so_and_exits_1() {
     let output = tool(&["list"]);
-    assert_exit(&output, 1);
+    assert_exit_code(&output, 1);
     assert!(
         stderr(&output).starts_with("no camera found"),
         "{}",
@@ -70,16 +87,36 @@ fn list_without_a_camera_says_so_and_exits_1() {
 }
 
 #[test]
-fn help_shows_examples() {
-    let output = tool(&["--help"]);
-    assert_exit(&output, 0);
-    let text = String::from_utf8_lossy(&output.stdout);
-    assert!(
-        text.contains("laserprof-capture jig --source sim"),
-        "{text}"
-    );
+fn help_shows_examples_and_flags_show_their_range() {
+    let exe = env!("CARGO_BIN_EXE_laserprof-capture");
+    tool_checks::assert_help_is_for_users(exe, "laserprof-capture");
     let output = tool(&["jig", "--help"]);
     assert!(String::from_utf8_lossy(&output.stdout).contains("s skips it; q stops"));
+    tool_checks::assert_out_of_range_exits_2(
+        exe,
+        &[
+            (
+                &["grab", "--source", "sim", "--frames", "0", "-o", "x.png"],
+                "1..=10000",
+            ),
+            (
+                &[
+                    "jig",
+                    "--source",
+                    "sim",
+                    "--head",
+                    "h",
+                    "--plan",
+                    "p",
+                    "--out",
+                    "o",
+                    "--retries",
+                    "101",
+                ],
+                "0..=100",
+            ),
+        ],
+    );
 }
 
 #[test]
@@ -95,7 +132,7 @@ fn grab_writes_the_mean_as_16_bit_png_with_a_sidecar() {
         "-o",
         png.to_str().unwrap(),
     ]);
-    assert_exit(&output, 0);
+    assert_exit_code(&output, 0);
     let stdout = String::from_utf8_lossy(&output.stdout);
     assert!(
         stdout.contains("mean of 3 frame(s), 1024x768 RGB3; row 384: laser at"),
@@ -134,7 +171,7 @@ fn bad_sources_are_clear_errors() {
         ("webcam", "unknown source kind `webcam`"),
     ] {
         let output = tool(&["grab", "--source", source, "-o", out]);
-        assert_exit(&output, 2);
+        assert_exit_code(&output, 2);
         assert!(
             stderr(&output).contains(needle),
             "{source}: {}",
@@ -159,28 +196,16 @@ fn a_replay_folder_that_runs_out_mid_session_keeps_what_was_saved() {
             "-o",
             png.to_str().unwrap(),
         ]);
-        assert_exit(&output, 0);
+        assert_exit_code(&output, 0);
     }
     // The sidecars are not images: the folder replays two frames.
     let plan = write_plan(dir.path(), &[5.0, 6.0, 7.0]);
     let out = dir.path().join("session");
     let source = format!("replay:{}", frames.display());
-    let args = [
-        "jig",
-        "--source",
-        &source,
-        "--head",
-        "front",
-        "--plan",
-        plan.to_str().unwrap(),
-        "--frames",
-        "1",
-        "--out",
-        out.to_str().unwrap(),
-        "--yes",
-    ];
+    let mut args = jig_args(&source, "front", &plan, "1", &out);
+    args.push("--yes");
     let output = tool(&args);
-    assert_exit(&output, 2);
+    assert_exit_code(&output, 2);
     assert!(
         stderr(&output).contains("end of the replay folder after 2 image(s)"),
         "{}",
@@ -196,23 +221,12 @@ fn a_session_stopped_by_an_unplugged_camera_resumes_where_it_stopped() {
     let plan = write_plan(dir.path(), &[4.5, 5.0, 5.5, 6.0, 6.5]);
     let out = dir.path().join("session");
     let run = |source: &str| {
-        tool(&[
-            "jig",
-            "--source",
-            source,
-            "--head",
-            "front",
-            "--plan",
-            plan.to_str().unwrap(),
-            "--frames",
-            "2",
-            "--out",
-            out.to_str().unwrap(),
-            "--yes",
-        ])
+        let mut args = jig_args(source, "front", &plan, "2", &out);
+        args.push("--yes");
+        tool(&args)
     };
     let cut = run("sim:fail_after=7");
-    assert_exit(&cut, 2);
+    assert_exit_code(&cut, 2);
     assert!(
         stderr(&cut).contains("the device was disconnected"),
         "{}",
@@ -224,7 +238,7 @@ fn a_session_stopped_by_an_unplugged_camera_resumes_where_it_stopped() {
         .collect();
 
     let resumed = run("sim");
-    assert_exit(&resumed, 0);
+    assert_exit_code(&resumed, 0);
     let stdout = String::from_utf8_lossy(&resumed.stdout);
     assert!(
         stdout.contains("5 captured, 0 skipped, 0 left of 5 planned (3 done before this run)"),
@@ -247,22 +261,10 @@ fn the_operator_takes_skips_types_a_reading_and_quits() {
     let plan = write_plan(dir.path(), &[5.0, 5.5, 6.0, 6.5]);
     let out = dir.path().join("session");
     let output = tool_with_stdin(
-        &[
-            "jig",
-            "--source",
-            "sim",
-            "--head",
-            "rear",
-            "--plan",
-            plan.to_str().unwrap(),
-            "--frames",
-            "1",
-            "--out",
-            out.to_str().unwrap(),
-        ],
+        &jig_args("sim", "rear", &plan, "1", &out),
         "\ns\nfive\n6.0012\nq\n",
     );
-    assert_exit(&output, 1);
+    assert_exit_code(&output, 1);
     assert!(
         stderr(&output).contains("`five` is not a positive length"),
         "{}",
@@ -278,23 +280,8 @@ fn the_operator_takes_skips_types_a_reading_and_quits() {
     assert_eq!(positions.len(), 3);
 
     // A closed stdin is an error, not a hang or a panic; nothing is lost.
-    let output = tool_with_stdin(
-        &[
-            "jig",
-            "--source",
-            "sim",
-            "--head",
-            "rear",
-            "--plan",
-            plan.to_str().unwrap(),
-            "--frames",
-            "1",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        "",
-    );
-    assert_exit(&output, 2);
+    let output = tool_with_stdin(&jig_args("sim", "rear", &plan, "1", &out), "");
+    assert_exit_code(&output, 2);
     assert!(
         stderr(&output).contains("use --yes for an unattended session"),
         "{}",
