@@ -5,6 +5,11 @@
 //! and the portable `kamera` backend (`kamera[:N]`, feature `kamera`). [`open`] turns a
 //! `--source` text into a source; [`list`] enumerates the cameras of the built backends.
 //!
+//! On top of the sources: [`average`] (the mean of N frames as a 16-bit PNG with its metadata),
+//! [`check`] (the laser on the calibration row: column, amplitude, clipped samples) and
+//! [`session`] (a guided, resumable jig session writing the distances table laserprof-jig
+//! reads).
+//!
 //! No source panics: every failure (no camera, busy, unplugged, unsupported pixel format, an
 //! unreadable image, the end of a replay folder) is a [`CaptureError`].
 

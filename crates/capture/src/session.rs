@@ -105,8 +105,8 @@ pub struct PositionRecord {
     pub image: Option<String>,
     /// Frames averaged.
     pub frames: usize,
-    /// Frames taken at this position, refused ones included, divided by `frames`: 1 when the
-    /// first frame was accepted.
+    /// Averaged captures made at this position, refused ones included (1 when the first was
+    /// accepted).
     pub attempts: usize,
     /// The calibration row.
     pub row: u32,
