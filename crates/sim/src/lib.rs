@@ -44,6 +44,7 @@ pub mod encode;
 pub mod jig;
 pub mod laser_scene;
 pub mod pipe;
+pub mod rings;
 pub mod stripes;
 
 mod error;
