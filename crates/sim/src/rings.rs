@@ -57,7 +57,7 @@ use crate::camera::{Camera, CameraPose, Intrinsics};
 use crate::stripes::{MAX_SIDE_PX, RgbRaster};
 
 /// Marching steps per pipe radius while casting a laser ray to the wall.
-const MARCH_STEPS_PER_RADIUS: f64 = 64.0;
+const MARCH_STEPS_PER_RADIUS: f64 = 32.0;
 /// Farthest a laser ray is followed, in pipe radii.
 const MARCH_REACH_RADII: f64 = 400.0;
 /// Points checked on the line of sight from the camera to a wall point.
@@ -479,6 +479,43 @@ fn check(name: &str, value: f64, low: f64, high: f64) -> Result<(), SimError> {
     }
 }
 
+/// The root of `f` in `[lo, hi]`, where `f(lo) < 0 <= f(hi)`, to `tolerance` in `t`: the
+/// Illinois variant of regula falsi (superlinear on a smooth wall), falling back to bisection
+/// when an interpolated step would not shrink the bracket enough (a joint's step face, where
+/// `f` jumps).
+fn bracketed_root(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, tolerance: f64) -> f64 {
+    let (mut f_lo, mut f_hi) = (f(lo), f(hi));
+    let mut side = 0;
+    for _ in 0..200 {
+        if hi - lo <= tolerance {
+            break;
+        }
+        let width = hi - lo;
+        let mut t = (lo * f_hi - hi * f_lo) / (f_hi - f_lo);
+        if !(t > lo + 0.01 * width && t < hi - 0.01 * width) {
+            t = 0.5 * (lo + hi);
+        }
+        let ft = f(t);
+        if ft >= 0.0 {
+            (hi, f_hi) = (t, ft);
+            if side == 1 {
+                f_lo *= 0.5;
+            }
+            side = 1;
+        } else {
+            (lo, f_lo) = (t, ft);
+            if side == -1 {
+                f_hi *= 0.5;
+            }
+            side = -1;
+        }
+        if ft == 0.0 {
+            return t;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// An angle difference in degrees wrapped to `[-180, 180)`.
 fn wrap_deg(d: f64) -> f64 {
     (d + 180.0).rem_euclid(360.0) - 180.0
@@ -635,20 +672,18 @@ impl<'a> Geometry<'a> {
             lo = t;
             t += step;
         }
-        let mut hi = hi?;
-        while hi - lo > 1e-12 * size {
-            let mid = 0.5 * (lo + hi);
-            if self.outside(&(o + d * mid)) >= 0.0 {
-                hi = mid;
-            } else {
-                lo = mid;
-            }
-        }
-        Some(o + d * (0.5 * (lo + hi)))
+        let hi = hi?;
+        let t = bracketed_root(|t| self.outside(&(o + d * t)), lo, hi, 1e-12 * size);
+        Some(o + d * t)
     }
 
-    /// Whether the wall hides `wall` from the camera at the origin.
+    /// Whether the wall hides `wall` from the camera at the origin. A pipe without joints or
+    /// dents is convex inside, so nothing on its wall is hidden from a camera inside it.
     fn shadowed(&self, wall: &Vector3<f64>) -> bool {
+        let pipe = &self.scene.pipe;
+        if pipe.joints.is_empty() && pipe.dents.is_empty() {
+            return false;
+        }
         let tolerance = 1e-9 * self.scene.pipe.size();
         (1..SIGHT_SAMPLES).any(|k| {
             let p = wall * (k as f64 / SIGHT_SAMPLES as f64);
@@ -893,34 +928,26 @@ impl RingTruth {
     }
 }
 
-/// The background (and laser-off) light of pixel `(x, y)` per channel, fraction of full scale.
-fn background(scene: &RingScene, x: usize, y: usize) -> [f64; 3] {
-    let look = &scene.look;
-    let k = &scene.camera;
-    let mut level = [look.background; 3];
-    if look.wall_light > 0.0 {
-        let (w, h) = (f64::from(k.width), f64::from(k.height));
-        let corner2 = (w / 2.0).powi(2) + (h / 2.0).powi(2);
-        let r2 = ((x as f64 - k.cx).powi(2) + (y as f64 - k.cy).powi(2)) / corner2;
-        for (c, level) in level.iter_mut().enumerate() {
-            *level += look.wall_light * look.wall_colour[c] * r2.min(1.5);
-        }
+/// A run of consecutive visible curve points `start..=end`; a closed run (the whole ring
+/// seen) repeats its first point at `end`.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    start: usize,
+    end: usize,
+    closed: bool,
+}
+
+impl Run {
+    fn segments(&self) -> usize {
+        self.end - self.start
     }
-    let w = k.width as usize;
-    if x < look.edge_columns || x + look.edge_columns >= w {
-        for level in &mut level {
-            *level += look.edge_column_level;
-        }
-    }
-    level
 }
 
 /// The drawn ring: runs of consecutive visible curve points, with their amplitudes.
 struct Curve {
     points: Vec<[f64; 2]>,
     amplitude: Vec<f64>,
-    /// `(first, last)` point index of each run (inclusive; runs may wrap through the end).
-    runs: Vec<(usize, usize)>,
+    runs: Vec<Run>,
 }
 
 impl Curve {
@@ -941,41 +968,66 @@ impl Curve {
         let all: Vec<RingPoint> = (0..n)
             .map(|i| geometry.point(360.0 * i as f64 / n as f64))
             .collect();
-        let mut points = Vec::new();
-        let mut amplitude = Vec::new();
-        let mut runs = Vec::new();
-        // Start the runs after a hidden point so that a run never straddles index 0 unless the
-        // whole ring is visible.
-        let start = all
-            .iter()
-            .position(|p| !p.is_visible())
-            .map_or(0, |i| i + 1);
-        let mut run_start: Option<usize> = None;
-        for k in 0..n {
-            let p = &all[(start + k) % n];
-            if let (true, Some(uv)) = (p.is_visible(), p.uv) {
-                if run_start.is_none() {
-                    run_start = Some(points.len());
-                }
-                points.push(uv);
-                amplitude.push(look.amplitude(p.azimuth_deg));
-            } else if let Some(s) = run_start.take() {
-                runs.push((s, points.len() - 1));
+        let mut curve = Self {
+            points: Vec::with_capacity(n + 1),
+            amplitude: Vec::with_capacity(n + 1),
+            runs: Vec::new(),
+        };
+        let Some(hidden) = all.iter().position(|p| !p.is_visible()) else {
+            for p in all.iter().chain(all.first()) {
+                curve.push(p, look);
+            }
+            curve.runs.push(Run {
+                start: 0,
+                end: n,
+                closed: true,
+            });
+            return curve;
+        };
+        // Start after a hidden point so that no run straddles the end of the list.
+        let mut start: Option<usize> = None;
+        for k in 1..=n {
+            let p = &all[(hidden + k) % n];
+            if p.is_visible() {
+                start.get_or_insert(curve.points.len());
+                curve.push(p, look);
+            } else if let Some(first) = start.take() {
+                curve.close_run(first);
             }
         }
-        if let Some(s) = run_start {
-            runs.push((s, points.len() - 1));
+        if let Some(first) = start {
+            curve.close_run(first);
         }
-        Self {
-            points,
-            amplitude,
-            runs,
+        curve
+    }
+
+    fn push(&mut self, p: &RingPoint, look: &RingLook) {
+        if let Some(uv) = p.uv {
+            self.points.push(uv);
+            self.amplitude.push(look.amplitude(p.azimuth_deg));
         }
     }
 
-    /// Whether the whole ring is one closed run.
-    fn closed(&self, run: (usize, usize)) -> bool {
-        self.runs.len() == 1 && run.0 == 0 && run.1 + 1 == self.points.len()
+    fn close_run(&mut self, first: usize) {
+        let end = self.points.len() - 1;
+        if end > first {
+            self.runs.push(Run {
+                start: first,
+                end,
+                closed: false,
+            });
+        }
+    }
+
+    /// The end points of segment `s` of `run`.
+    fn segment(&self, run: &Run, s: usize) -> ([f64; 2], [f64; 2]) {
+        (self.points[run.start + s], self.points[run.start + s + 1])
+    }
+
+    /// The amplitude at parameter `t` of segment `s` of `run`.
+    fn amplitude_at(&self, run: &Run, s: usize, t: f64) -> f64 {
+        let t = t.clamp(0.0, 1.0);
+        self.amplitude[run.start + s] * (1.0 - t) + self.amplitude[run.start + s + 1] * t
     }
 }
 
@@ -1008,26 +1060,31 @@ fn draw_curve(scene: &RingScene, curve: &Curve) -> Vec<f32> {
     let look = &scene.look;
     let sigma = look.sigma_px;
     let reach = BAND_SIGMA * sigma + 2.0;
-    // Nearest segment per pixel centre, found by visiting each segment's neighbourhood.
-    let mut nearest = vec![(f32::INFINITY, u32::MAX); w * h];
+    // A seed segment per band pixel: the first segment whose normal line, stepped at half a
+    // pixel out to the band's reach on both sides, passes through the pixel.
+    let mut seed = vec![(u32::MAX, u32::MAX); w * h];
     let mut band = Vec::new();
-    for &run in &curve.runs {
-        for seg in segments(curve, run) {
-            let (a, b) = (curve.points[seg.0], curve.points[seg.1]);
-            let x0 = (a[0].min(b[0]) - reach).floor().max(0.0) as usize;
-            let x1 = ((a[0].max(b[0]) + reach).ceil().max(0.0) as usize).min(w - 1);
-            let y0 = (a[1].min(b[1]) - reach).floor().max(0.0) as usize;
-            let y1 = ((a[1].max(b[1]) + reach).ceil().max(0.0) as usize).min(h - 1);
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    let d = point_segment(x as f64, y as f64, a, b).0;
-                    let cell = &mut nearest[y * w + x];
-                    if d < reach && (d as f32) < cell.0 {
-                        if cell.1 == u32::MAX {
-                            band.push(y * w + x);
-                        }
-                        *cell = (d as f32, seg.0 as u32);
-                    }
+    let steps = (2.0 * reach).ceil() as i32;
+    for (r, run) in curve.runs.iter().enumerate() {
+        for s in 0..run.segments() {
+            let (a, b) = curve.segment(run, s);
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let len = dx.hypot(dy);
+            if len == 0.0 {
+                continue;
+            }
+            let (nx, ny) = (-dy / len, dx / len);
+            let (mx, my) = (0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]));
+            for k in -steps..=steps {
+                let (px, py) = (mx + nx * 0.5 * f64::from(k), my + ny * 0.5 * f64::from(k));
+                let (x, y) = (px.round(), py.round());
+                if x < 0.0 || y < 0.0 || x >= w as f64 || y >= h as f64 {
+                    continue;
+                }
+                let pixel = y as usize * w + x as usize;
+                if seed[pixel].0 == u32::MAX {
+                    seed[pixel] = (r as u32, s as u32);
+                    band.push(pixel);
                 }
             }
         }
@@ -1037,35 +1094,46 @@ fn draw_curve(scene: &RingScene, curve: &Curve) -> Vec<f32> {
     let inv2s2 = 0.5 / (sigma * sigma);
     for &pixel in &band {
         let (x, y) = ((pixel % w) as f64, (pixel / w) as f64);
-        let first = nearest[pixel].1 as usize;
-        let Some(&run) = curve.runs.iter().find(|r| in_run(curve, **r, first)) else {
-            continue;
+        let (r, first) = seed[pixel];
+        let run = &curve.runs[r as usize];
+        let m = run.segments();
+        // The neighbour of segment `s` one step along `dir` (+1 or -1), wrapping on a closed run.
+        let step = |s: usize, forward: bool| -> Option<usize> {
+            match (forward, run.closed) {
+                (true, _) if s + 1 < m => Some(s + 1),
+                (true, true) => Some(0),
+                (false, _) if s > 0 => Some(s - 1),
+                (false, true) => Some(m - 1),
+                _ => None,
+            }
         };
-        // Segments near the pixel centre's nearest one cover every sub-sample's nearest.
-        let neighbours = neighbour_segments(curve, run, first, 4 + (sigma as usize));
         let mut sum = 0.0;
+        let mut s = first as usize;
         for j in 0..n {
             let sy = y - 0.5 + (j as f64 + 0.5) / n as f64;
             for i in 0..n {
                 let sx = x - 0.5 + (i as f64 + 0.5) / n as f64;
-                let mut best = (f64::INFINITY, 0.0);
-                for seg in &neighbours {
-                    let (a, b) = (curve.points[seg.0], curve.points[seg.1]);
-                    let (d, t) = point_segment(sx, sy, a, b);
-                    let open_start = seg.0 == run.0 && !curve.closed(run);
-                    let open_end = seg.1 == run.1 && !curve.closed(run);
-                    // The ends of a run are cut square: no light beyond them.
-                    if (open_start && t <= 0.0) || (open_end && t >= 1.0) {
-                        continue;
-                    }
-                    if d < best.0 {
-                        let amp = curve.amplitude[seg.0] * (1.0 - t.clamp(0.0, 1.0))
-                            + curve.amplitude[seg.1] * t.clamp(0.0, 1.0);
-                        best = (d, amp);
+                // Walk from the last sub-sample's segment to this one's nearest: the distance
+                // along a smooth curve has one minimum within the band.
+                let (a, b) = curve.segment(run, s);
+                let (mut d2, mut t) = point_segment(sx, sy, a, b);
+                for forward in [true, false] {
+                    while (forward && t > 1.0) || (!forward && t < 0.0) {
+                        let Some(next) = step(s, forward) else {
+                            break;
+                        };
+                        let (a, b) = curve.segment(run, next);
+                        let (d2n, tn) = point_segment(sx, sy, a, b);
+                        if d2n > d2 {
+                            break;
+                        }
+                        (s, d2, t) = (next, d2n, tn);
                     }
                 }
-                if best.0.is_finite() {
-                    sum += best.1 * (-best.0 * best.0 * inv2s2).exp();
+                // The ends of an open run are cut square: no light beyond them.
+                let beyond = !run.closed && ((s == 0 && t < 0.0) || (s + 1 == m && t > 1.0));
+                if !beyond {
+                    sum += curve.amplitude_at(run, s, t) * (-d2 * inv2s2).exp();
                 }
             }
         }
@@ -1074,44 +1142,8 @@ fn draw_curve(scene: &RingScene, curve: &Curve) -> Vec<f32> {
     light
 }
 
-/// The segments `(i, i + 1)` of a run (with the closing one of a closed ring).
-fn segments(curve: &Curve, run: (usize, usize)) -> Vec<(usize, usize)> {
-    let mut out: Vec<(usize, usize)> = (run.0..run.1).map(|i| (i, i + 1)).collect();
-    if curve.closed(run) && run.1 > run.0 {
-        out.push((run.1, run.0));
-    }
-    out
-}
-
-fn in_run(curve: &Curve, run: (usize, usize), i: usize) -> bool {
-    (run.0..=run.1).contains(&i) && (i < run.1 || curve.closed(run))
-}
-
-/// Up to `reach` segments on each side of segment `first` within its run.
-fn neighbour_segments(
-    curve: &Curve,
-    run: (usize, usize),
-    first: usize,
-    reach: usize,
-) -> Vec<(usize, usize)> {
-    let len = run.1 - run.0 + 1;
-    if curve.closed(run) {
-        let count = (2 * reach + 1).min(len);
-        (0..count)
-            .map(|k| {
-                let i = (first + len - reach.min(len) + k) % len;
-                (i, (i + 1) % len)
-            })
-            .collect()
-    } else {
-        let lo = first.saturating_sub(reach).max(run.0);
-        let hi = (first + reach).min(run.1.saturating_sub(1));
-        (lo..=hi).map(|i| (i, i + 1)).collect()
-    }
-}
-
-/// Distance of `(x, y)` from the segment `a b` and the parameter of its foot, unclamped
-/// outside `[0, 1]` (the distance is to the nearest end there).
+/// Squared distance of `(x, y)` from the segment `a b` and the parameter of its foot,
+/// unclamped outside `[0, 1]` (the distance is to the nearest end there).
 fn point_segment(x: f64, y: f64, a: [f64; 2], b: [f64; 2]) -> (f64, f64) {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let len2 = dx * dx + dy * dy;
@@ -1121,71 +1153,66 @@ fn point_segment(x: f64, y: f64, a: [f64; 2], b: [f64; 2]) -> (f64, f64) {
         0.0
     };
     let tc = t.clamp(0.0, 1.0);
-    let (px, py) = (a[0] + tc * dx, a[1] + tc * dy);
-    ((x - px).hypot(y - py), t)
+    let (ex, ey) = (x - a[0] - tc * dx, y - a[1] - tc * dy);
+    (ex * ex + ey * ey, t)
 }
 
 /// Background, laser light, sensor noise, clipping and quantisation.
+///
+/// The background is `background` everywhere, plus the lit wall `wall_light * wall_colour *
+/// min(r^2, 1.5)` (`r` the distance from the principal point over the half-diagonal), plus
+/// `edge_column_level` in the edge columns.
 fn finish(scene: &RingScene, laser: Option<&[f32]>, seed: u64) -> Result<RgbRaster, SimError> {
     let look = &scene.look;
-    let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+    let k = &scene.camera;
+    let (w, h) = (k.width as usize, k.height as usize);
     let full = look.full_scale();
     let mut raster = RgbRaster::filled(w, h, full, 0.0)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let data = raster.as_mut_slice();
-    let channels = match look.colour {
-        RingColour::Grey => 1,
-        RingColour::Rgb => 3,
+    let (wall, filter) = match look.colour {
+        RingColour::Grey => ([look.wall_light; 3], [1.0; 3]),
+        RingColour::Rgb => (
+            look.wall_colour.map(|c| c * look.wall_light),
+            look.laser_colour,
+        ),
     };
+    let channels = if look.colour == RingColour::Grey {
+        1
+    } else {
+        3
+    };
+    let corner2 = (w as f64 / 2.0).powi(2) + (h as f64 / 2.0).powi(2);
     for y in 0..h {
+        let dy2 = (y as f64 - k.cy).powi(2);
         for x in 0..w {
             let pixel = y * w + x;
-            let base = background(scene, x, y);
+            let r2 = (((x as f64 - k.cx).powi(2) + dy2) / corner2).min(1.5);
+            let edge = if x < look.edge_columns || x + look.edge_columns >= w {
+                look.edge_column_level
+            } else {
+                0.0
+            };
             let ring = laser.map_or(0.0, |l| f64::from(l[pixel]));
-            let mut out = [0.0; 3];
+            let out = &mut data[pixel * 3..pixel * 3 + 3];
             for c in 0..channels {
-                let (light, filter) = match look.colour {
-                    RingColour::Grey => (base[0], 1.0),
-                    RingColour::Rgb => (base[c], look.laser_colour[c]),
-                };
                 let noise = if look.read_noise > 0.0 {
                     let z: f64 = StandardNormal.sample(&mut rng);
                     look.read_noise * z
                 } else {
                     0.0
                 };
-                out[c] = ((light + ring * filter + noise) * full)
-                    .round()
-                    .clamp(0.0, full);
+                let light = look.background + wall[c] * r2 + edge + ring * filter[c] + noise;
+                out[c] = (light * full).round().clamp(0.0, full);
             }
             if channels == 1 {
-                out = [out[0]; 3];
+                out[1] = out[0];
+                out[2] = out[0];
             }
-            data[pixel * 3..pixel * 3 + 3].copy_from_slice(&out);
         }
     }
     Ok(raster)
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_centred_plane_in_a_circular_pipe_lights_the_radius_everywhere() {
-        let scene = RingScene::standard();
-        let truth = scene.truth().unwrap();
-        assert_eq!(truth.points().len(), 1080);
-        for p in truth.points() {
-            assert!(p.is_visible(), "{p:?}");
-            assert!((p.radius - 150.0).abs() < 1e-9, "{p:?}");
-            let wall = p.wall.unwrap();
-            assert!((wall.z - 280.0).abs() < 1e-9, "{wall:?}");
-        }
-        let (u, v) = truth.ray_intersection((479.5, 359.5), 30.0).unwrap();
-        let angle = (-(v - 359.5)).atan2(u - 479.5).to_degrees();
-        assert!((angle - 30.0).abs() < 1e-9, "{angle}");
-        let p = truth.point_at(30.0).uv.unwrap();
-        assert!((p[0] - u).abs() < 1e-9 && (p[1] - v).abs() < 1e-9);
-    }
-}
+mod tests;

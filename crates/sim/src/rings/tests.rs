@@ -1,0 +1,220 @@
+use super::*;
+
+/// A noise-free 16-bit scene: no background, no noise, so every DN is laser light.
+fn clean(mut scene: RingScene, sigma_px: f64) -> RingScene {
+    scene.look = RingLook {
+        sigma_px,
+        background: 0.0,
+        read_noise: 0.0,
+        bit_depth: 16,
+        ..RingLook::default()
+    };
+    scene
+}
+
+/// An oval, offset, tilted pipe seen through a distorted lens, with a tilted laser plane.
+fn oblique() -> RingScene {
+    RingScene {
+        pipe: Pipe {
+            semi_axes: [165.0, 140.0],
+            orientation_deg: 25.0,
+            joints: Vec::new(),
+            dents: Vec::new(),
+        },
+        placement: PipePlacement {
+            offset_x: 12.0,
+            offset_y: -9.0,
+            yaw_deg: 3.0,
+            pitch_deg: -2.0,
+            travel: 0.0,
+        },
+        laser: RingLaser::Plane {
+            normal: Vector3::new(0.03, -0.02, 1.0),
+            offset: 290.0,
+        },
+        ..RingScene::standard()
+    }
+}
+
+/// Bilinear sample of the red channel at `(u, v)`.
+fn bilinear(image: &RgbRaster, u: f64, v: f64) -> f64 {
+    let (x0, y0) = (u.floor(), v.floor());
+    let (fx, fy) = (u - x0, v - y0);
+    let at = |x: f64, y: f64| image.pixel(x as usize, y as usize).map_or(0.0, |p| p[0]);
+    (at(x0, y0) * (1.0 - fx) + at(x0 + 1.0, y0) * fx) * (1.0 - fy)
+        + (at(x0, y0 + 1.0) * (1.0 - fx) + at(x0 + 1.0, y0 + 1.0) * fx) * fy
+}
+
+/// The image's intensity-weighted centre along the curve's normal at the truth point of
+/// `azimuth_deg`, as a signed offset from it (px).
+fn ridge_offset(frame: &RingFrame, azimuth_deg: f64) -> f64 {
+    let truth = &frame.truth;
+    let p = truth.point_at(azimuth_deg).uv.unwrap();
+    let before = truth.point_at(azimuth_deg - 0.01).uv.unwrap();
+    let after = truth.point_at(azimuth_deg + 0.01).uv.unwrap();
+    let (tx, ty) = (after[0] - before[0], after[1] - before[1]);
+    let len = tx.hypot(ty);
+    let (nx, ny) = (-ty / len, tx / len);
+    let reach = 4.0 * truth.scene().look.sigma_px + 2.0;
+    let (mut sum, mut moment) = (0.0, 0.0);
+    let steps = (reach / 0.02) as i32;
+    for k in -steps..=steps {
+        let t = f64::from(k) * 0.02;
+        let value = bilinear(&frame.image, p[0] + nx * t, p[1] + ny * t);
+        sum += value;
+        moment += value * t;
+    }
+    moment / sum
+}
+
+#[test]
+fn a_centred_plane_in_a_circular_pipe_lights_the_radius_everywhere() {
+    let scene = RingScene::standard();
+    let truth = scene.truth().unwrap();
+    assert_eq!(truth.points().len(), 1080);
+    for p in truth.points() {
+        assert!(p.is_visible(), "{p:?}");
+        assert!((p.radius - 150.0).abs() < 1e-9, "{p:?}");
+        let wall = p.wall.unwrap();
+        assert!((wall.z - 280.0).abs() < 1e-9, "{wall:?}");
+    }
+}
+
+#[test]
+fn the_projection_matches_the_closed_form_of_a_centred_ring() {
+    // A second derivation of the image: a circle of radius R at depth z, centred on the
+    // optical axis, images at radius f r (1 + k1 r^2 + k2 r^4), r = R / z.
+    let scene = RingScene::standard();
+    let truth = scene.truth().unwrap();
+    let k = &scene.camera;
+    let r = 150.0 / 280.0;
+    let rd = r * (1.0 + k.distortion.k1 * r * r + k.distortion.k2 * r.powi(4));
+    for p in truth.points().iter().step_by(37) {
+        let [u, v] = p.uv.unwrap();
+        let a = p.azimuth_deg.to_radians();
+        assert!((u - (k.cx + k.fx * rd * a.cos())).abs() < 1e-7, "{p:?}");
+        assert!((v - (k.cy - k.fy * rd * a.sin())).abs() < 1e-7, "{p:?}");
+    }
+}
+
+#[test]
+fn the_ridge_centre_across_the_curve_is_the_truth_at_several_widths() {
+    for (scene, sigma) in [
+        (RingScene::standard(), 1.0),
+        (oblique(), 1.0),
+        (oblique(), 2.0),
+        (oblique(), 3.5),
+    ] {
+        let frame = render_ring(&clean(scene, sigma), 1).unwrap();
+        let mut worst: f64 = 0.0;
+        for azimuth in (0..360).step_by(7) {
+            let offset = ridge_offset(&frame, f64::from(azimuth) + 0.3);
+            worst = worst.max(offset.abs());
+        }
+        eprintln!("sigma {sigma}: worst ridge offset {worst:.5} px");
+        assert!(worst < 0.01, "sigma {sigma}: worst offset {worst} px");
+    }
+}
+
+#[test]
+fn an_occluded_sector_has_no_ring_light_and_no_visible_truth() {
+    let mut scene = clean(oblique(), 1.5);
+    scene.occlusions = vec![Sector {
+        start_deg: 250.0,
+        end_deg: 290.0,
+    }];
+    let frame = render_ring(&scene, 2).unwrap();
+    let truth = &frame.truth;
+    for p in truth.points() {
+        let inside = (250.0..=290.0).contains(&p.azimuth_deg);
+        assert_eq!(p.is_visible(), !inside, "{p:?}");
+    }
+    // Around the hidden curve, beyond the band's reach from the sector's ends: no light.
+    for azimuth in 258..=282 {
+        let [u, v] = truth.point_at(f64::from(azimuth)).uv.unwrap();
+        for dy in -6..=6 {
+            for dx in -6..=6 {
+                let x = (u.round() as i64 + dx) as usize;
+                let y = (v.round() as i64 + dy) as usize;
+                let value = frame.image.pixel(x, y).unwrap();
+                assert_eq!(value, [0.0; 3], "light at ({x}, {y}), azimuth {azimuth}");
+            }
+        }
+    }
+    // Outside it the ring is lit.
+    let [u, v] = truth.point_at(300.0).uv.unwrap();
+    let lit = frame
+        .image
+        .pixel(u.round() as usize, v.round() as usize)
+        .unwrap();
+    assert!(lit[0] > 0.1 * 65535.0 * scene.look.peak / 4.0, "{lit:?}");
+}
+
+#[test]
+fn an_oval_pipe_gives_the_analytic_radii() {
+    let (a, b, orientation) = (170.0, 120.0, 35.0);
+    let scene = RingScene {
+        pipe: Pipe {
+            semi_axes: [a, b],
+            orientation_deg: orientation,
+            joints: Vec::new(),
+            dents: Vec::new(),
+        },
+        ..RingScene::standard()
+    };
+    let truth = scene.truth().unwrap();
+    for p in truth.points().iter().step_by(11) {
+        // Camera and laser centred and square to the axis: the laser ray of azimuth a runs
+        // along the cross-section angle a.
+        let psi = (p.azimuth_deg - orientation).to_radians();
+        let expected = a * b / ((b * psi.cos()).powi(2) + (a * psi.sin()).powi(2)).sqrt();
+        assert!((p.radius - expected).abs() < 1e-8, "{p:?} vs {expected}");
+        assert!((truth.radius_at(p.azimuth_deg).unwrap() - expected).abs() < 1e-8);
+        assert!((scene.pipe.radius(p.azimuth_deg, 280.0) - expected).abs() < 1e-12);
+    }
+    // The longest radius lies along the orientation, the shortest across it.
+    assert!((truth.radius_at(orientation).unwrap() - a).abs() < 1e-8);
+    assert!((truth.radius_at(orientation + 90.0).unwrap() - b).abs() < 1e-8);
+}
+
+#[test]
+fn an_image_ray_crosses_the_ring_on_the_ray_and_on_the_curve() {
+    let mut scene = oblique();
+    scene.occlusions = vec![Sector {
+        start_deg: 80.0,
+        end_deg: 100.0,
+    }];
+    let truth = scene.truth().unwrap();
+    let centre = (470.0, 372.0);
+    let fine: Vec<[f64; 2]> = (0..36_000)
+        .filter_map(|i| truth.point_at(f64::from(i) * 0.01).uv)
+        .collect();
+    let mut hidden = 0;
+    for k in 0..72 {
+        let angle = f64::from(k) * 5.0 + 0.7;
+        let Some((u, v)) = truth.ray_intersection(centre, angle) else {
+            hidden += 1;
+            continue;
+        };
+        // On the ray: perpendicular distance 0, in front of the centre.
+        let (s, c) = angle.to_radians().sin_cos();
+        let (du, dv) = (u - centre.0, v - centre.1);
+        assert!((du * -s - dv * c).abs() < 1e-6, "angle {angle}: ({u}, {v})");
+        assert!(du * c - dv * s > 0.0);
+        // On the curve: within 1e-4 px of the polyline through the truth every 0.01 degree
+        // (whose chords depart from the curve by under 1e-5 px).
+        let nearest = (0..fine.len())
+            .map(|i| {
+                point_segment(u, v, fine[i], fine[(i + 1) % fine.len()])
+                    .0
+                    .sqrt()
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(nearest < 1e-4, "angle {angle}: {nearest}");
+    }
+    // Rays through the occluded sector (about 80..100 degrees of azimuth) give nothing.
+    assert!((3..=6).contains(&hidden), "{hidden}");
+    assert!(truth.ray_intersection(centre, 90.0).is_none());
+    // From outside the ring, pointing away from it: no crossing.
+    assert!(truth.ray_intersection((5.0, 5.0), 135.0).is_none());
+}
