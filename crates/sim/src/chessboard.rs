@@ -73,7 +73,7 @@ impl Board {
 
     /// Reflectance at board point `(x, y)`: `dark`/`light` on the squares, `light` on the
     /// border, `None` off the board.
-    fn reflectance(&self, x: f64, y: f64, look: &Look) -> Option<f64> {
+    pub(crate) fn reflectance(&self, x: f64, y: f64, look: &Look) -> Option<f64> {
         let s = self.square;
         let (lo, hx, hy) = (
             -s - self.margin,

@@ -516,6 +516,16 @@ fn bracketed_root(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, tolerance: f
     0.5 * (lo + hi)
 }
 
+fn check_count(azimuths: usize) -> Result<(), SimError> {
+    if (1..=1_000_000).contains(&azimuths) {
+        Ok(())
+    } else {
+        Err(SimError::InvalidParameter(format!(
+            "ring azimuths = {azimuths}: expected 1..=1000000"
+        )))
+    }
+}
+
 /// An angle difference in degrees wrapped to `[-180, 180)`.
 fn wrap_deg(d: f64) -> f64 {
     (d + 180.0).rem_euclid(360.0) - 180.0
@@ -771,6 +781,23 @@ impl RingScene {
         }
     }
 
+    /// A calibration pipe: a circular pipe of `diameter` at a known `placement`, without
+    /// joints, dents or occlusions, seen by `camera` with `laser`, in the standard look.
+    pub fn calibration_pipe(
+        camera: Intrinsics,
+        laser: RingLaser,
+        diameter: f64,
+        placement: PipePlacement,
+    ) -> Self {
+        Self {
+            camera,
+            laser,
+            pipe: Pipe::circular(diameter / 2.0),
+            placement,
+            ..Self::standard()
+        }
+    }
+
     /// Checks every parameter (each error names the field and its range).
     ///
     /// # Errors
@@ -810,12 +837,7 @@ impl RingScene {
             check("occlusion start_deg", s.start_deg, -360.0, 360.0)?;
             check("occlusion end_deg", s.end_deg, -360.0, 360.0)?;
         }
-        if !(1..=1_000_000).contains(&self.azimuths) {
-            return Err(SimError::InvalidParameter(format!(
-                "ring scene azimuths = {}: expected 1..=1000000",
-                self.azimuths
-            )));
-        }
+        check_count(self.azimuths)?;
         self.look.validate()?;
         Geometry::new(self).map(|_| ())
     }
@@ -951,12 +973,13 @@ struct Curve {
 }
 
 impl Curve {
-    fn new(geometry: &Geometry<'_>, look: &RingLook) -> Self {
+    /// The curve of `point` (the truth at a laser azimuth), each point's amplitude from
+    /// `amplitude`.
+    fn new(point: impl Fn(f64) -> RingPoint, amplitude: impl Fn(&RingPoint) -> f64) -> Self {
         // A coarse pass sets the density: under CURVE_STEP_PX between points.
         let coarse = 360;
-        let coarse_points: Vec<Option<[f64; 2]>> = (0..coarse)
-            .map(|i| geometry.image_point(i as f64))
-            .collect();
+        let coarse_points: Vec<Option<[f64; 2]>> =
+            (0..coarse).map(|i| point(i as f64).uv).collect();
         let mut widest: f64 = 0.0;
         for i in 0..coarse {
             if let (Some(a), Some(b)) = (coarse_points[i], coarse_points[(i + 1) % coarse]) {
@@ -965,9 +988,7 @@ impl Curve {
         }
         let per_degree = ((widest / CURVE_STEP_PX).ceil() as usize).max(2);
         let n = (coarse * per_degree).min(MAX_CURVE_POINTS);
-        let all: Vec<RingPoint> = (0..n)
-            .map(|i| geometry.point(360.0 * i as f64 / n as f64))
-            .collect();
+        let all: Vec<RingPoint> = (0..n).map(|i| point(360.0 * i as f64 / n as f64)).collect();
         let mut curve = Self {
             points: Vec::with_capacity(n + 1),
             amplitude: Vec::with_capacity(n + 1),
@@ -975,7 +996,7 @@ impl Curve {
         };
         let Some(hidden) = all.iter().position(|p| !p.is_visible()) else {
             for p in all.iter().chain(all.first()) {
-                curve.push(p, look);
+                curve.push(p, amplitude(p));
             }
             curve.runs.push(Run {
                 start: 0,
@@ -990,7 +1011,7 @@ impl Curve {
             let p = &all[(hidden + k) % n];
             if p.is_visible() {
                 start.get_or_insert(curve.points.len());
-                curve.push(p, look);
+                curve.push(p, amplitude(p));
             } else if let Some(first) = start.take() {
                 curve.close_run(first);
             }
@@ -1001,10 +1022,10 @@ impl Curve {
         curve
     }
 
-    fn push(&mut self, p: &RingPoint, look: &RingLook) {
+    fn push(&mut self, p: &RingPoint, amplitude: f64) {
         if let Some(uv) = p.uv {
             self.points.push(uv);
-            self.amplitude.push(look.amplitude(p.azimuth_deg));
+            self.amplitude.push(amplitude);
         }
     }
 
@@ -1038,8 +1059,11 @@ impl Curve {
 pub fn render_ring(scene: &RingScene, seed: u64) -> Result<RingFrame, SimError> {
     let truth = scene.truth()?;
     let geometry = Geometry::new(scene)?;
-    let curve = Curve::new(&geometry, &scene.look);
-    let laser = draw_curve(scene, &curve);
+    let curve = Curve::new(
+        |a| geometry.point(a),
+        |p| scene.look.amplitude(p.azimuth_deg),
+    );
+    let laser = draw_curve(&scene.camera, &scene.look, &curve);
     let image = finish(scene, Some(&laser), seed)?;
     Ok(RingFrame { image, truth })
 }
@@ -1055,9 +1079,8 @@ pub fn render_laser_off(scene: &RingScene, seed: u64) -> Result<RgbRaster, SimEr
 
 /// The laser light per pixel (fraction of full scale, before the colour filters), drawn in a
 /// band around the curve.
-fn draw_curve(scene: &RingScene, curve: &Curve) -> Vec<f32> {
-    let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
-    let look = &scene.look;
+fn draw_curve(camera: &Intrinsics, look: &RingLook, curve: &Curve) -> Vec<f32> {
+    let (w, h) = (camera.width as usize, camera.height as usize);
     let sigma = look.sigma_px;
     let reach = BAND_SIGMA * sigma + 2.0;
     // A seed segment per band pixel: the first segment whose normal line, stepped at half a
@@ -1213,6 +1236,11 @@ fn finish(scene: &RingScene, laser: Option<&[f32]>, seed: u64) -> Result<RgbRast
     }
     Ok(raster)
 }
+
+#[cfg(feature = "images")]
+mod board;
+#[cfg(feature = "images")]
+pub use board::{RingBoardScene, RingBoardView, render_ring_board};
 
 #[cfg(test)]
 mod tests;

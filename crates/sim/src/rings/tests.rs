@@ -1,4 +1,5 @@
 use super::*;
+use nalgebra::Rotation3;
 
 /// A noise-free 16-bit scene: no background, no noise, so every DN is laser light.
 fn clean(mut scene: RingScene, sigma_px: f64) -> RingScene {
@@ -49,18 +50,34 @@ fn bilinear(image: &RgbRaster, u: f64, v: f64) -> f64 {
 /// `azimuth_deg`, as a signed offset from it (px).
 fn ridge_offset(frame: &RingFrame, azimuth_deg: f64) -> f64 {
     let truth = &frame.truth;
-    let p = truth.point_at(azimuth_deg).uv.unwrap();
-    let before = truth.point_at(azimuth_deg - 0.01).uv.unwrap();
-    let after = truth.point_at(azimuth_deg + 0.01).uv.unwrap();
+    let sigma = truth.scene().look.sigma_px;
+    ridge_offset_of(
+        &frame.image,
+        |a| truth.point_at(a).uv.unwrap(),
+        sigma,
+        azimuth_deg,
+    )
+}
+
+/// [`ridge_offset`] of any image and curve `uv(azimuth)`.
+fn ridge_offset_of(
+    image: &RgbRaster,
+    uv: impl Fn(f64) -> [f64; 2],
+    sigma: f64,
+    azimuth_deg: f64,
+) -> f64 {
+    let p = uv(azimuth_deg);
+    let before = uv(azimuth_deg - 0.01);
+    let after = uv(azimuth_deg + 0.01);
     let (tx, ty) = (after[0] - before[0], after[1] - before[1]);
     let len = tx.hypot(ty);
     let (nx, ny) = (-ty / len, tx / len);
-    let reach = 4.0 * truth.scene().look.sigma_px + 2.0;
+    let reach = 4.0 * sigma + 2.0;
     let (mut sum, mut moment) = (0.0, 0.0);
     let steps = (reach / 0.02) as i32;
     for k in -steps..=steps {
         let t = f64::from(k) * 0.02;
-        let value = bilinear(&frame.image, p[0] + nx * t, p[1] + ny * t);
+        let value = bilinear(image, p[0] + nx * t, p[1] + ny * t);
         sum += value;
         moment += value * t;
     }
@@ -217,4 +234,126 @@ fn an_image_ray_crosses_the_ring_on_the_ray_and_on_the_curve() {
     assert!(truth.ray_intersection(centre, 90.0).is_none());
     // From outside the ring, pointing away from it: no crossing.
     assert!(truth.ray_intersection((5.0, 5.0), 135.0).is_none());
+}
+
+#[test]
+fn a_calibration_pipe_lights_its_diameter() {
+    let placement = PipePlacement {
+        offset_x: 8.0,
+        offset_y: 5.0,
+        ..PipePlacement::default()
+    };
+    let base = RingScene::standard();
+    let scene = RingScene::calibration_pipe(base.camera, base.laser, 254.0, placement);
+    let truth = scene.truth().unwrap();
+    for p in truth.points().iter().step_by(13) {
+        assert!((p.radius - 127.0).abs() < 1e-9, "{p:?}");
+        // The wall point is 127 from the offset axis.
+        let w = p.wall.unwrap();
+        assert!(((w.x - 8.0).hypot(w.y - 5.0) - 127.0).abs() < 1e-9, "{w:?}");
+    }
+}
+
+#[cfg(feature = "images")]
+mod board {
+    use super::*;
+    use crate::chessboard::{Look, test_board_9x6};
+
+    fn scene() -> RingBoardScene {
+        let board = test_board_9x6();
+        let rotation = *Rotation3::from_axis_angle(&Vector3::x_axis(), 35f64.to_radians()).matrix();
+        let centre = Vector3::new(4.0, 6.0, 300.0);
+        RingBoardScene {
+            camera: RingScene::standard().camera,
+            board,
+            pose: CameraPose {
+                rotation,
+                translation: centre - rotation * board.centre(),
+            },
+            laser: RingLaser::Plane {
+                normal: Vector3::z(),
+                offset: 300.0,
+            },
+            board_look: Look {
+                noise_counts: 0.0,
+                blur_px: 0.0,
+                vignetting: 0.0,
+                bit_depth: 16,
+                supersample: 4,
+                ..Look::default()
+            },
+            // Dim enough not to clip on the light squares (0.85 of full scale).
+            look: RingLook {
+                sigma_px: 1.5,
+                peak: 0.12,
+                bit_depth: 16,
+                brightness_ratio: 1.0,
+                ..RingLook::default()
+            },
+            azimuths: 720,
+        }
+    }
+
+    #[test]
+    fn the_ring_on_a_board_lies_on_both_planes_and_is_drawn_where_the_truth_says() {
+        let scene = scene();
+        let view = render_ring_board(&scene, 3).unwrap();
+        assert_eq!(view.corners.len(), 54);
+        let normal = scene.pose.rotation * Vector3::z();
+        let seen: Vec<&RingPoint> = view.ring.iter().filter(|p| p.is_visible()).collect();
+        // A plane crossing a board: two stretches of the ring (right and left of the axis).
+        assert!(seen.len() > 60, "{}", seen.len());
+        for p in &seen {
+            let w = p.wall.unwrap();
+            assert!((w.z - 300.0).abs() < 1e-9, "{w:?}");
+            assert!(
+                normal.dot(&(w - scene.pose.translation)).abs() < 1e-9,
+                "{w:?}"
+            );
+        }
+        // The twin without the laser subtracted leaves the ridge, centred on the truth.
+        let mut diff = view.laser_on.clone();
+        for (d, off) in diff
+            .as_mut_slice()
+            .iter_mut()
+            .zip(view.laser_off.as_slice())
+        {
+            *d -= off;
+        }
+        let rays = LaserRays::new(&scene.laser).unwrap();
+        let lens = Camera {
+            intrinsics: scene.camera,
+            pose: CameraPose {
+                rotation: Matrix3::identity(),
+                translation: Vector3::zeros(),
+            },
+        };
+        let uv = |a: f64| scene.point(&rays, &lens, a).uv.unwrap();
+        // Inside a light square the ring is uniform: check its centre at a few azimuths.
+        let mut checked = 0;
+        for p in seen.iter().step_by(5) {
+            let inside = |a: f64| scene.point(&rays, &lens, a).is_visible();
+            let a = p.azimuth_deg;
+            if !(inside(a - 3.0) && inside(a + 3.0)) {
+                continue;
+            }
+            let w = p.wall.unwrap();
+            let b = scene.pose.to_world(&w);
+            let light = |x: f64, y: f64| {
+                scene.board.reflectance(x, y, &scene.board_look) == Some(scene.board_look.light)
+            };
+            // Away from square edges by more than the band (in board units, 4 mm).
+            if !(light(b.x - 4.0, b.y) && light(b.x + 4.0, b.y) && light(b.x, b.y)) {
+                continue;
+            }
+            let offset = ridge_offset_of(&diff, uv, scene.look.sigma_px, a);
+            assert!(offset.abs() < 0.01, "azimuth {a}: {offset}");
+            checked += 1;
+        }
+        assert!(checked >= 3, "{checked}");
+        // Far from the ring the two images agree (no noise here).
+        let far = view.corners[0];
+        let (x, y) = (far[0].round() as usize, far[1].round() as usize);
+        assert_eq!(view.laser_on.pixel(x, y), view.laser_off.pixel(x, y));
+    }
 }
