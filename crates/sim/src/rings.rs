@@ -90,6 +90,25 @@ pub enum RingLaser {
     },
 }
 
+impl RingLaser {
+    /// A plane square to the optical axis, `distance` ahead of the camera.
+    pub fn plane_ahead(distance: f64) -> Self {
+        Self::Plane {
+            normal: Vector3::z(),
+            offset: distance,
+        }
+    }
+
+    /// A cone from the camera centre about the optical axis, `half_angle_deg` wide.
+    pub fn cone_ahead(half_angle_deg: f64) -> Self {
+        Self::Cone {
+            apex: Vector3::zeros(),
+            axis: Vector3::z(),
+            half_angle_deg,
+        }
+    }
+}
+
 /// A pipe joint at an axial position: a gap (a groove where the wall is deeper) and a radius
 /// step beyond it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -769,10 +788,7 @@ impl RingScene {
                 width: 960,
                 height: 720,
             },
-            laser: RingLaser::Plane {
-                normal: Vector3::z(),
-                offset: 280.0,
-            },
+            laser: RingLaser::plane_ahead(280.0),
             pipe: Pipe::circular(150.0),
             placement: PipePlacement::default(),
             occlusions: Vec::new(),
@@ -1235,6 +1251,74 @@ fn finish(scene: &RingScene, laser: Option<&[f32]>, seed: u64) -> Result<RgbRast
         }
     }
     Ok(raster)
+}
+
+/// The header of the truth table: one row per frame and laser azimuth.
+pub const TRUTH_CSV_HEADER: &str = "frame,azimuth_deg,visible,x,y,z,u,v,radius";
+
+impl RingTruth {
+    /// Appends this truth's rows of the truth table (see [`TRUTH_CSV_HEADER`]) for `frame`:
+    /// `visible` is 1 or 0; the wall point, image point and radius are empty where there is
+    /// none.
+    pub fn write_csv_rows(&self, frame: usize, out: &mut String) {
+        use std::fmt::Write as _;
+        for p in &self.points {
+            let wall = p
+                .wall
+                .map_or(",,".to_string(), |w| format!("{},{},{}", w.x, w.y, w.z));
+            let uv = p.uv.map_or(",".to_string(), |[u, v]| format!("{u},{v}"));
+            let radius = if p.radius.is_finite() {
+                p.radius.to_string()
+            } else {
+                String::new()
+            };
+            // Writing to a String cannot fail.
+            let _ = writeln!(
+                out,
+                "{frame},{},{},{wall},{uv},{radius}",
+                p.azimuth_deg,
+                u8::from(p.is_visible())
+            );
+        }
+    }
+}
+
+/// A rendered ring raster as PNG bytes: one grey channel for [`RingColour::Grey`], RGB
+/// otherwise, at the look's bit depth (feature `images`).
+///
+/// # Errors
+/// [`SimError::Encode`] when the encoder fails.
+#[cfg(feature = "images")]
+pub fn encode_ring_png(raster: &RgbRaster, look: &RingLook) -> Result<Vec<u8>, SimError> {
+    use crate::encode::{ImageFormat, ViewEncoding, encode_raster, encode_view};
+    let sixteen = look.bit_depth == 16;
+    match look.colour {
+        RingColour::Rgb => encode_raster(
+            raster,
+            if sixteen {
+                ImageFormat::Png16
+            } else {
+                ImageFormat::Png8
+            },
+        ),
+        RingColour::Grey => {
+            let (w, h) = (raster.width() as u32, raster.height() as u32);
+            let grey = raster.as_slice().iter().step_by(3);
+            let size = || SimError::Encode("ring image buffer size".into());
+            let image = if sixteen {
+                image::DynamicImage::ImageLuma16(
+                    image::ImageBuffer::from_raw(w, h, grey.map(|&x| x as u16).collect())
+                        .ok_or_else(size)?,
+                )
+            } else {
+                image::DynamicImage::ImageLuma8(
+                    image::ImageBuffer::from_raw(w, h, grey.map(|&x| x as u8).collect())
+                        .ok_or_else(size)?,
+                )
+            };
+            encode_view(&image, ViewEncoding::Png)
+        }
+    }
 }
 
 #[cfg(feature = "images")]

@@ -1,4 +1,4 @@
-//! `laserprof-sim`: generate ground-truth data: stripe images, jig image sets, chessboards.
+//! `laserprof-sim`: generate ground-truth data: stripe images, jig image sets, chessboards, ring-laser frames.
 //!
 //! A thin tool: arguments are parsed here, every computation is in the `laserprof-sim` library.
 
@@ -8,17 +8,18 @@ use clap::{Parser, Subcommand};
 
 mod chessboard;
 mod jig;
+mod rings;
 mod stripes;
 mod values;
 
-/// Generate ground-truth data: stripe images, jig image sets, chessboards.
+/// Generate ground-truth data: stripe images, jig image sets, chessboards, ring-laser frames.
 #[derive(Debug, Parser)]
 #[command(
     name = "laserprof-sim",
     version,
-    about = "Generate ground-truth data: stripe images, jig image sets, chessboards.",
+    about = "Generate ground-truth data: stripe images, jig image sets, chessboards, ring-laser frames.",
     long_about = "laserprof-sim makes test data with a known answer: laser-stripe images with their true centre line, complete jig image sets of simulated heads with distance tables, and chessboard views of a known camera, to check detectors, calibrations and the whole chain.",
-    after_help = "Examples:\n  laserprof-sim stripes --count 2000 --out stripes --width-px 2 --amplitude 200 --noise 3 --seed 1\n  laserprof-sim jig --out jig/\n  laserprof-sim chessboard --out boards/ --views 20\n\nExit status: 0 success, 1 some images could not be written (stripes), 2 usage or fatal error."
+    after_help = "Examples:\n  laserprof-sim stripes --count 2000 --out stripes --width-px 2 --amplitude 200 --noise 3 --seed 1\n  laserprof-sim jig --out jig/\n  laserprof-sim chessboard --out boards/ --views 20\n  laserprof-sim rings --out scan/ --frames 20 --occlude 250:290\n\nExit status: 0 success, 1 some images could not be written (stripes), 2 usage or fatal error."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -33,6 +34,8 @@ enum Command {
     Jig(jig::Args),
     /// Chessboard images through a known camera, with the laser line on the board.
     Chessboard(chessboard::Args),
+    /// Ring-laser frames in a pipe of known shape (a scan along it), with their truth.
+    Rings(rings::Args),
 }
 
 fn main() -> ExitCode {
@@ -44,5 +47,6 @@ fn run() -> anyhow::Result<ExitCode> {
         Command::Stripes(args) => stripes::run(&args),
         Command::Jig(args) => jig::run(&args),
         Command::Chessboard(args) => chessboard::run(&args),
+        Command::Rings(args) => rings::run(&args),
     }
 }
