@@ -465,6 +465,17 @@ pub struct RingPoint {
 }
 
 impl RingPoint {
+    /// The point of a laser ray that reaches no surface.
+    fn missing(azimuth_deg: f64) -> Self {
+        Self {
+            azimuth_deg,
+            wall: None,
+            uv: None,
+            radius: f64::NAN,
+            visibility: Visibility::NoWall,
+        }
+    }
+
     /// Whether the camera sees the point.
     pub fn is_visible(&self) -> bool {
         self.visibility == Visibility::Visible
@@ -734,13 +745,7 @@ impl<'a> Geometry<'a> {
 
     fn point(&self, azimuth_deg: f64) -> RingPoint {
         let Some(wall) = self.wall_point(azimuth_deg) else {
-            return RingPoint {
-                azimuth_deg,
-                wall: None,
-                uv: None,
-                radius: f64::NAN,
-                visibility: Visibility::NoWall,
-            };
+            return RingPoint::missing(azimuth_deg);
         };
         let uv = self.camera.project_camera_point(&wall).map(|(u, v)| [u, v]);
         let visibility = if self

@@ -66,13 +66,7 @@ impl RingBoardScene {
                 self.board.reflectance(b.x, b.y, &self.board_look).is_some()
             });
         let Some(wall) = hit else {
-            return RingPoint {
-                azimuth_deg,
-                wall: None,
-                uv: None,
-                radius: f64::NAN,
-                visibility: Visibility::NoWall,
-            };
+            return RingPoint::missing(azimuth_deg);
         };
         let uv = camera.project_camera_point(&wall).map(|(u, v)| [u, v]);
         let (w, h) = (f64::from(self.camera.width), f64::from(self.camera.height));

@@ -357,3 +357,69 @@ mod board {
         assert_eq!(view.laser_on.pixel(x, y), view.laser_off.pixel(x, y));
     }
 }
+
+#[test]
+fn the_lit_wall_edge_columns_highlights_and_dimming_show_where_the_look_says() {
+    let mut scene = RingScene::standard();
+    scene.look = RingLook {
+        // Dim enough that the highlight does not clip.
+        peak: 0.2,
+        read_noise: 0.0,
+        wall_light: 0.5,
+        edge_columns: 2,
+        edge_column_level: 0.3,
+        highlights: vec![Highlight {
+            azimuth_deg: 30.0,
+            sigma_deg: 2.0,
+            gain: 3.0,
+        }],
+        ..RingLook::default()
+    };
+    let frame = render_ring(&scene, 4).unwrap();
+    let laser_off = render_laser_off(&scene, 4).unwrap();
+    let at = |image: &RgbRaster, x: usize, y: usize| image.pixel(x, y).unwrap();
+    // A yellowish wall, bright toward the corners, dark in the middle (the far pipe).
+    let corner = at(&laser_off, 20, 20);
+    let middle = at(&laser_off, 480, 360);
+    assert!(corner[0] > middle[0] + 80.0, "{corner:?} {middle:?}");
+    assert!(corner[0] > corner[1] && corner[1] > corner[2], "{corner:?}");
+    // Bright columns at both edges only.
+    assert!(at(&laser_off, 0, 360)[2] > at(&laser_off, 2, 360)[2] + 60.0);
+    assert!(at(&laser_off, 959, 360)[2] > at(&laser_off, 957, 360)[2] + 60.0);
+    // The ring: four times dimmer at its dimmest azimuth, four times brighter in the highlight.
+    let ring = |a: f64| {
+        let [u, v] = frame.truth.point_at(a).uv.unwrap();
+        let (x, y) = (u.round() as usize, v.round() as usize);
+        at(&frame.image, x, y)[0] - at(&laser_off, x, y)[0]
+    };
+    let (dim, bright, highlight) = (ring(250.0), ring(70.0), ring(30.0));
+    assert!(bright > 2.5 * dim, "{bright} {dim}");
+    assert!(highlight > 3.0 * ring(40.0), "{highlight}");
+    // Grey: one channel, the three raster channels equal.
+    scene.look.colour = RingColour::Grey;
+    let grey = render_ring(&scene, 4).unwrap();
+    let p = at(&grey.image, 700, 200);
+    assert!(p[0] == p[1] && p[1] == p[2], "{p:?}");
+}
+
+#[test]
+fn a_wider_pipe_beyond_a_joint_hides_the_wall_just_past_its_step() {
+    // The ring falls just past a step outward: the step's edge hides the nearest wall.
+    let mut scene = RingScene::standard();
+    scene.pipe.joints = vec![Joint {
+        position: 279.0,
+        gap: 0.0,
+        gap_depth: 0.0,
+        step: 6.0,
+    }];
+    let truth = scene.truth().unwrap();
+    for p in truth.points() {
+        assert_eq!(p.visibility, Visibility::Shadowed, "{p:?}");
+        assert!((p.radius - 156.0).abs() < 1e-9, "{p:?}");
+    }
+    // Far enough past the step, the wall is seen again: the camera at the axis sees a wall
+    // of radius 156 at axial z over the edge (150 at 279) when 156 / z < 150 / 279.
+    scene.pipe.joints[0].position = 260.0;
+    let truth = scene.truth().unwrap();
+    assert!(truth.points().iter().all(RingPoint::is_visible));
+}
