@@ -19,6 +19,8 @@
 //! [`laser_scene`] renders a red laser line across a printed chessboard with its laser-off
 //! twin, for channel and background tests.
 //!
+//! [`rings`] renders a ring laser inside a pipe of known shape, with its truth by ray casting.
+//!
 //! `images` (default): image files, [`encode`] (PNG, JPEG, BMP, OpenEXR), [`chessboard`] views
 //! and the stripe truth table; it brings `image`, `exr` and `csv`. Without it the rendering,
 //! jig, accelerometer and pipe simulations stay (`default-features = false` for a user that
