@@ -185,12 +185,41 @@ pub fn detect_batch<P, E, F>(
     paths: &[P],
     options: &PeakOptions,
     jobs: usize,
-    mut sink: F,
+    sink: F,
 ) -> Result<(), E>
 where
     P: AsRef<Path> + Sync,
     E: From<PeakError>,
     F: FnMut(usize, Vec<RowRecord>) -> Result<(), E>,
+{
+    let backgrounds = BackgroundFrames::prepare(options);
+    ordered_batch(
+        paths,
+        jobs,
+        |path| detect_file_with(path, options, &backgrounds),
+        sink,
+    )
+}
+
+/// Runs `work` over `paths` on `jobs` threads (0: one per core) and hands each result to
+/// `sink(index, result)` in input order, as soon as every earlier one is done, with at most
+/// `jobs x 8` inputs in flight (the engine of [`detect_batch`] and of the ring extraction).
+///
+/// # Errors
+/// [`PeakError::ThreadPool`] (converted into `E`) when the threads cannot start, or the first
+/// error `sink` returns, which stops the batch.
+pub(crate) fn ordered_batch<P, T, E, W, F>(
+    paths: &[P],
+    jobs: usize,
+    work: W,
+    mut sink: F,
+) -> Result<(), E>
+where
+    P: AsRef<Path> + Sync,
+    T: Send,
+    E: From<PeakError>,
+    W: Fn(&Path) -> T + Sync,
+    F: FnMut(usize, T) -> Result<(), E>,
 {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
@@ -200,7 +229,6 @@ where
             detail: e.to_string(),
         })?;
     let threads = pool.current_num_threads().max(1);
-    let backgrounds = BackgroundFrames::prepare(options);
     let window = threads * IMAGES_PER_THREAD_IN_FLIGHT;
     let claims = Mutex::new(Claims {
         next: 0,
@@ -211,11 +239,11 @@ where
     // A poisoned lock can only come from a panic in another worker, which rayon re-raises
     // anyway; the counters themselves are always consistent.
     let lock = || claims.lock().unwrap_or_else(PoisonError::into_inner);
-    let (done_tx, done_rx) = mpsc::channel::<(usize, Vec<RowRecord>)>();
+    let (done_tx, done_rx) = mpsc::channel::<(usize, T)>();
     pool.in_place_scope(|scope| {
         for _ in 0..threads {
             let done_tx = done_tx.clone();
-            let (lock, turn, backgrounds) = (&lock, &turn, &backgrounds);
+            let (lock, turn, work) = (&lock, &turn, &work);
             scope.spawn(move |_| {
                 loop {
                     let index = {
@@ -229,8 +257,8 @@ where
                         c.next += 1;
                         c.next - 1
                     };
-                    let records = detect_file_with(paths[index].as_ref(), options, backgrounds);
-                    if done_tx.send((index, records)).is_err() {
+                    let result = work(paths[index].as_ref());
+                    if done_tx.send((index, result)).is_err() {
                         break;
                     }
                 }
@@ -238,15 +266,15 @@ where
         }
         drop(done_tx);
         // The caller's thread puts the records back in input order.
-        let mut waiting: BTreeMap<usize, Vec<RowRecord>> = BTreeMap::new();
+        let mut waiting: BTreeMap<usize, T> = BTreeMap::new();
         let mut expected = 0;
         let mut outcome = Ok(());
-        for (index, records) in done_rx {
-            waiting.insert(index, records);
+        for (index, result) in done_rx {
+            waiting.insert(index, result);
             // The sink runs without the lock, so workers keep claiming while it writes.
-            while let Some(records) = waiting.remove(&expected) {
+            while let Some(result) = waiting.remove(&expected) {
                 if outcome.is_ok() {
-                    outcome = sink(expected, records);
+                    outcome = sink(expected, result);
                 }
                 expected += 1;
             }

@@ -56,6 +56,23 @@ pub struct PeakArgs {
     #[arg(long, value_name = "K", default_value_t = 0, value_parser = usize_in(0..=MAX_BAND))]
     pub band: usize,
 
+    /// The channel and the laser-off frame.
+    #[command(flatten)]
+    pub image: ChannelArgs,
+
+    /// Which peak(s) to keep: max-amplitude, first, last, all
+    #[arg(long = "select", default_value = "max-amplitude", value_parser = clap::value_parser!(SelectionArg))]
+    pub selection: SelectionArg,
+
+    /// The 1-D detector's flags.
+    #[command(flatten)]
+    pub detector: DetectorArgs,
+}
+
+/// Which channel makes the profile and which laser-off frame is subtracted (flattened into
+/// [`PeakArgs`], and into the tools that read laser images along other paths than rows).
+#[derive(Debug, Clone, clap::Args)]
+pub struct ChannelArgs {
     /// Channel: red, green, blue, luma (Rec. 601), an index, or a weighted sum of r, g, b for a
     /// red laser on a bright scene: r-g, 'r-(g+b)/2', '1.0*r-0.5*g-0.5*b' (colour images; kept
     /// negative; a sample is clipped when a channel of positive weight is)
@@ -74,14 +91,22 @@ pub struct PeakArgs {
     /// e.g. '{stem/_on/_off}.{ext}' or 'dark/{name}'
     #[arg(long, value_name = "PATTERN", value_parser = parse_background_pattern)]
     pub background_pattern: Option<BackgroundPattern>,
+}
 
-    /// Which peak(s) to keep: max-amplitude, first, last, all
-    #[arg(long = "select", default_value = "max-amplitude", value_parser = clap::value_parser!(SelectionArg))]
-    pub selection: SelectionArg,
+impl ChannelArgs {
+    /// The channel these flags ask for.
+    pub fn channel(&self) -> Channel {
+        self.channel.0
+    }
 
-    /// The 1-D detector's flags.
-    #[command(flatten)]
-    pub detector: DetectorArgs,
+    /// The laser-off frame these flags ask for.
+    pub fn background(&self) -> Option<Background> {
+        match (&self.background, &self.background_pattern) {
+            (Some(frame), _) => Some(Background::Frame(frame.clone())),
+            (None, Some(pattern)) => Some(Background::Pattern(pattern.clone())),
+            (None, None) => None,
+        }
+    }
 }
 
 /// How to find peaks in a 1-D profile (flattened into [`PeakArgs`]; `laserprof-peak series`
@@ -208,14 +233,10 @@ impl PeakArgs {
     pub fn to_options(&self) -> PeakOptions {
         PeakOptions {
             detector: self.detector_options(),
-            channel: self.channel.0,
+            channel: self.image.channel(),
             rows: self.row_spec(),
             band: self.band,
-            background: match (&self.background, &self.background_pattern) {
-                (Some(frame), _) => Some(Background::Frame(frame.clone())),
-                (None, Some(pattern)) => Some(Background::Pattern(pattern.clone())),
-                (None, None) => None,
-            },
+            background: self.image.background(),
         }
     }
 }

@@ -24,7 +24,8 @@ pub enum Format {
 }
 
 impl Format {
-    fn table_format(self) -> TableFormat {
+    /// The library's table format.
+    pub fn table_format(self) -> TableFormat {
         match self {
             Format::Csv => TableFormat::Csv,
             Format::Jsonl => TableFormat::Jsonl,
@@ -83,7 +84,10 @@ pub struct Args {
 }
 
 /// Expands the inputs into the list of image paths, in order.
-fn collect_paths(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
+///
+/// # Errors
+/// When stdin or a directory cannot be read.
+pub fn collect_paths(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
     let mut paths = Vec::new();
     for input in inputs {
         if input == Path::new("-") {

@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 
 mod detect;
 mod merge;
+mod rings;
 mod series;
 
 /// Find the laser line in images with sub-pixel accuracy, in bulk, or the peaks of a series.
@@ -17,7 +18,7 @@ mod series;
     version,
     about = "Find the laser line in images with sub-pixel accuracy, in bulk, or the peaks of a series.",
     long_about = "laserprof-peak finds where the laser stripe crosses each image row, to a fraction of a pixel, for whole folders of bench or scan images: the same detectors the jig calibration and the scan processing use, with one record per image row (ok, no_peak, or an error naming the file).",
-    after_help = "Examples:\n  laserprof-peak detect scan/ -o peaks.csv\n  laserprof-peak detect --method gauss-fit --threshold 40 --all-rows --band 1 --format jsonl image.png\n  laserprof-peak detect --shard 3/8 scan/ -o part3.shard   # one of 8 machines\n  laserprof-peak merge part*.shard -o peaks.csv\n  laserprof-peak series raster.csv --column red --width 7 --threshold 50\n\nExit status: 0 every record ok, 1 some records failed (written as error records), 2 usage or\nfatal error."
+    after_help = "Examples:\n  laserprof-peak detect scan/ -o peaks.csv\n  laserprof-peak detect --method gauss-fit --threshold 40 --all-rows --band 1 --format jsonl image.png\n  laserprof-peak detect --shard 3/8 scan/ -o part3.shard   # one of 8 machines\n  laserprof-peak merge part*.shard -o peaks.csv\n  laserprof-peak rings --rays 1080 frames/ -o rings.csv\n  laserprof-peak series raster.csv --column red --width 7 --threshold 50\n\nExit status: 0 every record ok, 1 some records failed (written as error records), 2 usage or\nfatal error."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -30,6 +31,8 @@ enum Command {
     Detect(detect::Args),
     /// Merge the shard files of a `detect --shard` run into the unsharded run's table.
     Merge(merge::Args),
+    /// The ring laser's point on each of N rays of ring images: one record per (image, ray).
+    Rings(rings::Args),
     /// Every peak of a 1-D series (one number per line, or a column of a CSV).
     Series(series::Args),
 }
@@ -42,6 +45,7 @@ fn run() -> anyhow::Result<ExitCode> {
     match Cli::parse().command {
         Command::Detect(args) => detect::run(&args),
         Command::Merge(args) => merge::run(&args),
+        Command::Rings(args) => rings::run(&args),
         Command::Series(args) => series::run(&args),
     }
 }

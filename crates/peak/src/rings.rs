@@ -1,0 +1,870 @@
+//! Radial extraction of ring-laser images: the ring's point on each of N rays from a centre,
+//! with the same channels, laser-off frames and 1-D detectors as the rows of `detect`.
+//!
+//! # Rays
+//!
+//! Pixel (0, 0) is the centre of the top-left pixel, u right, v down. Ray `k` of `N` leaves the
+//! centre at `angle_deg = 360 k / N`, counter-clockwise as seen, 0 along +u and 90 up: its point
+//! at distance `r` is `centre + r (cos a, -sin a)`. Its profile is the channel (less the
+//! laser-off frame) sampled bilinearly at the distances `r = j x step`, `j >= 1`, that lie inside
+//! the image's grid of pixel centres (`[0, width - 1] x [0, height - 1]`); the default step is
+//! 1 px, so the detectors see a profile in the pixel units they are tuned for (their windows,
+//! widths and noise rule), and a location `x` along it is the distance `first + x step`. A sample
+//! is clipped when one of the four pixels it interpolates is (by the row reader's rule): the
+//! profile's saturation level is the lowest value among such samples, so `gauss-fit` leaves them
+//! out as it does on rows.
+//!
+//! # The centre
+//!
+//! [`RingOptions::centre`], or estimated from the image: a coarse pass of [`COARSE_RAYS`] rays
+//! from the image's centre, the ring found on it as below, the ellipse through its points
+//! (algebraic, by the SVD, refitted without outliers), the ellipse's centre, then the full pass
+//! from there. The first record of each image (ray 0) says which centre was used in its message
+//! (`centre U,V (given)` or `(estimated ...)`).
+//!
+//! # Choosing the ring's peak on each ray
+//!
+//! Every peak the detector finds on a ray (at most [`crate::GAUSS_FIT_MAX_CANDIDATES`] for
+//! `gauss-fit`) is a candidate. The ring is the smooth closed curve `r(angle)` (a Fourier series
+//! of at most [`RingOptions::harmonics`] harmonics about the centre) that the most rays agree
+//! on: a seeded random-sample search of second-order curves through 5 candidates of rays spread
+//! around the circle, scored on a subset of rays within 4 gates, then least-squares refits
+//! (Givens QR) over the nearest candidates, the gate narrowing to 3 robust standard deviations of
+//! the residuals and never below [`RingOptions::gate`], the order raised as far as the widest
+//! gap between the rays that see the ring allows (`pi / gap` harmonics). Each ray then keeps the
+//! candidate nearest the curve if it lies within the gate (`ok`); a ray whose candidates all lie
+//! off it is `off_ring`, one with none `no_peak`: no point is ever made up. An image on which
+//! fewer than [`MIN_RING_RAYS`] rays (and 5 % of them) agree on a curve has no ring: every ray
+//! is `no_ring`. When the candidates left off the ring agree on a second curve (a reflection, a
+//! second ring) on at least as many rays, ray 0's message says so.
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use crate::background::BackgroundFrames;
+use crate::batch::ordered_batch;
+use crate::noise::NoiseScratch;
+use crate::profile::detect_reusing;
+use crate::raster::RowSpec;
+use crate::{Background, Channel, DetectorOptions, Method, PeakError, PeakOptions, Selection};
+
+mod curve;
+mod plane;
+#[cfg(feature = "table")]
+pub mod table;
+
+use curve::{RadiusCurve, fit_ellipse, fit_radius_curve};
+use plane::{ChannelPlane, RaySpan};
+
+/// Rays of the coarse pass that estimates the centre.
+pub const COARSE_RAYS: usize = 180;
+/// The fewest rays that must agree on a curve for an image to have a ring (and at least 5 % of
+/// the rays).
+pub const MIN_RING_RAYS: usize = 12;
+/// The most rays accepted (a ray every 0.00036 degrees).
+pub const MAX_RAYS: usize = 1_000_000;
+/// The range of the sampling step along a ray, px.
+pub const STEP_RANGE: std::ops::RangeInclusive<f64> = 0.1..=4.0;
+/// The range of the gate, px.
+pub const GATE_RANGE: std::ops::RangeInclusive<f64> = 0.1..=100.0;
+/// The most harmonics of the ring's curve.
+pub const MAX_HARMONICS: usize = 32;
+
+/// How to extract a ring from an image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RingOptions {
+    /// The 1-D detector applied to each ray's profile; its selection is ignored (every peak is
+    /// a candidate, the ring's curve chooses) and its saturation is the level of the image's
+    /// colours.
+    pub detector: DetectorOptions,
+    /// The channel that makes the profiles.
+    pub channel: Channel,
+    /// A laser-off frame subtracted from each image (see [`Background`]).
+    pub background: Option<Background>,
+    /// How many rays, at `360 k / rays` degrees.
+    pub rays: usize,
+    /// The rays' centre (u, v) in pixels; `None`: estimated from each image.
+    pub centre: Option<(f64, f64)>,
+    /// The distance between samples along a ray, px.
+    pub step: f64,
+    /// How far (px, along the ray) a candidate may lie from the ring's curve and be kept.
+    pub gate: f64,
+    /// The most harmonics of the ring's curve `r(angle)`.
+    pub harmonics: usize,
+}
+
+impl Default for RingOptions {
+    /// `gauss-fit` with the threshold from each profile's noise, red, no background, 1080 rays
+    /// from an estimated centre, step 1 px, gate 2 px, up to 6 harmonics.
+    fn default() -> Self {
+        Self {
+            detector: DetectorOptions {
+                method: Method::GaussFit,
+                ..DetectorOptions::default()
+            },
+            channel: Channel::Red,
+            background: None,
+            rays: 1080,
+            centre: None,
+            step: 1.0,
+            gate: 2.0,
+            harmonics: 6,
+        }
+    }
+}
+
+impl RingOptions {
+    /// Checks the numbers against their ranges.
+    ///
+    /// # Errors
+    /// [`PeakError::InvalidOption`] naming the option and its allowed range.
+    pub fn check(&self) -> Result<(), PeakError> {
+        let bad = |what: String| Err(PeakError::InvalidOption(what));
+        if !(1..=MAX_RAYS).contains(&self.rays) {
+            return bad(format!("rays {} is outside 1..={MAX_RAYS}", self.rays));
+        }
+        if !STEP_RANGE.contains(&self.step) {
+            return bad(format!(
+                "step {} px is outside {}..={} px",
+                self.step,
+                STEP_RANGE.start(),
+                STEP_RANGE.end()
+            ));
+        }
+        if !GATE_RANGE.contains(&self.gate) {
+            return bad(format!(
+                "gate {} px is outside {}..={} px",
+                self.gate,
+                GATE_RANGE.start(),
+                GATE_RANGE.end()
+            ));
+        }
+        if !(1..=MAX_HARMONICS).contains(&self.harmonics) {
+            return bad(format!(
+                "harmonics {} is outside 1..={MAX_HARMONICS}",
+                self.harmonics
+            ));
+        }
+        if let Some((u, v)) = self.centre
+            && !(u.is_finite() && v.is_finite())
+        {
+            return bad(format!("centre {u},{v} is not a finite point"));
+        }
+        Ok(())
+    }
+
+    /// The row reader's options for the whole image: every row on its own.
+    fn row_options(&self) -> PeakOptions {
+        PeakOptions {
+            detector: self.detector.clone(),
+            channel: self.channel,
+            rows: RowSpec::All,
+            band: 0,
+            background: self.background.clone(),
+        }
+    }
+
+    /// The angle of ray `k`, degrees.
+    pub fn angle_deg(&self, ray: usize) -> f64 {
+        360.0 * ray as f64 / self.rays as f64
+    }
+}
+
+/// The outcome of one (image, ray).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum RayStatus {
+    /// The ring's point on the ray.
+    Ok,
+    /// No peak on the ray (the ring hidden, beyond the image, or the ray outside it).
+    NoPeak,
+    /// Peaks, but none on the ring's curve (within the gate): a reflection, a highlight.
+    OffRing,
+    /// The image has no ring: too few rays agree on a curve.
+    NoRing,
+    /// The file could not be read, or the profile not searched; see the message.
+    Error,
+}
+
+impl RayStatus {
+    /// `ok`, `no_peak`, `off_ring`, `no_ring` or `error`, as written in the table.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RayStatus::Ok => "ok",
+            RayStatus::NoPeak => "no_peak",
+            RayStatus::OffRing => "off_ring",
+            RayStatus::NoRing => "no_ring",
+            RayStatus::Error => "error",
+        }
+    }
+}
+
+/// The ring's point on one ray.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RayPoint {
+    /// Image position, px.
+    pub u: f64,
+    /// Image position, px.
+    pub v: f64,
+    /// Distance from the centre along the ray, px.
+    pub radius: f64,
+    /// The detector's amplitude of the peak, in the profile's units.
+    pub amplitude: f64,
+}
+
+/// One output record: the result for one ray of one image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RayRecord {
+    /// The image file, as given.
+    pub path: PathBuf,
+    /// The ray's index, `0..rays`.
+    pub ray: usize,
+    /// The ray's angle, degrees counter-clockwise from +u.
+    pub angle_deg: f64,
+    /// What was found.
+    pub status: RayStatus,
+    /// The ring's point (`Some` exactly when the status is `Ok`).
+    pub point: Option<RayPoint>,
+    /// The `ni` detector's window width after its fallback, if it ran.
+    pub width_used: Option<usize>,
+    /// Why there is no point; on ray 0 also the centre used. Empty otherwise.
+    pub message: String,
+}
+
+/// A peak on a ray: its distance from the centre and amplitude.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    radius: f64,
+    amplitude: f64,
+}
+
+/// One ray's profile as searched.
+struct RayScan {
+    angle: f64,
+    span: RaySpan,
+    /// Its candidates in the pass's list.
+    candidates: Range<usize>,
+    width_used: Option<usize>,
+    error: Option<PeakError>,
+}
+
+/// Every ray of one pass.
+struct Pass {
+    centre: (f64, f64),
+    rays: Vec<RayScan>,
+    candidates: Vec<Candidate>,
+}
+
+impl Pass {
+    fn candidates(&self, ray: usize) -> &[Candidate] {
+        &self.candidates[self.rays[ray].candidates.clone()]
+    }
+}
+
+/// Buffers reused from ray to ray.
+#[derive(Default)]
+struct Scratch {
+    profile: Vec<f64>,
+    noise: NoiseScratch,
+}
+
+/// Samples and searches `count` rays from `centre`.
+fn scan_rays(
+    plane: &ChannelPlane,
+    centre: (f64, f64),
+    count: usize,
+    options: &RingOptions,
+    scratch: &mut Scratch,
+) -> Pass {
+    let mut detector = options.detector.clone();
+    detector.selection = Selection::All;
+    let mut rays = Vec::with_capacity(count);
+    let mut candidates = Vec::new();
+    for k in 0..count {
+        let angle = (360.0 * k as f64 / count as f64).to_radians();
+        let span = plane.sample_ray(centre, angle, options.step, &mut scratch.profile);
+        let start = candidates.len();
+        let (mut width_used, mut error) = (None, None);
+        if !scratch.profile.is_empty() {
+            detector.saturation = span.clip_level;
+            match detect_reusing(&scratch.profile, &detector, &mut scratch.noise) {
+                Ok(found) => {
+                    width_used = found.width_used;
+                    candidates.extend(found.peaks.iter().map(|p| Candidate {
+                        radius: span.first + p.location * options.step,
+                        amplitude: p.amplitude,
+                    }));
+                }
+                Err(err) => error = Some(err),
+            }
+        }
+        rays.push(RayScan {
+            angle,
+            span,
+            candidates: start..candidates.len(),
+            width_used,
+            error,
+        });
+    }
+    Pass {
+        centre,
+        rays,
+        candidates,
+    }
+}
+
+/// A small, seeded generator (SplitMix64) for the curve search: the same choices on every run
+/// and platform.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn below(&mut self, n: usize) -> usize {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        ((z >> 11) as f64 / (1u64 << 53) as f64 * n as f64) as usize % n.max(1)
+    }
+}
+
+/// Most samples of the curve search.
+const SEARCH_TRIALS: usize = 400;
+/// Rays the search scores each curve on (evenly spaced among the rays with candidates).
+const SEARCH_SCORED_RAYS: usize = 120;
+/// Least-squares refits after the search.
+const REFITS: usize = 6;
+
+/// The ring's curve on a pass, and how many rays lie on it.
+struct RingFit {
+    curve: RadiusCurve,
+    /// Per ray: the candidate index (within the ray's) on the curve within the gate.
+    chosen: Vec<Option<usize>>,
+    support: usize,
+}
+
+/// The candidate of `candidates` nearest `radius`, and its distance.
+fn nearest(candidates: &[Candidate], radius: f64) -> Option<(usize, f64)> {
+    candidates
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (i, (c.radius - radius).abs()))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// The fewest rays that make a ring among `rays`.
+fn min_support(rays: usize) -> usize {
+    MIN_RING_RAYS.max(rays.div_ceil(20))
+}
+
+/// Finds the ring's curve among the candidates of the rays for which `usable(ray)` holds.
+fn find_ring(
+    pass: &Pass,
+    options: &RingOptions,
+    usable: &dyn Fn(usize, usize) -> bool,
+) -> Option<RingFit> {
+    let rays = pass.rays.len();
+    let with: Vec<usize> = (0..rays)
+        .filter(|&k| (0..pass.candidates(k).len()).any(|i| usable(k, i)))
+        .collect();
+    let needed = min_support(rays);
+    if with.len() < needed {
+        return None;
+    }
+    let loose = 4.0 * options.gate;
+    let stride = with.len().div_ceil(SEARCH_SCORED_RAYS);
+    let scored: Vec<usize> = with.iter().copied().step_by(stride).collect();
+    let usable_of = |k: usize| {
+        pass.candidates(k)
+            .iter()
+            .enumerate()
+            .filter(move |(i, _)| usable(k, *i))
+            .map(|(_, c)| *c)
+    };
+    let score = |curve: &RadiusCurve| -> f64 {
+        scored
+            .iter()
+            .map(|&k| {
+                let r = curve.radius(pass.rays[k].angle);
+                usable_of(k)
+                    .map(|c| (c.radius - r).abs())
+                    .filter(|d| *d <= loose)
+                    .map(|d| 1.0 - (d / loose).powi(2))
+                    .fold(0.0, f64::max)
+            })
+            .sum()
+    };
+    let mut random = SplitMix(0x5eed_0f_419e);
+    let mut best: Option<(f64, RadiusCurve)> = None;
+    let strata = 5;
+    let mut trials_needed = SEARCH_TRIALS;
+    let mut trial = 0;
+    while trial < trials_needed {
+        trial += 1;
+        let offset = random.below(with.len());
+        let mut sample = [(0.0, 0.0); 5];
+        for (s, point) in sample.iter_mut().enumerate() {
+            let from = s * with.len() / strata;
+            let to = ((s + 1) * with.len() / strata).max(from + 1);
+            let k = with[(offset + from + random.below(to - from)) % with.len()];
+            let pick = random.below(usable_of(k).count());
+            let c = usable_of(k).nth(pick).unwrap_or(pass.candidates(k)[0]);
+            *point = (pass.rays[k].angle, c.radius);
+        }
+        let Some(curve) = fit_radius_curve(sample, 2) else {
+            continue;
+        };
+        let s = score(&curve);
+        if best.as_ref().is_none_or(|(b, _)| s > *b) {
+            // Trials enough to draw 5 rays on the curve with 99.9 % probability.
+            let inliers = (s / scored.len() as f64).clamp(1e-3, 1.0 - 1e-9);
+            let needed = (0.001f64.ln() / (1.0 - inliers.powi(strata as i32)).ln()).ceil();
+            trials_needed = trials_needed.min((needed as usize).max(30));
+            best = Some((s, curve));
+        }
+    }
+    let (_, mut curve) = best?;
+    // Refits on the nearest candidates, narrowing the gate and raising the order.
+    let mut gate = loose;
+    let mut chosen: Vec<Option<usize>> = vec![None; rays];
+    let mut previous: Vec<Option<usize>> = Vec::new();
+    let mut previous_gate = f64::NAN;
+    for _ in 0..REFITS {
+        let mut points = Vec::with_capacity(with.len());
+        let mut residuals = Vec::with_capacity(with.len());
+        chosen.iter_mut().for_each(|c| *c = None);
+        for &k in &with {
+            let r = curve.radius(pass.rays[k].angle);
+            let near = pass
+                .candidates(k)
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| usable(k, *i))
+                .map(|(i, c)| (i, c.radius - r))
+                .min_by(|a, b| a.1.abs().total_cmp(&b.1.abs()));
+            if let Some((i, d)) = near.filter(|(_, d)| d.abs() <= gate) {
+                chosen[k] = Some(i);
+                points.push((pass.rays[k].angle, pass.candidates(k)[i].radius));
+                residuals.push(d.abs());
+            }
+        }
+        if points.len() < needed {
+            return None;
+        }
+        // The same candidates under the same gate: the same fit again.
+        if chosen == previous && gate == previous_gate {
+            break;
+        }
+        let order = harmonics_for(&points, options.harmonics);
+        curve = fit_radius_curve(points.iter().copied(), order)?;
+        residuals.sort_by(f64::total_cmp);
+        let spread = 1.4826 * residuals[residuals.len() / 2];
+        previous_gate = gate;
+        gate = (3.0 * spread).clamp(options.gate, loose);
+        previous.clone_from(&chosen);
+    }
+    // The final choice, within the stated gate.
+    let mut support = 0;
+    for k in 0..rays {
+        let r = curve.radius(pass.rays[k].angle);
+        chosen[k] = pass
+            .candidates(k)
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| usable(k, *i))
+            .map(|(i, c)| (i, (c.radius - r).abs()))
+            .filter(|(_, d)| *d <= options.gate)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| i);
+        support += usize::from(chosen[k].is_some());
+    }
+    (support >= needed).then_some(RingFit {
+        curve,
+        chosen,
+        support,
+    })
+}
+
+/// The harmonics the points support: at most `most`, at most `pi / gap` for the widest gap
+/// between consecutive angles (a curve of more would swing freely across the gap), at least 2,
+/// and at most a quarter of the points' count per coefficient.
+fn harmonics_for(points: &[(f64, f64)], most: usize) -> usize {
+    let tau = std::f64::consts::TAU;
+    let mut angles: Vec<f64> = points.iter().map(|p| p.0.rem_euclid(tau)).collect();
+    angles.sort_by(f64::total_cmp);
+    let gap = angles
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .chain(angles.first().zip(angles.last()).map(|(a, b)| a + tau - b))
+        .fold(0.0, f64::max);
+    let by_gap = if gap > 0.0 {
+        (std::f64::consts::PI / gap).floor() as usize
+    } else {
+        most
+    };
+    let by_count = (points.len() / 4).saturating_sub(1) / 2;
+    by_gap.min(by_count).min(most).max(2.min(most))
+}
+
+/// The centre of the rays, and what it came from.
+enum CentreSource {
+    Given,
+    Estimated,
+    /// The image's centre: no ring was found to estimate from.
+    ImageCentre,
+}
+
+/// Estimates the centre: a coarse pass from the image's centre, the ellipse through the ring's
+/// points on it, and its centre.
+fn estimate_centre(
+    plane: &ChannelPlane,
+    options: &RingOptions,
+    scratch: &mut Scratch,
+) -> ((f64, f64), CentreSource) {
+    let (w, h) = (plane.width as f64, plane.height as f64);
+    let image_centre = ((w - 1.0) / 2.0, (h - 1.0) / 2.0);
+    let coarse = scan_rays(plane, image_centre, COARSE_RAYS, options, scratch);
+    let Some(ring) = find_ring(&coarse, options, &|_, _| true) else {
+        return (image_centre, CentreSource::ImageCentre);
+    };
+    let points: Vec<(f64, f64)> = ring_points(&coarse, &ring)
+        .map(|(_, p)| (p.u, p.v))
+        .collect();
+    let reach = 4.0 * w.max(h);
+    match fit_ellipse(&points) {
+        Some(e)
+            if (e.centre.0 - image_centre.0).abs() < reach
+                && (e.centre.1 - image_centre.1).abs() < reach =>
+        {
+            (e.centre, CentreSource::Estimated)
+        }
+        _ => (image_centre, CentreSource::ImageCentre),
+    }
+}
+
+/// The chosen points of a ring, by ray.
+fn ring_points<'a>(
+    pass: &'a Pass,
+    ring: &'a RingFit,
+) -> impl Iterator<Item = (usize, RayPoint)> + 'a {
+    ring.chosen
+        .iter()
+        .enumerate()
+        .filter_map(move |(k, chosen)| {
+            let c = pass.candidates(k)[(*chosen)?];
+            let (sin, cos) = pass.rays[k].angle.sin_cos();
+            Some((
+                k,
+                RayPoint {
+                    u: pass.centre.0 + c.radius * cos,
+                    v: pass.centre.1 - c.radius * sin,
+                    radius: c.radius,
+                    amplitude: c.amplitude,
+                },
+            ))
+        })
+}
+
+/// Extracts the ring from one image file: one record per ray, in ray order. Never fails and
+/// never panics on bad input: a file that cannot be read gives an error record on every ray.
+///
+/// # Errors
+/// None: options out of range ([`RingOptions::check`]) give an error record on every ray.
+pub fn extract_rings_file(path: &Path, options: &RingOptions) -> Vec<RayRecord> {
+    extract_with(
+        path,
+        options,
+        &BackgroundFrames::prepare(&options.row_options()),
+    )
+}
+
+fn error_records(path: &Path, options: &RingOptions, err: &PeakError) -> Vec<RayRecord> {
+    (0..options.rays.clamp(1, MAX_RAYS))
+        .map(|ray| RayRecord {
+            path: path.to_path_buf(),
+            ray,
+            angle_deg: options.angle_deg(ray),
+            status: RayStatus::Error,
+            point: None,
+            width_used: None,
+            message: err.to_string(),
+        })
+        .collect()
+}
+
+fn extract_with(
+    path: &Path,
+    options: &RingOptions,
+    backgrounds: &BackgroundFrames,
+) -> Vec<RayRecord> {
+    if let Err(err) = options.check() {
+        return error_records(path, options, &err);
+    }
+    let plane = match ChannelPlane::read(path, &options.row_options(), backgrounds) {
+        Ok(plane) => plane,
+        Err(err) => return error_records(path, options, &err),
+    };
+    let mut scratch = Scratch::default();
+    let (centre, source) = match options.centre {
+        Some(c) => (c, CentreSource::Given),
+        None => estimate_centre(&plane, options, &mut scratch),
+    };
+    let pass = scan_rays(&plane, centre, options.rays, options, &mut scratch);
+    let ring = find_ring(&pass, options, &|_, _| true);
+    let mut records: Vec<RayRecord> = pass
+        .rays
+        .iter()
+        .enumerate()
+        .map(|(k, scan)| RayRecord {
+            path: path.to_path_buf(),
+            ray: k,
+            angle_deg: options.angle_deg(k),
+            status: RayStatus::NoPeak,
+            point: None,
+            width_used: scan.width_used,
+            message: String::new(),
+        })
+        .collect();
+    for (k, record) in records.iter_mut().enumerate() {
+        let scan = &pass.rays[k];
+        let candidates = pass.candidates(k);
+        let (status, message) = if let Some(err) = &scan.error {
+            (
+                RayStatus::Error,
+                format!("{}: ray {k}: {err}", path.display()),
+            )
+        } else if scan.span.exit.is_none() {
+            (
+                RayStatus::NoPeak,
+                "the ray does not cross the image".to_string(),
+            )
+        } else if let Some(ring) = &ring {
+            let r = ring.curve.radius(scan.angle);
+            let exit = scan.span.exit.unwrap_or(0.0);
+            match (ring.chosen[k], candidates.is_empty()) {
+                (Some(_), _) => (RayStatus::Ok, String::new()),
+                (None, true) if r > exit + options.gate || r < scan.span.first - options.gate => (
+                    RayStatus::NoPeak,
+                    format!(
+                        "the ring lies outside the image on this ray (its curve at {r:.1} px, \
+                         the ray inside the image from {:.1} to {exit:.1} px)",
+                        scan.span.first
+                    ),
+                ),
+                (None, true) => (RayStatus::NoPeak, "no peak on the ray".to_string()),
+                (None, false) => {
+                    let off = nearest(candidates, r).map_or(0.0, |n| n.1);
+                    (
+                        RayStatus::OffRing,
+                        format!(
+                            "{} peak(s), the nearest {off:.1} px off the ring's curve (gate {} px)",
+                            candidates.len(),
+                            options.gate
+                        ),
+                    )
+                }
+            }
+        } else {
+            (
+                RayStatus::NoRing,
+                format!(
+                    "no ring: fewer than {} of the {} rays have a peak on a common closed curve",
+                    min_support(options.rays),
+                    options.rays
+                ),
+            )
+        };
+        record.status = status;
+        record.message = message;
+    }
+    if let Some(ring) = &ring {
+        for (k, point) in ring_points(&pass, ring) {
+            records[k].point = Some(point);
+        }
+    }
+    // Ray 0 names the centre, and a second ring left out.
+    let mut note = format!(
+        "centre {:.3},{:.3} ({})",
+        centre.0,
+        centre.1,
+        match source {
+            CentreSource::Given => "given",
+            CentreSource::Estimated => "estimated: the centre of the ellipse through the ring",
+            CentreSource::ImageCentre => "the image's centre: no ring to estimate it from",
+        }
+    );
+    if let Some(ring) = &ring {
+        // Candidates well off the ring (beyond the search's widest gate).
+        let left_out = |k: usize, i: usize| {
+            let r = ring.curve.radius(pass.rays[k].angle);
+            (pass.candidates(k)[i].radius - r).abs() > 4.0 * options.gate
+        };
+        if let Some(second) = find_ring(&pass, options, &left_out)
+            && second.support * 2 >= ring.support
+        {
+            let shift = median_difference(&pass, ring, &second);
+            note.push_str(&format!(
+                "; a second ring {:.1} px {} on {} rays was left out (a reflection?), \
+                 the ring kept is on {} rays",
+                shift.abs(),
+                if shift > 0.0 { "outside" } else { "inside" },
+                second.support,
+                ring.support
+            ));
+        }
+    }
+    let first = &mut records[0];
+    first.message = if first.message.is_empty() {
+        note
+    } else {
+        format!("{note}; {}", first.message)
+    };
+    records
+}
+
+/// The median of the second curve's radius less the first's, over the rays.
+fn median_difference(pass: &Pass, first: &RingFit, second: &RingFit) -> f64 {
+    let mut d: Vec<f64> = pass
+        .rays
+        .iter()
+        .map(|s| second.curve.radius(s.angle) - first.curve.radius(s.angle))
+        .collect();
+    d.sort_by(f64::total_cmp);
+    d[d.len() / 2]
+}
+
+/// Runs [`extract_rings_file`] over `paths` on `jobs` threads (0: one per core) and hands each
+/// image's records to `sink(index, records)` in input order: the same records for every thread
+/// count, at most `jobs x 8` images in flight.
+///
+/// # Errors
+/// [`PeakError::InvalidOption`] for options out of range, [`PeakError::ThreadPool`] when the
+/// threads cannot start (converted into `E`), or the first error `sink` returns.
+pub fn extract_rings_batch<P, E, F>(
+    paths: &[P],
+    options: &RingOptions,
+    jobs: usize,
+    sink: F,
+) -> Result<(), E>
+where
+    P: AsRef<Path> + Sync,
+    E: From<PeakError>,
+    F: FnMut(usize, Vec<RayRecord>) -> Result<(), E>,
+{
+    options.check()?;
+    let backgrounds = BackgroundFrames::prepare(&options.row_options());
+    ordered_batch(
+        paths,
+        jobs,
+        |path| extract_with(path, options, &backgrounds),
+        sink,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A ring of Gaussian cross-section sigma 1.5 px, radius `radius(angle)` about `centre`,
+    /// on a background of 20, sampled at pixel centres (point-sampled: a test of the
+    /// plumbing, not of accuracy).
+    fn ring_plane(
+        centre: (f64, f64),
+        radii: &[f64],
+        keep: impl Fn(usize, f64) -> bool,
+    ) -> ChannelPlane {
+        let (w, h) = (160, 120);
+        let values = (0..w * h)
+            .map(|i| {
+                let (u, v) = ((i % w) as f64 - centre.0, (i / w) as f64 - centre.1);
+                let angle = (-v).atan2(u);
+                let mut value = 20.0;
+                for (n, radius) in radii.iter().enumerate() {
+                    let d = (u * u + v * v).sqrt() - radius;
+                    if keep(n, angle) {
+                        value += 150.0 * (-d * d / (2.0 * 1.5 * 1.5)).exp();
+                    }
+                }
+                value
+            })
+            .collect();
+        ChannelPlane::from_values(w, h, values)
+    }
+
+    #[test]
+    fn a_circle_is_found_on_every_ray_and_a_second_ring_is_left_out() {
+        let options = RingOptions {
+            rays: 360,
+            ..RingOptions::default()
+        };
+        let plane = ring_plane((80.0, 60.0), &[40.0], |_, _| true);
+        let mut scratch = Scratch::default();
+        let pass = scan_rays(&plane, (80.0, 60.0), 360, &options, &mut scratch);
+        let ring = find_ring(&pass, &options, &|_, _| true).unwrap();
+        assert_eq!(ring.support, 360);
+        for (_, p) in ring_points(&pass, &ring) {
+            assert!((p.radius - 40.0).abs() < 0.1, "{p:?}");
+        }
+        assert!((ring.curve.radius(1.0) - 40.0).abs() < 0.05);
+        // Two rings: the inner one complete, the outer one on the upper half only (brighter
+        // there): the inner one is kept, the outer one's rays give no point.
+        let two = ring_plane((80.0, 60.0), &[30.0, 45.0], |n, angle| {
+            n == 0 || angle > 0.0
+        });
+        let pass = scan_rays(&two, (80.0, 60.0), 360, &options, &mut scratch);
+        let ring = find_ring(&pass, &options, &|_, _| true).unwrap();
+        assert_eq!(ring.support, 360);
+        for (_, p) in ring_points(&pass, &ring) {
+            assert!((p.radius - 30.0).abs() < 0.2, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn harmonics_follow_the_widest_gap() {
+        let around = |from: f64, to: f64| -> Vec<(f64, f64)> {
+            (0..200)
+                .map(|k| (from + (to - from) * f64::from(k) / 200.0, 1.0))
+                .collect()
+        };
+        assert_eq!(harmonics_for(&around(0.0, std::f64::consts::TAU), 6), 6);
+        // A quarter of the circle hidden: 2 harmonics.
+        assert_eq!(
+            harmonics_for(&around(0.0, 1.5 * std::f64::consts::PI), 6),
+            2
+        );
+        // Few points: few harmonics, never below 2.
+        assert_eq!(harmonics_for(&around(0.0, 6.0)[..12], 6), 2);
+    }
+
+    #[test]
+    fn options_out_of_range_are_named() {
+        let err = |o: RingOptions| o.check().unwrap_err().to_string();
+        assert!(
+            err(RingOptions {
+                rays: 0,
+                ..RingOptions::default()
+            })
+            .contains("1..=1000000")
+        );
+        assert!(
+            err(RingOptions {
+                step: 0.0,
+                ..RingOptions::default()
+            })
+            .contains("0.1..=4")
+        );
+        assert!(
+            err(RingOptions {
+                gate: f64::NAN,
+                ..RingOptions::default()
+            })
+            .contains("gate")
+        );
+        assert!(
+            err(RingOptions {
+                centre: Some((f64::INFINITY, 1.0)),
+                ..RingOptions::default()
+            })
+            .contains("not a finite point")
+        );
+    }
+}

@@ -1,0 +1,313 @@
+//! The smooth closed curves a ring's points are held to: a radius about the rays' centre as a
+//! low-order Fourier series of the angle, fitted robustly to the detectors' candidates, and the
+//! ellipse through the chosen points whose centre becomes the rays' centre.
+//!
+//! Least squares are solved by Givens rotations streamed into a small triangular factor (the
+//! radius curve) or by the SVD (the conic): never the normal equations.
+
+use nalgebra::{DMatrix, Matrix2, Vector2};
+
+/// A radius curve `r(a) = c0 + sum_k (c_2k-1 cos k a + c_2k sin k a)`, `a` in radians.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct RadiusCurve {
+    coefficients: Vec<f64>,
+}
+
+impl RadiusCurve {
+    /// The radius at `angle` (radians).
+    pub(crate) fn radius(&self, angle: f64) -> f64 {
+        let mut basis = Harmonics::new(angle);
+        let mut r = self.coefficients[0];
+        for pair in self.coefficients[1..].chunks_exact(2) {
+            let (c, s) = basis.next_pair();
+            r += pair[0] * c + pair[1] * s;
+        }
+        r
+    }
+}
+
+/// `cos k a`, `sin k a` for k = 1, 2, ... by the angle-addition recurrence.
+struct Harmonics {
+    step: (f64, f64),
+    current: (f64, f64),
+}
+
+impl Harmonics {
+    fn new(angle: f64) -> Self {
+        let (s, c) = angle.sin_cos();
+        Self {
+            step: (c, s),
+            current: (1.0, 0.0),
+        }
+    }
+
+    fn next_pair(&mut self) -> (f64, f64) {
+        let (c, s) = self.current;
+        let (c1, s1) = self.step;
+        self.current = (c * c1 - s * s1, s * c1 + c * s1);
+        self.current
+    }
+}
+
+/// Linear least squares `min |X b - y|` by Givens rotations applied row by row to an upper
+/// triangular factor `R` and `Q^T y`: O(p^2) per row, no allocation after the first.
+struct StreamedLeastSquares {
+    params: usize,
+    /// Row-major `params x params` upper triangle.
+    r: Vec<f64>,
+    qty: Vec<f64>,
+    row: Vec<f64>,
+}
+
+impl StreamedLeastSquares {
+    fn new(params: usize) -> Self {
+        Self {
+            params,
+            r: vec![0.0; params * params],
+            qty: vec![0.0; params],
+            row: vec![0.0; params],
+        }
+    }
+
+    /// Adds the observation `x . b = y`, `x` in `self.row`.
+    fn add_row(&mut self, mut y: f64) {
+        let p = self.params;
+        for k in 0..p {
+            let xk = self.row[k];
+            if xk == 0.0 {
+                continue;
+            }
+            let rkk = self.r[k * p + k];
+            // No overflow to guard against at these magnitudes: `sqrt` is several times
+            // cheaper than `hypot`.
+            let norm = (rkk * rkk + xk * xk).sqrt();
+            let (c, s) = (rkk / norm, xk / norm);
+            self.r[k * p + k] = norm;
+            for j in k + 1..p {
+                let (rkj, xj) = (self.r[k * p + j], self.row[j]);
+                self.r[k * p + j] = c * rkj + s * xj;
+                self.row[j] = c * xj - s * rkj;
+            }
+            let qk = self.qty[k];
+            self.qty[k] = c * qk + s * y;
+            y = c * y - s * qk;
+        }
+    }
+
+    /// The solution, or `None` when the factor is (numerically) rank deficient.
+    fn solve(&self) -> Option<Vec<f64>> {
+        let p = self.params;
+        let largest = (0..p).map(|k| self.r[k * p + k].abs()).fold(0.0, f64::max);
+        let mut b = vec![0.0; p];
+        for k in (0..p).rev() {
+            let rkk = self.r[k * p + k];
+            if !(rkk.abs() > 1e-9 * largest) {
+                return None;
+            }
+            let tail: f64 = (k + 1..p).map(|j| self.r[k * p + j] * b[j]).sum();
+            b[k] = (self.qty[k] - tail) / rkk;
+        }
+        b.iter().all(|v| v.is_finite()).then_some(b)
+    }
+}
+
+/// The least-squares radius curve of `order` harmonics through `(angle, radius)` points.
+/// `None` when the points cannot determine it (too few, or all in too narrow a range).
+pub(crate) fn fit_radius_curve(
+    points: impl IntoIterator<Item = (f64, f64)>,
+    order: usize,
+) -> Option<RadiusCurve> {
+    let mut solver = StreamedLeastSquares::new(2 * order + 1);
+    let mut count = 0;
+    for (angle, radius) in points {
+        solver.row[0] = 1.0;
+        let mut basis = Harmonics::new(angle);
+        for k in 0..order {
+            let (c, s) = basis.next_pair();
+            solver.row[2 * k + 1] = c;
+            solver.row[2 * k + 2] = s;
+        }
+        solver.add_row(radius);
+        count += 1;
+    }
+    if count < 2 * order + 1 {
+        return None;
+    }
+    solver
+        .solve()
+        .map(|coefficients| RadiusCurve { coefficients })
+}
+
+/// An ellipse's centre and semi-axes, in pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Ellipse {
+    pub(crate) centre: (f64, f64),
+    /// The larger and the smaller semi-axis.
+    pub(crate) semi_axes: (f64, f64),
+}
+
+/// Passes of the ellipse fit; each drops the points far from the previous pass's conic.
+const ELLIPSE_PASSES: usize = 4;
+/// Points farther from the fitted conic than this many robust standard deviations (of the
+/// first-order geometric distance) are left out of the next pass.
+const ELLIPSE_REJECT_SIGMAS: f64 = 3.0;
+
+/// The ellipse through `points` (u, v), fitted robustly: the algebraic conic of least
+/// squares on Hartley-normalised coordinates (the smallest right singular vector of the design
+/// matrix), refitted without the points whose Sampson distance is beyond 3 robust standard
+/// deviations (at least 0.5 px). `None` when fewer than 6 points remain or the conic is not an
+/// ellipse.
+pub(crate) fn fit_ellipse(points: &[(f64, f64)]) -> Option<Ellipse> {
+    if points.len() < 6 {
+        return None;
+    }
+    let n = points.len() as f64;
+    let (mu, mv) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+    let spread = points
+        .iter()
+        .map(|p| ((p.0 - mu).powi(2) + (p.1 - mv).powi(2)).sqrt())
+        .sum::<f64>()
+        / n;
+    if !(spread > 0.0) {
+        return None;
+    }
+    let scale = std::f64::consts::SQRT_2 / spread;
+    let normalised: Vec<(f64, f64)> = points
+        .iter()
+        .map(|p| ((p.0 - mu) * scale, (p.1 - mv) * scale))
+        .collect();
+    let mut keep = vec![true; points.len()];
+    let mut conic = None;
+    for _ in 0..ELLIPSE_PASSES {
+        let kept: Vec<&(f64, f64)> = normalised
+            .iter()
+            .zip(&keep)
+            .filter_map(|(p, k)| k.then_some(p))
+            .collect();
+        if kept.len() < 6 {
+            break;
+        }
+        let design = DMatrix::from_fn(kept.len(), 6, |i, j| {
+            let (x, y) = *kept[i];
+            [x * x, x * y, y * y, x, y, 1.0][j]
+        });
+        let svd = design.svd(false, true);
+        let v_t = svd.v_t?;
+        let smallest = svd
+            .singular_values
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(b.1))?
+            .0;
+        let c: [f64; 6] = std::array::from_fn(|j| v_t[(smallest, j)]);
+        let distances: Vec<f64> = normalised.iter().map(|&p| sampson(&c, p)).collect();
+        let mut kept_distances: Vec<f64> = distances
+            .iter()
+            .zip(&keep)
+            .filter_map(|(d, k)| k.then_some(*d))
+            .collect();
+        kept_distances.sort_by(f64::total_cmp);
+        let median = kept_distances[kept_distances.len() / 2];
+        let limit = (ELLIPSE_REJECT_SIGMAS * 1.4826 * median).max(0.5 * scale);
+        conic = Some(c);
+        let next: Vec<bool> = distances.iter().map(|&d| d <= limit).collect();
+        if next == keep {
+            break;
+        }
+        keep = next;
+    }
+    let [a, b, c, d, e, f] = conic?;
+    // An ellipse has 4ac - b^2 > 0; its centre solves the gradient's zero.
+    if !(4.0 * a * c - b * b > 0.0) {
+        return None;
+    }
+    let m = Matrix2::new(2.0 * a, b, b, 2.0 * c);
+    let centre = m.lu().solve(&Vector2::new(-d, -e))?;
+    let (x0, y0) = (centre[0], centre[1]);
+    let value_at_centre = a * x0 * x0 + b * x0 * y0 + c * y0 * y0 + d * x0 + e * y0 + f;
+    // Semi-axes from the eigenvalues of the quadratic form, scaled by -value at the centre.
+    let form = nalgebra::Matrix2::new(a, b / 2.0, b / 2.0, c);
+    let eigen = form.symmetric_eigenvalues();
+    let axes: Vec<f64> = eigen
+        .iter()
+        .map(|&l| (-value_at_centre / l).sqrt() / scale)
+        .collect();
+    if !axes.iter().all(|v| v.is_finite() && *v > 0.0) {
+        return None;
+    }
+    Some(Ellipse {
+        centre: (x0 / scale + mu, y0 / scale + mv),
+        semi_axes: (axes[0].max(axes[1]), axes[0].min(axes[1])),
+    })
+}
+
+/// The first-order (Sampson) distance of `p` from the conic `c`.
+fn sampson(c: &[f64; 6], (x, y): (f64, f64)) -> f64 {
+    let value = c[0] * x * x + c[1] * x * y + c[2] * y * y + c[3] * x + c[4] * y + c[5];
+    let gx = 2.0 * c[0] * x + c[1] * y + c[3];
+    let gy = c[1] * x + 2.0 * c[2] * y + c[4];
+    let g = gx.hypot(gy);
+    if g > 0.0 {
+        value.abs() / g
+    } else {
+        f64::INFINITY
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn radius_curve_recovers_its_coefficients() {
+        let truth = RadiusCurve {
+            coefficients: vec![200.0, 3.0, -2.0, 10.0, 4.0],
+        };
+        let points: Vec<(f64, f64)> = (0..40)
+            .map(|k| {
+                let a = f64::from(k) * 0.157;
+                (a, truth.radius(a))
+            })
+            .collect();
+        let fitted = fit_radius_curve(points.iter().copied(), 2).unwrap();
+        for (f, t) in fitted.coefficients.iter().zip(&truth.coefficients) {
+            assert!((f - t).abs() < 1e-9, "{f} vs {t}");
+        }
+        // Too few points, or all at one angle: no curve.
+        assert!(fit_radius_curve(points[..4].iter().copied(), 2).is_none());
+        assert!(fit_radius_curve((0..10).map(|_| (0.5, 100.0)), 1).is_none());
+    }
+
+    #[test]
+    fn ellipse_centre_and_axes_survive_outliers() {
+        let (cx, cy, a, b, tilt) = (412.3, 287.9, 260.0, 190.0, 0.4f64);
+        let mut points: Vec<(f64, f64)> = (0..200)
+            .map(|k| {
+                let t = f64::from(k) * std::f64::consts::TAU / 200.0;
+                let (x, y) = (a * t.cos(), b * t.sin());
+                (
+                    cx + x * tilt.cos() - y * tilt.sin(),
+                    cy + x * tilt.sin() + y * tilt.cos(),
+                )
+            })
+            .collect();
+        // A fifth of the points on a reflection 40 px inside.
+        for p in points.iter_mut().step_by(5) {
+            p.0 = cx + (p.0 - cx) * 0.85;
+            p.1 = cy + (p.1 - cy) * 0.85;
+        }
+        let e = fit_ellipse(&points).unwrap();
+        assert!(
+            (e.centre.0 - cx).abs() < 1e-6 && (e.centre.1 - cy).abs() < 1e-6,
+            "{e:?}"
+        );
+        assert!((e.semi_axes.0 - a).abs() < 1e-6 && (e.semi_axes.1 - b).abs() < 1e-6);
+        // A straight line is no ellipse.
+        let line: Vec<(f64, f64)> = (0..20)
+            .map(|k| (f64::from(k), 2.0 * f64::from(k)))
+            .collect();
+        assert!(fit_ellipse(&line).is_none());
+    }
+}

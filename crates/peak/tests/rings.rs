@@ -1,0 +1,414 @@
+//! Radial extraction on ring images rendered by `laserprof_sim::rings` (a renderer of its own:
+//! ray-cast truth, a pixel-integrated Gaussian cross-section perpendicular to the projected
+//! curve, lens distortion, 8-bit quantisation), not on the extractor's radius-curve model.
+//!
+//! The figures of each scene:
+//! `cargo test -p laserprof-peak --test rings -- --nocapture`
+
+#![allow(clippy::unwrap_used)] // Test code: a failed unwrap is a failed test.
+
+use std::path::{Path, PathBuf};
+
+use laserprof_peak::rings::{
+    RayRecord, RayStatus, RingOptions, extract_rings_batch, extract_rings_file,
+};
+use laserprof_peak::{Background, Channel, PeakError};
+use laserprof_sim::encode::{ImageFormat, encode_raster};
+use laserprof_sim::rings::{
+    Highlight, RingScene, RingTruth, Sector, render_laser_off, render_ring,
+};
+use laserprof_sim::stripes::RgbRaster;
+
+/// The stripe tests' noise: 3 DN of read noise on 8 bits, a line of 200 DN.
+const NOISE_DN: f64 = 3.0;
+const LINE_DN: f64 = 200.0;
+
+fn write(path: &Path, raster: &RgbRaster) {
+    std::fs::write(path, encode_raster(raster, ImageFormat::Png8).unwrap()).unwrap();
+}
+
+/// The standard scene at the stripe tests' noise, uniform brightness.
+fn stripe_noise_scene(sigma_px: f64) -> RingScene {
+    let mut scene = RingScene::standard();
+    scene.look.sigma_px = sigma_px;
+    scene.look.read_noise = NOISE_DN / 255.0;
+    scene.look.peak = LINE_DN / 255.0;
+    scene.look.brightness_ratio = 1.0;
+    scene
+}
+
+/// Renders `scene`, writes it into `dir` as `name` and extracts its ring.
+fn extract(
+    dir: &Path,
+    name: &str,
+    scene: &RingScene,
+    options: &RingOptions,
+) -> (Vec<RayRecord>, RingTruth) {
+    let frame = render_ring(scene, 7).unwrap();
+    let path = dir.join(name);
+    write(&path, &frame.image);
+    (extract_rings_file(&path, options), frame.truth)
+}
+
+/// The rays' centre, from the first point found.
+fn centre_of(records: &[RayRecord]) -> (f64, f64) {
+    let r = records.iter().find(|r| r.point.is_some()).unwrap();
+    let p = r.point.unwrap();
+    let a = r.angle_deg.to_radians();
+    (p.u - p.radius * a.cos(), p.v + p.radius * a.sin())
+}
+
+/// Distance from `(u, v)` to the true projected ring (every listed azimuth's image point, seen
+/// or not, as a closed polyline).
+fn distance_to_ring(truth: &RingTruth, (u, v): (f64, f64)) -> f64 {
+    let points: Vec<[f64; 2]> = truth.points().iter().filter_map(|p| p.uv).collect();
+    let mut best = f64::INFINITY;
+    for k in 0..points.len() {
+        let (a, b) = (points[k], points[(k + 1) % points.len()]);
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let len2 = dx * dx + dy * dy;
+        if len2 > 100.0 {
+            continue; // Not neighbours (the ring leaves the image between them).
+        }
+        let t = if len2 > 0.0 {
+            (((u - a[0]) * dx + (v - a[1]) * dy) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        best = best.min((u - a[0] - t * dx).hypot(v - a[1] - t * dy));
+    }
+    best
+}
+
+/// What a frame gave against its truth.
+#[derive(Debug)]
+struct Score {
+    /// Rays on which the truth sees the ring.
+    visible: usize,
+    /// Of those, rays with a point.
+    found: usize,
+    /// RMS distance along the ray from the truth's crossing, over the rays with both.
+    rms: f64,
+    /// The largest distance of any point from the true ring.
+    worst_off_ring: f64,
+    /// Points on rays where the truth sees no ring.
+    hidden_points: usize,
+}
+
+fn score(records: &[RayRecord], truth: &RingTruth) -> Score {
+    let centre = centre_of(records);
+    let (mut visible, mut found, mut sum_sq, mut worst, mut hidden) = (0, 0, 0.0, 0.0f64, 0);
+    for r in records {
+        let exact = truth.ray_intersection(centre, r.angle_deg);
+        if let Some(p) = r.point {
+            worst = worst.max(distance_to_ring(truth, (p.u, p.v)));
+        }
+        match (exact, r.point) {
+            (Some((u, v)), Some(p)) => {
+                visible += 1;
+                found += 1;
+                sum_sq += (p.u - u).powi(2) + (p.v - v).powi(2);
+            }
+            (Some(_), None) => visible += 1,
+            (None, Some(_)) => hidden += 1,
+            (None, None) => {}
+        }
+    }
+    Score {
+        visible,
+        found,
+        rms: (sum_sq / found.max(1) as f64).sqrt(),
+        worst_off_ring: worst,
+        hidden_points: hidden,
+    }
+}
+
+fn assert_one_record_per_ray(records: &[RayRecord], rays: usize) {
+    assert_eq!(records.len(), rays);
+    for (k, r) in records.iter().enumerate() {
+        assert_eq!(r.ray, k);
+        assert_eq!(r.point.is_some(), r.status == RayStatus::Ok, "{r:?}");
+    }
+}
+
+#[test]
+fn radial_location_error_is_within_the_goal_at_the_stripe_tests_noise() {
+    let dir = tempfile::tempdir().unwrap();
+    for sigma in [1.5, 2.0] {
+        let (records, truth) = extract(
+            dir.path(),
+            "ring.png",
+            &stripe_noise_scene(sigma),
+            &RingOptions::default(),
+        );
+        assert_one_record_per_ray(&records, 1080);
+        let s = score(&records, &truth);
+        println!("sigma {sigma} px, {NOISE_DN} DN noise, estimated centre: {s:?}");
+        assert!(
+            records[0].message.contains("(estimated"),
+            "{}",
+            records[0].message
+        );
+        assert!(s.visible > 1000, "{s:?}");
+        assert!(s.found * 100 >= s.visible * 99, "{s:?}");
+        assert!(s.rms <= 0.05, "{s:?}");
+        assert!(s.worst_off_ring < 0.5, "{s:?}");
+    }
+}
+
+#[test]
+fn hidden_sectors_give_no_point_off_the_ring() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut scene = stripe_noise_scene(1.5);
+    scene.look.brightness_ratio = 4.0;
+    scene.occlusions = vec![
+        Sector {
+            start_deg: 250.0,
+            end_deg: 290.0,
+        },
+        Sector {
+            start_deg: 20.0,
+            end_deg: 35.0,
+        },
+        Sector {
+            start_deg: 120.0,
+            end_deg: 123.0,
+        },
+    ];
+    let (records, truth) = extract(dir.path(), "hidden.png", &scene, &RingOptions::default());
+    assert_one_record_per_ray(&records, 1080);
+    let s = score(&records, &truth);
+    println!("three hidden sectors: {s:?}");
+    assert!(s.visible < 1000, "{s:?}");
+    assert!(s.found * 100 >= s.visible * 95, "{s:?}");
+    assert!(s.worst_off_ring <= 2.0, "{s:?}");
+    // The hidden rays say why they have no point.
+    let no_point = records.iter().filter(|r| r.point.is_none()).count();
+    assert!(no_point >= 1080 - s.found, "{no_point}");
+    assert!(
+        records
+            .iter()
+            .filter(|r| r.point.is_none())
+            .all(|r| !r.message.is_empty())
+    );
+}
+
+#[test]
+fn a_reflected_second_ring_is_left_out_and_said() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = stripe_noise_scene(1.5);
+    let mut reflection = scene.clone();
+    // A dimmer ring some 40 px inside: the laser's reflection off a wet wall farther on.
+    if let laserprof_sim::rings::RingLaser::Plane { offset, .. } = &mut reflection.laser {
+        *offset = 140.0;
+    }
+    reflection.look.peak = 0.45;
+    let main = render_ring(&scene, 3).unwrap();
+    let second = render_ring(&reflection, 4).unwrap();
+    let mut both = main.image.clone();
+    let background = scene.look.background * 255.0;
+    for (a, b) in both.as_mut_slice().iter_mut().zip(second.image.as_slice()) {
+        *a = (*a + b - background).clamp(0.0, 255.0).round();
+    }
+    let path = dir.path().join("two.png");
+    write(&path, &both);
+    let records = extract_rings_file(&path, &RingOptions::default());
+    assert_one_record_per_ray(&records, 1080);
+    let s = score(&records, &main.truth);
+    println!(
+        "a reflection inside the ring: {s:?}; ray 0: {}",
+        records[0].message
+    );
+    assert!(s.found * 100 >= s.visible * 95, "{s:?}");
+    assert!(s.worst_off_ring <= 2.0, "{s:?}");
+    assert!(
+        records[0].message.contains("second ring"),
+        "{}",
+        records[0].message
+    );
+}
+
+#[test]
+fn a_ring_partly_off_the_image_and_a_centre_outside_it_give_records_that_say_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut scene = stripe_noise_scene(1.5);
+    // The pipe's axis off to the right and down: the ring leaves the image there.
+    scene.placement.offset_x = -45.0;
+    scene.placement.offset_y = -30.0;
+    let (records, truth) = extract(dir.path(), "off.png", &scene, &RingOptions::default());
+    assert_one_record_per_ray(&records, 1080);
+    let s = score(&records, &truth);
+    println!("ring partly off the image: {s:?}");
+    assert!(s.visible < 1000 && s.visible > 300, "{s:?}");
+    assert!(s.found * 100 >= s.visible * 95, "{s:?}");
+    assert!(s.worst_off_ring <= 2.0, "{s:?}");
+    assert!(
+        records
+            .iter()
+            .any(|r| r.message.contains("outside the image")),
+        "no ray says the ring is outside the image"
+    );
+    // A centre outside the image: the rays that miss it say so, the others find the ring
+    // where they cross it.
+    let options = RingOptions {
+        centre: Some((-80.0, 360.0)),
+        ..RingOptions::default()
+    };
+    let path = dir.path().join("off.png");
+    let records = extract_rings_file(&path, &options);
+    assert_one_record_per_ray(&records, 1080);
+    assert!(
+        records[0]
+            .message
+            .contains("centre -80.000,360.000 (given)"),
+        "{}",
+        records[0].message
+    );
+    let missing = records
+        .iter()
+        .filter(|r| r.message.contains("does not cross the image"))
+        .count();
+    assert!(missing > 400, "{missing}");
+    for r in records.iter().filter_map(|r| r.point) {
+        assert!(distance_to_ring(&truth, (r.u, r.v)) <= 2.0, "{r:?}");
+    }
+}
+
+#[test]
+fn a_frame_without_a_ring_says_so_on_every_ray() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut scene = stripe_noise_scene(1.5);
+    scene.look.peak = 0.0;
+    let (records, _) = extract(dir.path(), "dark.png", &scene, &RingOptions::default());
+    assert_one_record_per_ray(&records, 1080);
+    assert!(
+        records.iter().all(|r| r.status == RayStatus::NoRing),
+        "{:?}",
+        records[5]
+    );
+    assert!(
+        records[0].message.contains("no ring to estimate it from"),
+        "{}",
+        records[0].message
+    );
+    // Unreadable input: an error record on every ray, naming the file.
+    let missing = dir.path().join("missing.png");
+    let records = extract_rings_file(
+        &missing,
+        &RingOptions {
+            rays: 90,
+            ..RingOptions::default()
+        },
+    );
+    assert_one_record_per_ray(&records, 90);
+    assert!(
+        records
+            .iter()
+            .all(|r| r.status == RayStatus::Error && r.message.contains("missing.png"))
+    );
+}
+
+#[test]
+fn hard_frames_uneven_ring_bright_edge_columns_and_a_faint_ring_on_a_lit_wall() {
+    let dir = tempfile::tempdir().unwrap();
+    // Brightness varying six-fold, two highlights, bright columns at both edges.
+    let mut uneven = stripe_noise_scene(1.5);
+    uneven.look.peak = 0.9;
+    uneven.look.brightness_ratio = 6.0;
+    uneven.look.highlights = vec![
+        Highlight {
+            azimuth_deg: 60.0,
+            sigma_deg: 3.0,
+            gain: 4.0,
+        },
+        Highlight {
+            azimuth_deg: 200.0,
+            sigma_deg: 5.0,
+            gain: 2.0,
+        },
+    ];
+    uneven.look.edge_columns = 3;
+    uneven.look.edge_column_level = 0.7;
+    let (records, truth) = extract(dir.path(), "uneven.png", &uneven, &RingOptions::default());
+    let s = score(&records, &truth);
+    println!("six-fold brightness, highlights, edge columns: {s:?}");
+    assert!(s.found * 100 >= s.visible * 95, "{s:?}");
+    assert!(s.worst_off_ring <= 2.0, "{s:?}");
+    assert!(s.rms <= 0.1, "{s:?}");
+    // A faint red ring on a bright yellowish wall (the robot's lights on): red alone is
+    // outshone near the edge; the colour difference cancels the wall.
+    let mut lit = stripe_noise_scene(1.5);
+    lit.look.peak = 0.25;
+    lit.look.brightness_ratio = 3.0;
+    lit.look.wall_light = 0.8;
+    let difference = RingOptions {
+        channel: "r-(g+b)/2".parse().unwrap(),
+        ..RingOptions::default()
+    };
+    let (records, truth) = extract(dir.path(), "lit.png", &lit, &difference);
+    let s = score(&records, &truth);
+    println!("faint ring on a lit wall, r-(g+b)/2: {s:?}");
+    assert!(s.found * 100 >= s.visible * 95, "{s:?}");
+    assert!(s.worst_off_ring <= 2.0, "{s:?}");
+    // The laser-off frame subtracted from red does as well.
+    let off = render_laser_off(&lit, 11).unwrap();
+    write(&dir.path().join("lit_off.png"), &off);
+    let subtracted = RingOptions {
+        background: Some(Background::Frame(dir.path().join("lit_off.png"))),
+        ..RingOptions::default()
+    };
+    let records = extract_rings_file(&dir.path().join("lit.png"), &subtracted);
+    let s = score(&records, &truth);
+    println!("faint ring on a lit wall, red less the laser-off frame: {s:?}");
+    assert!(s.found * 100 >= s.visible * 95, "{s:?}");
+    assert!(s.worst_off_ring <= 2.0, "{s:?}");
+}
+
+#[test]
+fn the_parallel_batch_gives_the_sequential_records_in_input_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut paths: Vec<PathBuf> = Vec::new();
+    for (k, ratio) in [1.0, 4.0, 8.0].into_iter().enumerate() {
+        let mut scene = stripe_noise_scene(1.5);
+        scene.look.brightness_ratio = ratio;
+        scene.placement.offset_x = 10.0 * k as f64;
+        let path = dir.path().join(format!("f{k}.png"));
+        write(&path, &render_ring(&scene, k as u64).unwrap().image);
+        paths.push(path);
+    }
+    paths.insert(1, dir.path().join("missing.png"));
+    let options = RingOptions {
+        rays: 360,
+        channel: Channel::Red,
+        ..RingOptions::default()
+    };
+    let sequential: Vec<Vec<RayRecord>> = paths
+        .iter()
+        .map(|p| extract_rings_file(p, &options))
+        .collect();
+    for jobs in [1, 2, 3] {
+        let mut batch = Vec::new();
+        extract_rings_batch(&paths, &options, jobs, |index, records| {
+            assert_eq!(index, batch.len());
+            batch.push(records);
+            Ok::<(), PeakError>(())
+        })
+        .unwrap();
+        assert_eq!(batch, sequential, "jobs {jobs}");
+    }
+    assert_eq!(sequential[1][0].status, RayStatus::Error);
+    assert!(
+        sequential[0]
+            .iter()
+            .filter(|r| r.status == RayStatus::Ok)
+            .count()
+            > 350
+    );
+    // Options out of range stop the batch before it starts, naming the range.
+    let bad = RingOptions {
+        gate: 0.0,
+        ..options
+    };
+    let err = extract_rings_batch(&paths, &bad, 1, |_, _| Ok::<(), PeakError>(())).unwrap_err();
+    assert!(err.to_string().contains("0.1..=100"), "{err}");
+}
