@@ -509,7 +509,7 @@ fn harmonics_for(points: &[(f64, f64)], most: usize) -> usize {
 enum CentreSource {
     Given,
     Estimated,
-    /// The image's centre: no ring was found to estimate from.
+    /// The image's centre: no ring (or no ellipse through it) was found to estimate from.
     ImageCentre,
 }
 
@@ -689,7 +689,9 @@ fn extract_with(
         match source {
             CentreSource::Given => "given",
             CentreSource::Estimated => "estimated: the centre of the ellipse through the ring",
-            CentreSource::ImageCentre => "the image's centre: no ring to estimate it from",
+            CentreSource::ImageCentre => {
+                "the image's centre: no ring, or no ellipse through it, to estimate it from"
+            }
         }
     );
     if let Some(ring) = &ring {

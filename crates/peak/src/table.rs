@@ -117,7 +117,7 @@ pub enum TableError {
     Parquet(String),
 }
 
-fn write_error(err: csv::Error) -> TableError {
+pub(crate) fn write_error(err: csv::Error) -> TableError {
     TableError::Write(match err.into_kind() {
         csv::ErrorKind::Io(io) => io,
         other => io::Error::other(format!("{other:?}")),

@@ -5,14 +5,14 @@
 //! message`. A path that is not UTF-8 is written with its odd bytes as `\xNN`
 //! ([`laserprof_cli::path_text`]); an absent value is an empty CSV cell or a JSON `null`.
 
-use std::io::{self, Write};
+use std::io::Write;
 use std::path::Path;
 
 use laserprof_cli::path_text;
 use serde::Serialize;
 
 use super::{RayRecord, RayStatus, RingOptions, extract_rings_batch};
-use crate::table::{TableError, TableFormat, TableSummary};
+use crate::table::{TableError, TableFormat, TableSummary, write_error};
 
 /// The column names of the ring table, in order.
 pub const COLUMNS: [&str; 10] = [
@@ -78,13 +78,6 @@ fn json_line(record: &RayRecord) -> Result<Vec<u8>, TableError> {
     Ok(bytes)
 }
 
-fn csv_error(err: csv::Error) -> TableError {
-    TableError::Write(match err.into_kind() {
-        csv::ErrorKind::Io(io) => io,
-        other => io::Error::other(format!("{other:?}")),
-    })
-}
-
 /// Runs the ring extraction over `paths` on `jobs` threads and writes the table to `out`;
 /// `on_image` runs after each image, for a progress bar. `not_ok` of the summary counts the
 /// records whose status is not `ok`.
@@ -112,11 +105,11 @@ where
     let out = match format {
         TableFormat::Csv => {
             let mut w = csv::Writer::from_writer(out);
-            w.write_record(COLUMNS).map_err(csv_error)?;
+            w.write_record(COLUMNS).map_err(write_error)?;
             extract_rings_batch(paths, options, jobs, |_, records| {
                 count(&records);
                 for r in &records {
-                    w.write_record(csv_cells(r)).map_err(csv_error)?;
+                    w.write_record(csv_cells(r)).map_err(write_error)?;
                 }
                 on_image();
                 Ok::<(), TableError>(())
@@ -139,7 +132,7 @@ where
         }
         #[cfg(feature = "parquet")]
         TableFormat::Parquet => {
-            return Err(TableError::Write(io::Error::other(
+            return Err(TableError::Write(std::io::Error::other(
                 "the ring table is written as CSV or JSON lines, not Parquet",
             )));
         }
