@@ -1,14 +1,15 @@
 //! Frames per second of the ring extraction on a 960 x 720 frame (1080 rays), on 1 and 2
-//! threads, beside the decode alone: `--frames N` copies of one rendered frame (default 40).
+//! threads, beside the decode alone: `--frames N` copies of one rendered frame (default 40),
+//! `--method NAME` the detector (default `gauss-fit`).
 //!
-//! `cargo run -p laserprof-peak --example rings_throughput -- [--frames N]`
+//! `cargo run -p laserprof-peak --example rings_throughput -- [--frames N] [--method NAME]`
 
 #![allow(clippy::unwrap_used)] // A measurement: a failed unwrap ends it.
 
 use std::time::Instant;
 
 use laserprof_peak::rings::{RingOptions, extract_rings_batch};
-use laserprof_peak::{Channel, PeakError, RowSpec, read_rows};
+use laserprof_peak::{Channel, Method, PeakError, RowSpec, read_rows};
 use laserprof_sim::encode::{ImageFormat, encode_raster};
 use laserprof_sim::rings::{RingScene, render_ring};
 use rayon::prelude::*;
@@ -16,9 +17,12 @@ use rayon::prelude::*;
 fn main() {
     let mut args = std::env::args().skip(1);
     let mut frames = 40;
+    let mut method = Method::GaussFit;
     while let Some(arg) = args.next() {
-        if arg == "--frames" {
-            frames = args.next().and_then(|n| n.parse().ok()).unwrap_or(frames);
+        match arg.as_str() {
+            "--frames" => frames = args.next().and_then(|n| n.parse().ok()).unwrap_or(frames),
+            "--method" => method = args.next().unwrap_or_default().parse().unwrap(),
+            _ => {}
         }
     }
     let dir = tempfile::tempdir().unwrap();
@@ -57,7 +61,7 @@ fn main() {
             let total = start.elapsed().as_secs_f64();
             let n = frames as f64;
             println!(
-                "jobs {jobs}, centre {label}: decode {:.2} ms/frame ({:.0} frames/s), decode + rings \
+                "{method}, jobs {jobs}, centre {label}: decode {:.2} ms/frame ({:.0} frames/s), decode + rings \
                  {:.2} ms/frame ({:.0} frames/s), rings after decode {:.2} ms/frame ({:.0} frames/s); \
                  {:.1} points per frame",
                 1e3 * decode / n,
