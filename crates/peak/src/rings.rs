@@ -393,7 +393,7 @@ fn find_ring(
             })
             .sum()
     };
-    let mut random = SplitMix(0x5eed_0f_419e);
+    let mut random = SplitMix(0x005e_ed0f_419e);
     let mut best: Option<(f64, RadiusCurve)> = None;
     let strata = 5;
     let mut trials_needed = SEARCH_TRIALS;
@@ -464,9 +464,9 @@ fn find_ring(
     }
     // The final choice, within the stated gate.
     let mut support = 0;
-    for k in 0..rays {
+    for (k, choice) in chosen.iter_mut().enumerate() {
         let r = curve.radius(pass.rays[k].angle);
-        chosen[k] = pass
+        *choice = pass
             .candidates(k)
             .iter()
             .enumerate()
@@ -475,7 +475,7 @@ fn find_ring(
             .filter(|(_, d)| *d <= options.gate)
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(i, _)| i);
-        support += usize::from(chosen[k].is_some());
+        support += usize::from(choice.is_some());
     }
     (support >= needed).then_some(RingFit {
         curve,

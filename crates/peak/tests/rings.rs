@@ -214,9 +214,9 @@ fn a_reflected_second_ring_is_left_out_and_said() {
                 continue;
             }
             let source = main.image.pixel(su as usize, sv as usize).unwrap();
-            for c in 0..3 {
+            for (c, light) in source.iter().enumerate() {
                 let at = (y * w + x) * 3 + c;
-                data[at] = (data[at] + 0.5 * (source[c] - background).max(0.0))
+                data[at] = (data[at] + 0.5 * (light - background).max(0.0))
                     .round()
                     .min(255.0);
             }

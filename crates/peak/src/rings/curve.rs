@@ -101,7 +101,7 @@ impl StreamedLeastSquares {
         let mut b = vec![0.0; p];
         for k in (0..p).rev() {
             let rkk = self.r[k * p + k];
-            if !(rkk.abs() > 1e-9 * largest) {
+            if rkk.is_nan() || rkk.abs() <= 1e-9 * largest {
                 return None;
             }
             let tail: f64 = (k + 1..p).map(|j| self.r[k * p + j] * b[j]).sum();
@@ -170,7 +170,7 @@ pub(crate) fn fit_ellipse(points: &[(f64, f64)]) -> Option<Ellipse> {
         .map(|p| ((p.0 - mu).powi(2) + (p.1 - mv).powi(2)).sqrt())
         .sum::<f64>()
         / n;
-    if !(spread > 0.0) {
+    if spread.is_nan() || spread <= 0.0 {
         return None;
     }
     let scale = std::f64::consts::SQRT_2 / spread;
@@ -220,7 +220,8 @@ pub(crate) fn fit_ellipse(points: &[(f64, f64)]) -> Option<Ellipse> {
     }
     let [a, b, c, d, e, f] = conic?;
     // An ellipse has 4ac - b^2 > 0; its centre solves the gradient's zero.
-    if !(4.0 * a * c - b * b > 0.0) {
+    let discriminant = 4.0 * a * c - b * b;
+    if discriminant.is_nan() || discriminant <= 0.0 {
         return None;
     }
     let m = Matrix2::new(2.0 * a, b, b, 2.0 * c);
