@@ -12,6 +12,9 @@ mod error;
 mod frame;
 #[cfg(feature = "kamera")]
 mod kamera_source;
+#[cfg(any(feature = "kamera", feature = "v4l"))]
+mod panic_boundary;
+pub mod pixel_format;
 mod spec;
 #[cfg(feature = "v4l")]
 mod v4l_source;
