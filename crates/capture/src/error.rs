@@ -11,6 +11,12 @@ pub enum CaptureError {
     /// No camera is connected (or none the backend can see).
     #[error("no camera found")]
     NoCamera,
+    /// No camera at the device path a source names (`v4l:/dev/video7` without that node).
+    #[error("{device}: no camera at this path (`laserprof-capture list` shows the cameras)")]
+    NoCameraAt {
+        /// The device path.
+        device: String,
+    },
     /// The device delivers a pixel format this backend cannot decode.
     #[error("pixel format {format} is not supported{hint}", hint = hint_suffix(hint))]
     UnsupportedFormat {
