@@ -6,9 +6,9 @@
 //! BGRA/ARGB).
 //!
 //! What it cannot do (kamera 0.0.2 has no API for it): choose the camera, the pixel format or
-//! the size (the device keeps its current format at its largest size), set exposure or gain or
-//! turn auto-exposure off, give the driver's timestamp or sequence number, or time out while a
-//! camera sends nothing. A mono camera (GREY, Y16) or an MJPG-only one fails with a clear error.
+//! the size (the device keeps its current format; on Linux at the first size the driver lists),
+//! set exposure or gain or turn auto-exposure off, give the driver's timestamp or sequence
+//! number, or time out while a camera sends nothing. A mono camera (GREY, Y16) or an MJPG-only one fails with a clear error.
 //! For metrology on Linux use `v4l:/dev/videoN` (feature `v4l`), which does all of these.
 //!
 //! kamera panics where it meets something it does not handle (no camera, an MJPG or mono

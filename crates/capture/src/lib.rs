@@ -7,6 +7,23 @@
 //!
 //! No source panics: every failure (no camera, busy, unplugged, unsupported pixel format, an
 //! unreadable image, the end of a replay folder) is a [`CaptureError`].
+//!
+//! # Which camera backend
+//!
+//! | | `v4l:/dev/videoN` (feature `v4l`) | `kamera` (feature `kamera`) |
+//! |---|---|---|
+//! | platforms | Linux only | Linux, Windows, macOS |
+//! | camera | any node, by path | the default camera only |
+//! | pixel formats | GREY, Y16 (with the sensor's bit depth), YUYV, RGB3, chosen | the device's current one, if RGB3 or YUYV; mono (GREY, Y16) and MJPG cameras fail |
+//! | size | chosen | not chosen (on Linux the first size the driver lists) |
+//! | exposure, gain | set, with auto-exposure and auto-gain off | no control: the camera's automatic settings |
+//! | timestamp, sequence | the driver's, on every frame | none |
+//! | a camera that stops sending | an error after 10 s | waits for ever |
+//!
+//! For measurement use `v4l`: a frame whose exposure changes under the laser, or whose time is
+//! unknown, cannot be trusted later. `kamera` is for a quick look with a webcam, and for
+//! Windows and macOS. Both need libclang to build on Linux (bindgen generates the V4L2
+//! bindings); the [`pixel_format`] decoders are built without either feature.
 
 mod error;
 mod frame;
