@@ -198,39 +198,37 @@ fn open_error(panic: ContainedPanic) -> CaptureError {
     // comes before it.
     if panic.message == "called `Option::unwrap()` on a `None` value" {
         CaptureError::NoCamera
-    } else if is_busy(&panic.message) {
-        CaptureError::Busy {
-            device: DEVICE.to_owned(),
-        }
     } else {
-        CaptureError::Device {
-            device: DEVICE.to_owned(),
-            message: format!("kamera could not open the camera: {panic}"),
-        }
+        busy_or_device_error(&panic, "kamera could not open the camera")
     }
 }
 
 /// A panic while kamera waits for or converts a frame.
 fn frame_error(panic: ContainedPanic) -> CaptureError {
+    let unsupported = |format: &str| CaptureError::UnsupportedFormat {
+        format: format.to_owned(),
+        hint: FORMAT_HINT.to_owned(),
+    };
     if panic.message.starts_with("not yet implemented") {
         // kamera's `todo!()` for MJPG.
-        CaptureError::UnsupportedFormat {
-            format: "MJPG".to_owned(),
-            hint: FORMAT_HINT.to_owned(),
-        }
+        unsupported("MJPG")
     } else if panic.message == "invalid buffer pixelformat" {
-        CaptureError::UnsupportedFormat {
-            format: "of this camera (not RGB3, YUYV)".to_owned(),
-            hint: FORMAT_HINT.to_owned(),
-        }
-    } else if is_busy(&panic.message) {
+        unsupported("of this camera (not RGB3, YUYV)")
+    } else {
+        busy_or_device_error(&panic, "kamera failed while capturing")
+    }
+}
+
+/// [`CaptureError::Busy`] for a panic carrying EBUSY, else the panic as a device error.
+fn busy_or_device_error(panic: &ContainedPanic, what: &str) -> CaptureError {
+    if is_busy(&panic.message) {
         CaptureError::Busy {
             device: DEVICE.to_owned(),
         }
     } else {
         CaptureError::Device {
             device: DEVICE.to_owned(),
-            message: format!("kamera failed while capturing: {panic}"),
+            message: format!("{what}: {panic}"),
         }
     }
 }

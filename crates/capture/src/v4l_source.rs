@@ -439,18 +439,7 @@ mod linux {
         let asked = Format::new(width, height, fourcc);
         let set = call(path, "setting its format", || device.set_format(&asked))?;
         if set.fourcc != fourcc || (set.width, set.height) != (width, height) {
-            let sizes = call(path, "listing its sizes", || device.enum_framesizes(fourcc))
-                .map(|sizes| {
-                    sizes
-                        .into_iter()
-                        .map(|size| match size.size {
-                            FrameSizeEnum::Discrete(discrete) => discrete.to_string(),
-                            FrameSizeEnum::Stepwise(stepwise) => stepwise.to_string(),
-                        })
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                })
-                .unwrap_or_default();
+            let sizes = frame_sizes(device, path, fourcc);
             return Err(CaptureError::Spec {
                 spec: spec.to_owned(),
                 message: format!(
@@ -464,6 +453,20 @@ mod linux {
             });
         }
         Ok(set)
+    }
+
+    /// The sizes the device offers for `fourcc` (`640x480, 1280x1024`, or a stepwise range);
+    /// empty when the driver cannot list them.
+    fn frame_sizes(device: &Device, path: &str, fourcc: FourCC) -> String {
+        call(path, "listing its sizes", || device.enum_framesizes(fourcc))
+            .unwrap_or_default()
+            .into_iter()
+            .map(|size| match size.size {
+                FrameSizeEnum::Discrete(discrete) => discrete.to_string(),
+                FrameSizeEnum::Stepwise(stepwise) => stepwise.to_string(),
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 
     /// Sets exposure (auto-exposure to manual first) and gain (auto-gain off first) when asked,
@@ -757,25 +760,15 @@ mod linux {
         let formats = descriptions
             .iter()
             .map(|description| {
-                let sizes = call(path, "listing its sizes", || {
-                    device.enum_framesizes(description.fourcc)
-                })
-                .unwrap_or_default()
-                .into_iter()
-                .map(|size| match size.size {
-                    FrameSizeEnum::Discrete(discrete) => discrete.to_string(),
-                    FrameSizeEnum::Stepwise(stepwise) => stepwise.to_string(),
-                })
-                .collect::<Vec<_>>();
+                let sizes = frame_sizes(&device, path, description.fourcc);
                 let decoded = if DECODED.contains(&&description.fourcc.repr) {
                     ""
                 } else {
                     " (not decoded)"
                 };
                 format!(
-                    "{}{decoded} {}",
-                    fourcc_text(&description.fourcc.repr),
-                    sizes.join(" ")
+                    "{}{decoded}: {sizes}",
+                    fourcc_text(&description.fourcc.repr)
                 )
             })
             .collect();
