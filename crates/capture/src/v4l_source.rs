@@ -766,10 +766,7 @@ mod linux {
                 } else {
                     " (not decoded)"
                 };
-                format!(
-                    "{}{decoded}: {sizes}",
-                    fourcc_text(&description.fourcc.repr)
-                )
+                format!("{}{decoded} {sizes}", fourcc_text(&description.fourcc.repr))
             })
             .collect();
         let _ = contain(move || drop(device));
