@@ -378,6 +378,48 @@ mod tests {
         assert_eq!(bt601_limited_to_rgb(41, 240, 110), [0, 0, 255]);
     }
 
+    /// A second generator: colours coded by BT.601's defining equations in floating point
+    /// (not the integer form the decoder uses), two pixels of a colour per YUYV pair, decode
+    /// back within two levels over a grid of the whole RGB cube.
+    #[test]
+    fn colours_coded_by_the_bt601_definition_decode_back_within_two_levels() {
+        let code = |rgb: [u8; 3]| {
+            let [r, g, b] = rgb.map(|c| f64::from(c) / 255.0);
+            let y = 16.0 + 219.0 * (0.299 * r + 0.587 * g + 0.114 * b);
+            let cb = 128.0 + 224.0 * (-0.168_736 * r - 0.331_264 * g + 0.5 * b);
+            let cr = 128.0 + 224.0 * (0.5 * r - 0.418_688 * g - 0.081_312 * b);
+            [y, cb, cr].map(|value| value.round() as u8)
+        };
+        let levels: Vec<u8> = (0..=255).step_by(5).collect();
+        let mut colours = Vec::new();
+        let mut data = Vec::new();
+        for &r in &levels {
+            for &g in &levels {
+                for &b in &levels {
+                    let [y, u, v] = code([r, g, b]);
+                    colours.push([r, g, b]);
+                    data.extend([y, u, y, v]);
+                }
+            }
+        }
+        let width = u32::try_from(2 * colours.len()).unwrap();
+        let yuyv = PixelFormat::Yuyv {
+            layout: PixelLayout::Rgb,
+        };
+        let frame = decode(yuyv, &data, width, 1, 0).unwrap();
+        let decoded = u8_samples(&frame);
+        let mut worst = 0;
+        for (index, colour) in colours.iter().enumerate() {
+            for pixel in [2 * index, 2 * index + 1] {
+                for channel in 0..3 {
+                    let error = decoded[3 * pixel + channel].abs_diff(colour[channel]);
+                    worst = worst.max(error);
+                }
+            }
+        }
+        assert!(worst <= 2, "worst error {worst} levels");
+    }
+
     #[test]
     fn yuyv_odd_width_uses_the_first_luma_of_the_last_pair() {
         // 3x1: pairs (Y0 U Y1 V) = (16 128 235 128), (126 128 [unused 200] 128).
