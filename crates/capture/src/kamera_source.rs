@@ -11,10 +11,16 @@
 //! number, or time out while a camera sends nothing. A mono camera (GREY, Y16) or an MJPG-only one fails with a clear error.
 //! For metrology on Linux use `v4l:/dev/videoN` (feature `v4l`), which does all of these.
 //!
+//! A grab after a pause restarts the stream, so that its frame is exposed after the request
+//! (see [`crate::fresh_frames`]).
+//!
 //! kamera panics where it meets something it does not handle (no camera, an MJPG or mono
 //! format, a device another program holds); every call into it runs inside
 //! [`crate::panic_boundary::contain`], and the panic becomes a [`CaptureError`].
 
+use std::time::Instant;
+
+use crate::fresh_frames::IdleWatch;
 use crate::panic_boundary::{ContainedPanic, contain};
 use crate::pixel_format::{self, PixelFormat};
 use crate::{CameraEntry, CaptureError, Frame, FrameSource, SourceInfo};
@@ -40,6 +46,7 @@ struct KameraSource {
     /// `None` only while being dropped.
     camera: Option<kamera::Camera>,
     info: SourceInfo,
+    idle: IdleWatch,
 }
 
 /// Opens the default camera through kamera and grabs one frame to learn its size and format
@@ -77,6 +84,7 @@ pub(crate) fn open(index: Option<usize>) -> Result<Box<dyn FrameSource>, Capture
             device: DEVICE.to_owned(),
             ..SourceInfo::default()
         },
+        idle: IdleWatch::default(),
     };
     let (probe, format) = source.next_frame()?;
     source.info.width = probe.width;
@@ -119,7 +127,14 @@ impl KameraSource {
             device: DEVICE.to_owned(),
             message: "the camera is closed".to_owned(),
         })?;
+        // After a pause kamera's four queued buffers hold frames older than this request:
+        // restarting the stream discards them.
+        let restart = self.idle.is_stale_at(Instant::now());
         let raw = contain(|| {
+            if restart {
+                camera.stop();
+                camera.start();
+            }
             camera.wait_for_frame().map(|frame| {
                 let (width, height) = frame.size_u32();
                 (frame.data().data_u8().to_vec(), width, height)
@@ -134,7 +149,9 @@ impl KameraSource {
                     .to_owned(),
             });
         };
-        decode_kamera_frame(&data, width, height)
+        let decoded = decode_kamera_frame(&data, width, height)?;
+        self.idle.frame_returned_at(Instant::now());
+        Ok(decoded)
     }
 }
 

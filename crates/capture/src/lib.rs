@@ -27,6 +27,8 @@
 
 mod error;
 mod frame;
+#[cfg(any(feature = "kamera", feature = "v4l"))]
+mod fresh_frames;
 #[cfg(feature = "kamera")]
 mod kamera_source;
 #[cfg(any(feature = "kamera", feature = "v4l"))]

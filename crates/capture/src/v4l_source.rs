@@ -20,6 +20,9 @@
 //! or use multi-planar devices. A setting the device lacks (no exposure control, a size it does
 //! not offer) is an error naming it, never silently ignored.
 //!
+//! A grab after a pause restarts the stream, so that its frame is exposed after the request
+//! (see [`crate::fresh_frames`]); the driver's sequence numbers may start again from 0 then.
+//!
 //! Errors: a missing node is [`CaptureError::NoCameraAt`] naming it; a node another program
 //! streams from is [`CaptureError::Busy`]; a device gone mid-stream (`ENODEV`, `EIO`) is
 //! [`CaptureError::Disconnected`]. The `v4l` crate panics in a few places (dropping a stream
@@ -59,17 +62,18 @@ pub(crate) fn list() -> Result<Vec<crate::CameraEntry>, crate::CaptureError> {
 mod linux {
     use std::io;
     use std::path::Path;
-    use std::time::Duration;
+    use std::time::{Duration, Instant};
 
     use v4l::buffer::{Flags as BufferFlags, Type as BufferType};
     use v4l::capability::Flags as CapabilityFlags;
     use v4l::control::{Control, Description, Value};
     use v4l::framesize::FrameSizeEnum;
     use v4l::io::mmap::Stream;
-    use v4l::io::traits::CaptureStream;
+    use v4l::io::traits::{CaptureStream, Stream as _};
     use v4l::video::Capture;
     use v4l::{Device, Format, FourCC};
 
+    use crate::fresh_frames::IdleWatch;
     use crate::panic_boundary::{ContainedPanic, contain};
     use crate::pixel_format::{self, PixelFormat};
     use crate::{
@@ -340,6 +344,7 @@ mod linux {
         decoder: PixelFormat,
         format: Format,
         info: SourceInfo,
+        idle: IdleWatch,
     }
 
     /// Opens `device` with the spec's settings and starts no stream yet (the first grab does).
@@ -392,6 +397,7 @@ mod linux {
             decoder,
             format,
             info,
+            idle: IdleWatch::default(),
         }))
     }
 
@@ -650,6 +656,13 @@ mod linux {
                 message: "the stream is closed".to_owned(),
             })?;
             let (decoder, format) = (self.decoder, self.format);
+            if self.idle.is_stale_at(Instant::now()) {
+                // STREAMOFF discards the frames the queued buffers took during the pause; the
+                // next `next` queues them all again and streams on.
+                call(&path, "restarting the stream after a pause", || {
+                    stream.stop()
+                })?;
+            }
             for _ in 0..=CORRUPT_FRAMES_SKIPPED {
                 let outcome = contain(|| {
                     stream.next().map(|(buffer, meta)| {
@@ -690,6 +703,7 @@ mod linux {
                 })?;
                 frame.sequence = Some(u64::from(meta.sequence));
                 frame.timestamp = driver_timestamp(meta.timestamp);
+                self.idle.frame_returned_at(Instant::now());
                 return Ok(frame);
             }
             Err(CaptureError::Device {
