@@ -71,7 +71,7 @@ mod linux {
     use v4l::io::mmap::Stream;
     use v4l::io::traits::{CaptureStream, Stream as _};
     use v4l::video::Capture;
-    use v4l::{Device, Format, FourCC};
+    use v4l::{Device, Format, FourCC, v4l_sys};
 
     use crate::fresh_frames::IdleWatch;
     use crate::panic_boundary::{ContainedPanic, contain};
@@ -101,29 +101,29 @@ mod linux {
         ctl_name: &'static str,
     }
 
-    // Control ids of <linux/v4l2-controls.h>.
+    // Control ids of <linux/v4l2-controls.h>, from the bindings the v4l crate generates.
     const EXPOSURE_AUTO: Cid = Cid {
-        id: 0x009a_0901,
+        id: v4l_sys::V4L2_CID_EXPOSURE_AUTO,
         macro_name: "V4L2_CID_EXPOSURE_AUTO",
         ctl_name: "auto_exposure",
     };
     const EXPOSURE_ABSOLUTE: Cid = Cid {
-        id: 0x009a_0902,
+        id: v4l_sys::V4L2_CID_EXPOSURE_ABSOLUTE,
         macro_name: "V4L2_CID_EXPOSURE_ABSOLUTE",
         ctl_name: "exposure_time_absolute",
     };
     const AUTOGAIN: Cid = Cid {
-        id: 0x0098_0912,
+        id: v4l_sys::V4L2_CID_AUTOGAIN,
         macro_name: "V4L2_CID_AUTOGAIN",
         ctl_name: "gain_automatic",
     };
     const GAIN: Cid = Cid {
-        id: 0x0098_0913,
+        id: v4l_sys::V4L2_CID_GAIN,
         macro_name: "V4L2_CID_GAIN",
         ctl_name: "gain",
     };
     /// `V4L2_EXPOSURE_MANUAL` of the `V4L2_CID_EXPOSURE_AUTO` menu.
-    const EXPOSURE_MANUAL: i64 = 1;
+    const EXPOSURE_MANUAL: i64 = v4l_sys::v4l2_exposure_auto_type_V4L2_EXPOSURE_MANUAL as i64;
     /// `V4L2_CID_EXPOSURE_ABSOLUTE` counts in 100 µs.
     const EXPOSURE_UNIT_US: f64 = 100.0;
 
