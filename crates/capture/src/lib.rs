@@ -25,6 +25,8 @@
 //! Windows and macOS. Both need libclang to build on Linux (bindgen generates the V4L2
 //! bindings); the [`pixel_format`] decoders are built without either feature.
 
+pub mod average;
+pub mod check;
 mod error;
 mod frame;
 #[cfg(any(feature = "kamera", feature = "v4l"))]
@@ -35,6 +37,7 @@ mod kamera_source;
 mod panic_boundary;
 pub mod pixel_format;
 pub mod replay_source;
+pub mod session;
 pub mod sim_source;
 mod spec;
 #[cfg(feature = "v4l")]
