@@ -121,12 +121,23 @@ fn bad_sources_are_clear_errors() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("f.png");
     let out = out.to_str().unwrap();
+    // CI's build has the hardware backends, on a machine without a camera.
+    let built = laserprof_capture::built_backends();
+    let (v4l_needle, kamera_needle) = (
+        if built.contains(&"v4l") {
+            "/dev/video0: no camera at this path"
+        } else {
+            "rebuild with --features laserprof-capture/v4l"
+        },
+        if built.contains(&"kamera") {
+            "no camera found"
+        } else {
+            "rebuild with --features laserprof-capture/kamera"
+        },
+    );
     for (source, needle) in [
-        (
-            "v4l:/dev/video0",
-            "rebuild with --features laserprof-capture/v4l",
-        ),
-        ("kamera", "rebuild with --features laserprof-capture/kamera"),
+        ("v4l:/dev/video0", v4l_needle),
+        ("kamera", kamera_needle),
         ("replay:/nonexistent/folder", "/nonexistent/folder"),
         ("sim:colour=red", "unknown key `colour`"),
         ("webcam", "unknown source kind `webcam`"),
