@@ -12,13 +12,35 @@
 //!
 //! No source panics: every failure (no camera, busy, unplugged, unsupported pixel format, an
 //! unreadable image, the end of a replay folder) is a [`CaptureError`].
+//!
+//! # Which camera backend
+//!
+//! | | `v4l:/dev/videoN` (feature `v4l`) | `kamera` (feature `kamera`) |
+//! |---|---|---|
+//! | platforms | Linux only | Linux, Windows, macOS |
+//! | camera | any node, by path | the default camera only |
+//! | pixel formats | GREY, Y16 (with the sensor's bit depth), YUYV, RGB3, chosen | the device's current one, if RGB3 or YUYV; mono (GREY, Y16) and MJPG cameras fail |
+//! | size | chosen | not chosen (on Linux the first size the driver lists) |
+//! | exposure, gain | set, with auto-exposure and auto-gain off | no control: the camera's automatic settings |
+//! | timestamp, sequence | the driver's, on every frame | none |
+//! | a camera that stops sending | an error after 10 s | waits for ever |
+//!
+//! For measurement use `v4l`: a frame whose exposure changes under the laser, or whose time is
+//! unknown, cannot be trusted later. `kamera` is for a quick look with a webcam, and for
+//! Windows and macOS. Both need libclang to build on Linux (bindgen generates the V4L2
+//! bindings); the [`pixel_format`] decoders are built without either feature.
 
 pub mod average;
 pub mod check;
 mod error;
 mod frame;
+#[cfg(any(feature = "kamera", feature = "v4l"))]
+mod fresh_frames;
 #[cfg(feature = "kamera")]
 mod kamera_source;
+#[cfg(any(feature = "kamera", feature = "v4l"))]
+mod panic_boundary;
+pub mod pixel_format;
 pub mod replay_source;
 pub mod session;
 pub mod sim_source;
