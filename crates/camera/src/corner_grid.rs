@@ -28,6 +28,11 @@ const MIN_CELL_GAP: f64 = 0.35;
 /// by 2 across the tilt, and perspective adds to it.
 const MAX_STEP_RATIO: f64 = 3.0;
 
+/// Largest |cosine| of the angle between the two grid steps at a seed: a board tilted 60
+/// degrees about a diagonal shears its right angles to about 127 degrees (cosine -0.6), more
+/// with perspective.
+const MAX_SEED_COS: f64 = 0.8;
+
 /// A grid node: its pixel and how distinct its cells are (the light-dark gap).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Node {
@@ -127,9 +132,12 @@ impl<'a> GridFinder<'a> {
         Self { img, cands }
     }
 
-    /// The seed triple (seed, +x neighbour, +y neighbour) and the seed's polarity: the nearest
-    /// points that form two grid steps and pass the inner-corner test with alternating
-    /// polarity.
+    /// The seed triple (seed, +x neighbour, +y neighbour) and the seed's polarity: of the
+    /// nearest points, the two grid steps whose three nodes pass the inner-corner test with
+    /// alternating polarity and the largest smallest gap. A strongly tilted board is sheared in
+    /// the image, and a step to a diagonal neighbour can then be as short as a true one and
+    /// pass the test (its "cells" straddle squares' edges): the true steps read the cells at
+    /// their centres, so they give the clearer gap.
     fn seed_grid(&self, seed: usize) -> Option<SeedGrid> {
         let p0 = self.cands[seed];
         let mut by_dist: Vec<(usize, f64)> = self
@@ -141,13 +149,14 @@ impl<'a> GridFinder<'a> {
             .collect();
         by_dist.sort_by(|a, b| a.1.total_cmp(&b.1));
         let near = &by_dist[..by_dist.len().min(8)];
+        let mut best: Option<([(usize, f64); 3], Vector2<f64>, Vector2<f64>, i8)> = None;
         for &(n1, d1) in near.iter().take(4) {
             let e1 = self.cands[n1] - p0;
             for &(n2, d2) in near {
                 let e2 = self.cands[n2] - p0;
                 let cos = e1.dot(&e2) / (d1 * d2);
                 if n2 == n1
-                    || cos.abs() > 0.5
+                    || cos.abs() > MAX_SEED_COS
                     || d2 > MAX_STEP_RATIO * d1
                     || d1 > MAX_STEP_RATIO * d2
                 {
@@ -162,31 +171,35 @@ impl<'a> GridFinder<'a> {
                     at_n1.map(|(s, p)| (s, p * pol0)),
                     at_n2.map(|(s, p)| (s, p * pol0)),
                 ) {
-                    let mut grid = Grid::new();
-                    let mut used = vec![false; self.cands.len()];
-                    for (key, idx, score) in
-                        [((0, 0), seed, s0), ((1, 0), n1, s1), ((0, 1), n2, s2)]
-                    {
-                        grid.insert(
-                            key,
-                            Node {
-                                p: self.cands[idx],
-                                score,
-                            },
-                        );
-                        used[idx] = true;
+                    let score = s0.min(s1).min(s2);
+                    if best.as_ref().is_none_or(|(b, ..)| {
+                        score > b.iter().map(|x| x.1).fold(f64::MAX, f64::min)
+                    }) {
+                        best = Some(([(seed, s0), (n1, s1), (n2, s2)], e1, e2, pol0));
                     }
-                    return Some(SeedGrid {
-                        grid,
-                        used,
-                        e1,
-                        e2,
-                        pol0,
-                    });
                 }
             }
         }
-        None
+        let (nodes, e1, e2, pol0) = best?;
+        let mut grid = Grid::new();
+        let mut used = vec![false; self.cands.len()];
+        for (key, (idx, score)) in [(0, 0), (1, 0), (0, 1)].into_iter().zip(nodes) {
+            grid.insert(
+                key,
+                Node {
+                    p: self.cands[idx],
+                    score,
+                },
+            );
+            used[idx] = true;
+        }
+        Some(SeedGrid {
+            grid,
+            used,
+            e1,
+            e2,
+            pol0,
+        })
     }
 
     /// Grows a grid from one seed point; `None` when the seed is not an inner corner of a grid.

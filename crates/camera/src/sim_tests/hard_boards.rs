@@ -117,9 +117,8 @@ fn boards_without_margin_on_any_background_and_cut_by_the_frame_are_found() {
 fn tilted_blurred_unevenly_lit_boards_are_found_to_003_px() {
     let k = sim_intrinsics();
     let board = no_margin(9, 6, 20.0);
-    // Strong tilt, about the vertical and about a diagonal. (60 degrees about the vertical
-    // and about the diagonal is not found yet: the grid grows a 10x5 span with holes.)
-    for (tilt, axis) in [(45.0, 90.0), (45.0, 45.0)] {
+    // Strong tilt, about the vertical and about a diagonal.
+    for (tilt, axis) in [(45.0, 90.0), (45.0, 45.0), (60.0, 90.0), (60.0, 45.0)] {
         let (img, truth) = render(
             &k,
             &board,
