@@ -1,6 +1,6 @@
 //! Thumbnails of chessboard photos with their detected corners drawn on them, for the HTML
-//! reports: the corner order (first corner ringed, a polyline along the order) and the
-//! reprojection residual of each corner as a magnified vector.
+//! reports: the corner order (first corner ringed, a polyline along the order), the
+//! reprojection residual of each corner as a magnified vector, and the laser pixels a fit used.
 
 use std::path::Path;
 
@@ -24,6 +24,8 @@ pub const CORNER_COLOUR: Rgb<u8> = Rgb([0, 220, 0]);
 pub const OUTLIER_COLOUR: Rgb<u8> = Rgb([255, 0, 0]);
 /// Colour of the first corner and the ring around it.
 pub const FIRST_CORNER_COLOUR: Rgb<u8> = Rgb([255, 0, 255]);
+/// Colour of a laser pixel used by a fit.
+pub const LASER_COLOUR: Rgb<u8> = Rgb([255, 110, 0]);
 const ORDER_COLOUR: Rgb<u8> = Rgb([255, 200, 0]);
 const RESIDUAL_COLOUR: Rgb<u8> = Rgb([0, 200, 255]);
 
@@ -36,6 +38,8 @@ pub struct CornerOverlay<'a> {
     pub residuals: &'a [[f64; 2]],
     /// Whether each corner was used; empty when all were.
     pub inlier: &'a [bool],
+    /// Laser pixels a fit used, drawn under the corners; empty to draw none.
+    pub laser: &'a [Vector2<f64>],
 }
 
 /// The photo downscaled to at most `width` pixels wide with `overlay` drawn on it (nothing
@@ -60,6 +64,13 @@ pub fn detection_thumbnail(
     };
     // Photo pixel centres are at integer coordinates, as in the thumbnail.
     let at = |p: &Vector2<f64>| ((p.x * scale) as f32, (p.y * scale) as f32);
+    for p in overlay.laser {
+        let (x, y) = at(p);
+        let (u, v) = (x.round(), y.round());
+        if u >= 0.0 && v >= 0.0 && (u as u32) < thumb.width() && (v as u32) < thumb.height() {
+            thumb.put_pixel(u as u32, v as u32, LASER_COLOUR);
+        }
+    }
     for pair in overlay.corners.windows(2) {
         draw_line_segment_mut(&mut thumb, at(&pair[0]), at(&pair[1]), ORDER_COLOUR);
     }
@@ -132,6 +143,7 @@ mod tests {
             corners: &corners,
             residuals: &[[0.5, 0.0], [0.0, 0.5], [0.2, 0.2]],
             inlier: &[true, true, false],
+            laser: &[Vector2::new(40.0, 30.0), Vector2::new(200.0, 30.0)],
         };
         // No downscaling: thumbnail pixels are photo pixels.
         let thumb = detection_thumbnail(&grey(64, 48), Some(overlay), 320);
@@ -143,6 +155,8 @@ mod tests {
         // (0.5 px down -> 10 px long).
         assert_eq!(*thumb.get_pixel(15, 10), FIRST_CORNER_COLOUR);
         assert_eq!(*thumb.get_pixel(30, 20), RESIDUAL_COLOUR);
+        // A laser pixel on its pixel; one off the photo is not drawn (and does not panic).
+        assert_eq!(*thumb.get_pixel(40, 30), LASER_COLOUR);
         // Away from every drawing the photo is untouched.
         assert_eq!(*thumb.get_pixel(60, 2), Rgb([100, 100, 100]));
     }
@@ -154,6 +168,7 @@ mod tests {
             corners: &corners,
             residuals: &[],
             inlier: &[],
+            laser: &[],
         };
         let thumb = detection_thumbnail(&grey(640, 480), Some(overlay), 320);
         assert_eq!(thumb.dimensions(), (320, 240));

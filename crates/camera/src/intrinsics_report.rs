@@ -141,6 +141,7 @@ fn photo_section(h: &mut String, cal: &CameraCalibration, views: &[View], photos
             corners: &view.corners,
             residuals: cal.residuals.get(v).map_or(&[], Vec::as_slice),
             inlier: cal.inlier.get(v).map_or(&[], Vec::as_slice),
+            laser: &[],
         });
         let caption = match cal.per_view_rms.get(v) {
             Some(rms) => format!("{} (RMS {rms:.4} px)", photo.path.display()),
@@ -149,6 +150,12 @@ fn photo_section(h: &mut String, cal: &CameraCalibration, views: &[View], photos
         photo_figure(h, photo, overlay, &caption);
     }
     h.push_str("</div>");
+    rejected_section(h, photos);
+}
+
+/// The rejected photos of `photos`, each with the reason, under one heading (nothing when none
+/// was rejected).
+pub(crate) fn rejected_section(h: &mut String, photos: &[ReportPhoto]) {
     if photos
         .iter()
         .any(|p| matches!(p.outcome, PhotoOutcome::Rejected(_)))
@@ -165,7 +172,7 @@ fn photo_section(h: &mut String, cal: &CameraCalibration, views: &[View], photos
 }
 
 /// One `<figure>`: the thumbnail when the photo decodes (else why not) and the caption.
-fn photo_figure(
+pub(crate) fn photo_figure(
     h: &mut String,
     photo: &ReportPhoto,
     overlay: Option<CornerOverlay<'_>>,
@@ -193,7 +200,7 @@ fn photo_figure(
     );
 }
 
-fn html_escape(s: &str) -> String {
+pub(crate) fn html_escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
