@@ -55,8 +55,8 @@ pub struct RadiusEstimate {
     /// Radius from the stepper axis.
     pub radius: f64,
     /// Standard uncertainty of the radius, first order: plane, head frame and pixel noise, and,
-    /// when the plane carries a joint camera covariance ([`LaserPlane::camera_covariance`]),
-    /// the camera's own parameters with their correlation to the plane.
+    /// when the plane carries the camera's covariance ([`LaserPlane::camera_covariance`]: joint
+    /// or two-step), the camera's own parameters with their correlation to the plane.
     pub u: f64,
 }
 
@@ -92,22 +92,9 @@ impl PinholeHead {
         let jp = self.plane.point_jacobian(&x);
         let g_plane = jp.transpose() * frame.radial;
         let camera_plane_var = match &self.plane.camera_covariance {
-            // Camera and plane together: d radius / d camera parameter by central differences
-            // of the intersection (the ray goes through the undistortion), then the plane's.
+            // Camera and plane together, cross terms kept.
             Some(c) => {
-                let mut g: Vec<f64> = (0..self.camera.params.len())
-                    .map(|p| {
-                        let h = 1e-6 * self.camera.params[p].abs().max(1.0);
-                        let at = |e: f64| {
-                            let mut cam = self.camera.clone();
-                            cam.params[p] += e;
-                            self.plane
-                                .intersect(&cam, pixel)
-                                .map(|x| frame.radial.dot(&x))
-                        };
-                        Ok((at(h)? - at(-h)?) / (2.0 * h))
-                    })
-                    .collect::<Result<_, CameraError>>()?;
+                let mut g = self.radius_camera_gradient(frame, pixel)?;
                 g.extend(g_plane.iter());
                 quadratic_form(c, &g)
             }
@@ -128,6 +115,31 @@ impl PinholeHead {
             radius,
             u: var.max(0.0).sqrt(),
         })
+    }
+
+    /// d radius / d camera parameter at `pixel` (plane and frame fixed), by central differences
+    /// of the intersection (the ray goes through the undistortion).
+    ///
+    /// # Errors
+    /// [`CameraError::Calibration`] when a perturbed ray misses the plane.
+    pub(crate) fn radius_camera_gradient(
+        &self,
+        frame: &HeadFrame,
+        pixel: &Vector2<f64>,
+    ) -> Result<Vec<f64>, CameraError> {
+        (0..self.camera.params.len())
+            .map(|p| {
+                let h = 1e-6 * self.camera.params[p].abs().max(1.0);
+                let at = |e: f64| {
+                    let mut cam = self.camera.clone();
+                    cam.params[p] += e;
+                    self.plane
+                        .intersect(&cam, pixel)
+                        .map(|x| frame.radial.dot(&x))
+                };
+                Ok((at(h)? - at(-h)?) / (2.0 * h))
+            })
+            .collect()
     }
 }
 

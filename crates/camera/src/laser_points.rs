@@ -102,6 +102,17 @@ pub struct LaserView {
     pub points: Vec<Vector3<f64>>,
 }
 
+impl LaserView {
+    /// The pixels of [`LaserView::points`]: each point projects back onto the laser pixel it
+    /// came from.
+    pub fn plane_pixels(&self, camera: &PinholeCamera) -> Vec<Vector2<f64>> {
+        self.points
+            .iter()
+            .filter_map(|x| camera.project(x))
+            .collect()
+    }
+}
+
 /// One image of the laser line on the chessboard: corners in the green channel, the board pose
 /// from them, laser pixels from red minus green, back-projected onto the board plane.
 ///

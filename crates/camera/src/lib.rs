@@ -17,7 +17,9 @@
 //! # Pipeline
 //! [`find_corners`] per view -> [`calibrate_intrinsics`] -> [`CameraCalibration`] (its
 //! [`PinholeCamera`]); laser images -> [`laser_points::laser_points_from_image`] ->
-//! [`plane::fit_plane`] -> [`LaserPlane`]; jig images -> [`head::fit_head_frame`] ->
+//! [`plane::fit_plane`] -> [`LaserPlane`] (with the camera's covariance carried into it by
+//! [`plane_covariance::with_full_covariance`], or refined with the camera by [`refine_jointly`]);
+//! jig images -> [`head::fit_head_frame`] ->
 //! [`PinholeHead::radius_at`] on any pixel; [`PinholeRaster`] reads a head on one row as a
 //! pixel -> radius model.
 //!
@@ -56,9 +58,11 @@ pub mod import;
 pub mod intrinsics;
 pub mod intrinsics_report;
 pub mod joint;
+pub mod laser_plane_report;
 pub mod laser_points;
 pub mod pinhole;
 pub mod plane;
+pub mod plane_covariance;
 pub mod pose;
 pub mod raster;
 mod svd;

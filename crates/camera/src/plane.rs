@@ -35,7 +35,8 @@ pub struct LaserPlane {
     pub n_points: usize,
     /// Points rejected by the 3-sigma rule.
     pub n_rejected: usize,
-    /// When the camera and the plane were refined together ([`crate::joint`]): the covariance
+    /// When the camera and the plane were refined together ([`crate::joint`]), or the camera's
+    /// covariance was carried into a two-step plane ([`crate::plane_covariance`]): the covariance
     /// of the camera parameters (their vector order, fixed ones zero) followed by this plane's
     /// `(a, b, d)`, cross terms included; [`crate::PinholeHead::radius_at`] propagates it.
     #[serde(default, skip_serializing_if = "Option::is_none")]

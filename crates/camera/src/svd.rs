@@ -1,5 +1,5 @@
 //! The least-squares null vector of a homogeneous system, shared by Zhang's homographies and
-//! the laser-plane fit.
+//! the laser-plane fit, and the inverse Gram matrix of a Jacobian for covariances.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -27,4 +27,28 @@ pub(crate) fn smallest_right_singular_vector(a: DMatrix<f64>) -> Result<DVector<
         .min_by(|a, b| a.1.total_cmp(b.1))
         .ok_or_else(|| CameraError::Calibration("empty system".into()))?;
     Ok(vt.row(imin).transpose())
+}
+
+/// `(J^T J)^-1` from the SVD of `j` (never the normal equations): the unscaled covariance of
+/// a least-squares fit with Jacobian `j`.
+///
+/// # Errors
+/// [`CameraError::Calibration`] when `j` is rank-deficient.
+pub(crate) fn inverse_gram(j: DMatrix<f64>) -> Result<DMatrix<f64>, CameraError> {
+    let n = j.ncols();
+    let svd = j.svd(false, true);
+    let vt = svd
+        .v_t
+        .ok_or_else(|| CameraError::Calibration("SVD failed".into()))?;
+    let s = &svd.singular_values;
+    if s.len() < n || s.min() <= 1e-12 * s.max() {
+        return Err(CameraError::Calibration(
+            "the Jacobian is rank-deficient: the parameters are not determined".into(),
+        ));
+    }
+    Ok(DMatrix::from_fn(n, n, |a, b| {
+        (0..n)
+            .map(|m| vt[(m, a)] * vt[(m, b)] / (s[m] * s[m]))
+            .sum()
+    }))
 }

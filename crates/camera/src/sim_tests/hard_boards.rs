@@ -81,7 +81,9 @@ fn found_rms(img: &ChannelImage, board: &Board, truth: &[Vector2<f64>], case: &s
     let found = find_corners(img, size, &CornerOptions::default())
         .unwrap_or_else(|e| panic!("{case}: {e}"));
     assert_eq!(found.len(), size.count());
-    corner_rms(&found, truth)
+    let rms = corner_rms(&found, truth);
+    println!("{case}: corner RMS {rms:.4} px");
+    rms
 }
 
 #[test]

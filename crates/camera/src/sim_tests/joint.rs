@@ -11,6 +11,7 @@ use super::*;
 use crate::joint::{JointCalibration, JointInput, refine_jointly};
 use crate::laser_points::board_points;
 use crate::plane::fit_plane;
+use crate::plane_covariance::{PlaneView, with_full_covariance};
 
 /// One simulated head: the laser sheet, how many plain and laser views, the pixel noise.
 #[derive(Debug, Clone, Copy)]
@@ -139,6 +140,32 @@ pub(crate) struct TwoStep {
     pub(crate) calibration: CameraCalibration,
     pub(crate) poses: Vec<Pose>,
     pub(crate) plane: LaserPlane,
+    /// Per laser view, the pixels whose points the plane was fitted to.
+    pub(crate) plane_pixels: Vec<Vec<Vector2<f64>>>,
+}
+
+impl TwoStep {
+    /// The two-step plane with the camera's covariance and the laser views' pose noise
+    /// propagated into it ([`crate::plane_covariance`]).
+    pub(crate) fn full_plane(&self, d: &Draw) -> LaserPlane {
+        let views: Vec<PlaneView<'_>> = d.views[d.plain_views..]
+            .iter()
+            .zip(&self.plane_pixels)
+            .map(|(v, pixels)| PlaneView {
+                corners: &v.corners,
+                pixels,
+            })
+            .collect();
+        with_full_covariance(
+            &self.plane,
+            &self.calibration.camera,
+            &self.calibration.covariance,
+            self.calibration.sigma_px,
+            &geometry(),
+            &views,
+        )
+        .unwrap()
+    }
 }
 
 pub(crate) fn two_step(d: &Draw) -> TwoStep {
@@ -153,18 +180,27 @@ pub(crate) fn two_step(d: &Draw) -> TwoStep {
     .unwrap();
     let mut poses = calibration.poses.clone();
     let mut points = Vec::new();
+    let mut plane_pixels = Vec::new();
     for (view, pixels) in d.views[d.plain_views..]
         .iter()
         .zip(&d.laser[d.plain_views..])
     {
         let pose = estimate_pose(&calibration.camera, &board, &view.corners).unwrap();
-        points.extend(board_points(&calibration.camera, &pose, &board, pixels).unwrap());
+        let on_board = board_points(&calibration.camera, &pose, &board, pixels).unwrap();
+        plane_pixels.push(
+            on_board
+                .iter()
+                .filter_map(|x| calibration.camera.project(x))
+                .collect(),
+        );
+        points.extend(on_board);
         poses.push(pose);
     }
     TwoStep {
         plane: fit_plane(&points).unwrap(),
         calibration,
         poses,
+        plane_pixels,
     }
 }
 
@@ -234,13 +270,16 @@ pub(crate) fn errors(
     plane: &LaserPlane,
 ) -> (f64, f64, f64) {
     let sheet = head.sheet();
+    // A fitted plane's normal points away from the camera (distance > 0); so does the truth's
+    // here, whichever way the sheet was written.
+    let sign = sheet.distance.signum();
     let angle = plane
         .normal
-        .dot(&sheet.normal)
+        .dot(&(sheet.normal * sign))
         .clamp(-1.0, 1.0)
         .acos()
         .to_degrees();
-    let offset = (plane.distance - sheet.distance).abs();
+    let offset = (plane.distance - sheet.distance * sign).abs();
     let e = radial(head);
     let field = field_points(head);
     let ss: f64 = field
@@ -298,6 +337,26 @@ pub(crate) fn compare(head: &SimHead, seed: u64, draws: usize) -> ([f64; 3], [f6
     a[2] = a[2].sqrt();
     b[2] = b[2].sqrt();
     (a, b)
+}
+
+#[test]
+fn noise_free_two_step_heads_have_no_error_whichever_way_the_sheet_faces() {
+    // Head 1's sheet is written with its normal toward the camera; the fitted plane's faces
+    // away, and the comparison must not count that as an error.
+    for (i, head) in heads().iter().enumerate() {
+        let head = SimHead {
+            noise_px: 1e-9,
+            ..*head
+        };
+        let poses = head_poses(&head, 5);
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        let two = two_step(&draw(&head, &poses, &mut rng));
+        let (angle, offset, radius) = errors(&head, &two.calibration.camera, &two.plane);
+        assert!(
+            angle < 1e-5 && offset < 1e-4 && radius < 1e-4,
+            "head {i}: {angle} deg {offset} mm {radius} mm"
+        );
+    }
 }
 
 #[test]
@@ -370,9 +429,25 @@ fn joint_vs_two_step_table() {
     }
 }
 
-/// Coverage of the 95 % radius intervals (`radius ± 1.96 u`, `u` from the joint covariance of
-/// camera and plane) over `draws` recalibrations of `head` on fresh noise, at every field point.
-pub(crate) fn radius_coverage(head: &SimHead, seed: u64, draws: usize) -> (f64, usize) {
+/// Which calibration of the head a coverage study recalibrates.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum HeadPath {
+    /// The joint fit, its camera-and-plane covariance.
+    Joint,
+    /// The two-step fit with the full covariance of [`TwoStep::full_plane`].
+    TwoStep,
+    /// The two-step fit with the plane's own covariance only (the points' scatter).
+    TwoStepScatterOnly,
+}
+
+/// Coverage of the 95 % radius intervals (`radius ± 1.96 u`, `u` from the covariance of camera
+/// and plane) over `draws` recalibrations of `head` on fresh noise, at every field point.
+pub(crate) fn radius_coverage(
+    head: &SimHead,
+    seed: u64,
+    draws: usize,
+    path: HeadPath,
+) -> (f64, usize) {
     let poses = head_poses(head, seed);
     let mut rng = ChaCha8Rng::seed_from_u64(seed + 2000);
     let e = radial(head);
@@ -380,11 +455,24 @@ pub(crate) fn radius_coverage(head: &SimHead, seed: u64, draws: usize) -> (f64, 
     let (mut inside, mut total) = (0usize, 0usize);
     for _ in 0..draws {
         let d = draw(head, &poses, &mut rng);
-        let j = joint(&d, &two_step(&d));
+        let two = two_step(&d);
+        let (camera, camera_std, plane) = match path {
+            HeadPath::Joint => {
+                let j = joint(&d, &two);
+                (j.camera, j.camera_std, j.plane)
+            }
+            HeadPath::TwoStep => {
+                let plane = two.full_plane(&d);
+                (two.calibration.camera, two.calibration.std, plane)
+            }
+            HeadPath::TwoStepScatterOnly => {
+                (two.calibration.camera, two.calibration.std, two.plane)
+            }
+        };
         let model = PinholeHead {
-            camera: j.camera,
-            camera_std: j.camera_std,
-            plane: j.plane,
+            camera,
+            camera_std,
+            plane,
             frame: Some(crate::head::HeadFrame {
                 radial: e,
                 offset: 0.0,
@@ -407,20 +495,111 @@ pub(crate) fn radius_coverage(head: &SimHead, seed: u64, draws: usize) -> (f64, 
 
 #[test]
 fn joint_radius_uncertainty_covers_95_percent_of_recalibrations() {
-    let (coverage, n) = radius_coverage(&heads()[1], 77, 60);
+    let (coverage, n) = radius_coverage(&heads()[1], 77, 60, HeadPath::Joint);
     assert!(
         (0.93..=0.97).contains(&coverage),
         "coverage {coverage} of {n} intervals"
     );
 }
 
-/// The coverage figure of BENCHMARKS.md: `cargo test -p laserprof-camera --lib
+/// The two-step path with the camera's covariance: without it (the plane's scatter alone) the
+/// intervals of head 0 cover far less than 95 %. 200 draws: the 45 intervals of one draw move
+/// together, so the count is worth about 200 independent trials, a standard error of 1.5
+/// points about 95 %; the seed is fixed, so the figure is the same on every run.
+#[test]
+fn two_step_radius_uncertainty_with_the_camera_covers_95_percent_of_recalibrations() {
+    let (coverage, n) = radius_coverage(&heads()[0], 78, 200, HeadPath::TwoStep);
+    println!("two-step head 0: coverage of 95 % radius intervals {coverage:.4} over {n} intervals");
+    assert!(
+        (0.93..=0.97).contains(&coverage),
+        "coverage {coverage} of {n} intervals"
+    );
+}
+
+/// The joint coverage figure of BENCHMARKS.md: `cargo test -p laserprof-camera --lib
 /// joint_radius_coverage_study -- --ignored --nocapture`.
 #[test]
 #[ignore = "a study: 100 recalibrations per head"]
 fn joint_radius_coverage_study() {
+    coverage_study(HeadPath::Joint);
+}
+
+/// The two-step coverage figures of BENCHMARKS.md, with and without the camera's covariance:
+/// `cargo test -p laserprof-camera --lib two_step_radius_coverage_study -- --ignored
+/// --nocapture`.
+#[test]
+#[ignore = "a study: 100 recalibrations per head and path"]
+fn two_step_radius_coverage_study() {
+    coverage_study(HeadPath::TwoStepScatterOnly);
+    coverage_study(HeadPath::TwoStep);
+}
+
+fn coverage_study(path: HeadPath) {
     for (i, head) in heads().iter().enumerate() {
-        let (coverage, n) = radius_coverage(head, 90 + i as u64, 100);
-        println!("head {i}: coverage of 95 % radius intervals {coverage:.4} over {n} intervals");
+        let (coverage, n) = radius_coverage(head, 90 + i as u64, 100, path);
+        println!(
+            "{path:?} head {i}: coverage of 95 % radius intervals {coverage:.4} over {n} intervals"
+        );
     }
+}
+
+#[test]
+fn the_pinhole_kind_of_a_two_step_head_carries_the_camera_uncertainty() {
+    let head = heads()[0];
+    let poses = head_poses(&head, 41);
+    let mut rng = ChaCha8Rng::seed_from_u64(42);
+    let d = draw(&head, &poses, &mut rng);
+    let two = two_step(&d);
+    let full = two.full_plane(&d);
+    let frame = crate::head::HeadFrame {
+        radial: radial(&head),
+        offset: 12.0,
+        covariance: [[1e-8, 2e-9], [2e-9, 1e-4]],
+        rms: 0.0,
+        n_samples: 0,
+    };
+    let model = PinholeHead {
+        camera: two.calibration.camera.clone(),
+        camera_std: two.calibration.std.clone(),
+        plane: full,
+        frame: Some(frame),
+        pixel_sigma: 0.0,
+    };
+    let (px, _) = field_points(&head)[20];
+    let raster = PinholeRaster {
+        head: model.clone(),
+        row: px.y,
+    };
+    let n_camera = model.camera.params.len();
+    assert_eq!(raster.n_params(), 5 + n_camera);
+    assert_eq!(raster.parameter_names()[5], "camera_fx");
+    assert_eq!(raster.parameters()[5], model.camera.fx());
+    let (radius, g) = raster.distance_and_gradient(px.x).unwrap();
+    let c = raster.covariance();
+    let var: f64 = (0..g.len())
+        .map(|i| (0..g.len()).map(|j| g[i] * c[i][j] * g[j]).sum::<f64>())
+        .sum();
+    let at = model.radius_at(&px).unwrap();
+    assert!((radius - at.radius).abs() < 1e-9);
+    assert!(
+        (var.sqrt() - at.u).abs() < 1e-9 * at.u.max(1.0),
+        "raster u {} vs head u {}",
+        var.sqrt(),
+        at.u
+    );
+    // The camera's share is most of it: without it the raster says far less.
+    let scatter_only = PinholeRaster {
+        head: PinholeHead {
+            plane: two.plane.clone(),
+            ..model.clone()
+        },
+        row: px.y,
+    };
+    assert_eq!(scatter_only.n_params(), 5);
+    let (_, g0) = scatter_only.distance_and_gradient(px.x).unwrap();
+    let c0 = scatter_only.covariance();
+    let var0: f64 = (0..5)
+        .map(|i| (0..5).map(|j| g0[i] * c0[i][j] * g0[j]).sum::<f64>())
+        .sum();
+    assert!(var0 < 0.5 * var, "scatter only {var0} vs full {var}");
 }
