@@ -1,7 +1,9 @@
 //! From corner-like points to the board's grid of inner corners.
 //!
 //! A grid is grown from a seed point by predicting each neighbour from the nodes before it
-//! (which follows perspective). A point joins the grid only if it is an inner corner of this
+//! (which follows perspective). The seed's two grid steps are the pair of near points whose
+//! cells read clearest (a board tilted 60 degrees is sheared so much in the image that a step to
+//! a diagonal neighbour can be as short as a true one). A point joins the grid only if it is an inner corner of this
 //! grid: the four cells around it, sampled along the grid's own diagonals, alternate dark and
 //! light with the polarity its grid position demands (neighbours have opposite polarity). A
 //! junction of the board's outer squares with the paper's edge or the background fails this
