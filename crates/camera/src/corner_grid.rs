@@ -151,7 +151,9 @@ impl<'a> GridFinder<'a> {
             .collect();
         by_dist.sort_by(|a, b| a.1.total_cmp(&b.1));
         let near = &by_dist[..by_dist.len().min(8)];
-        let mut best: Option<([(usize, f64); 3], Vector2<f64>, Vector2<f64>, i8)> = None;
+        // (seed, +x, +y nodes with their gaps), the two steps, the seed's polarity.
+        type Candidate = ([(usize, f64); 3], Vector2<f64>, Vector2<f64>, i8);
+        let mut best: Option<Candidate> = None;
         for &(n1, d1) in near.iter().take(4) {
             let e1 = self.cands[n1] - p0;
             for &(n2, d2) in near {

@@ -81,8 +81,8 @@ pub fn with_full_covariance(
 
     // Camera: d(a, b, d)/d parameter by central differences (poses re-estimated each side).
     let mut g_camera = DMatrix::<f64>::zeros(3, np);
-    for p in 0..np {
-        if camera_covariance[p][p] <= 0.0 {
+    for (p, row) in camera_covariance.iter().enumerate() {
+        if row[p] <= 0.0 {
             continue;
         }
         let h = 1e-6 * camera.params[p].abs().max(1.0);

@@ -4,12 +4,16 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
+use laserprof_camera::camera_file::{CAMERA_FORMAT, CameraFile, CameraUncertainty};
 use laserprof_camera::corner_file::read_corners;
 use laserprof_camera::head::fit_head_frame;
 use laserprof_camera::head_file::{HEAD_FORMAT, HeadFile, ImageRecord};
 use laserprof_camera::import::import;
-use laserprof_camera::laser_points::{jig_samples_from_image, laser_views_batch};
+use laserprof_camera::intrinsics_report::{PhotoOutcome, ReportPhoto};
+use laserprof_camera::laser_plane_report::{PhotoDetection, laser_plane_report};
+use laserprof_camera::laser_points::{LaserView, jig_samples_from_image, laser_views_batch};
 use laserprof_camera::plane::fit_plane;
+use laserprof_camera::plane_covariance::{PlaneView, with_full_covariance};
 use laserprof_camera::{
     BoardGeometry, BoardSize, CornerOptions, JointInput, PinholeHead, View, estimate_pose,
     refine_jointly,
@@ -66,6 +70,9 @@ pub struct Args {
     /// Head file to write.
     #[arg(long)]
     pub out: PathBuf,
+    /// HTML report to write.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
     /// Also write a jig model file of kind `pinhole` (needs --jig), usable by apply, certify,
     /// compare and the report.
     #[arg(long, requires = "jig")]
@@ -189,14 +196,8 @@ fn joint_head(
             corners: view.corners.clone(),
         });
         poses.push(view.pose);
-        // The pixels the two-step plane used: those on the board, clear of the squares' edges
-        // (each point projects back onto its own pixel).
-        laser.push(
-            view.points
-                .iter()
-                .filter_map(|x| camera.project(x))
-                .collect(),
-        );
+        // The pixels the two-step plane used: those on the board, clear of the squares' edges.
+        laser.push(view.plane_pixels(camera));
     }
     let inlier: Vec<Vec<bool>> = views.iter().map(|v| vec![true; v.corners.len()]).collect();
     let joint = refine_jointly(
@@ -221,6 +222,101 @@ fn joint_head(
         joint.plane.n_rejected
     );
     Ok((joint.camera, joint.camera_std, joint.plane))
+}
+
+/// The camera calibration's uncertainty when `path` is a laserprof camera file that carries
+/// it; `None` for other formats.
+fn camera_uncertainty(path: &Path) -> Option<CameraUncertainty> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let file: CameraFile = serde_json::from_str(&text).ok()?;
+    (file.format == CAMERA_FORMAT).then(|| file.uncertainty())?
+}
+
+/// The two-step plane with the camera's covariance and the laser views' pose noise propagated
+/// into it, when the camera file carries the calibration's uncertainty.
+fn two_step_full_plane(
+    args: &Args,
+    board: &BoardGeometry,
+    camera: &laserprof_camera::PinholeCamera,
+    plane: laserprof_camera::LaserPlane,
+    laser_views: &[(String, LaserView)],
+) -> anyhow::Result<laserprof_camera::LaserPlane> {
+    let Some(uncertainty) = camera_uncertainty(&args.camera) else {
+        println!(
+            "{}: no camera covariance (not a laserprof camera file with one): radius uncertainties leave out the camera",
+            args.camera.display()
+        );
+        return Ok(plane);
+    };
+    if !uncertainty.correlated {
+        println!(
+            "{}: standard deviations only, no covariance: the camera parameters are taken as uncorrelated",
+            args.camera.display()
+        );
+    }
+    let pixels: Vec<Vec<Vector2<f64>>> = laser_views
+        .iter()
+        .map(|(_, v)| v.plane_pixels(camera))
+        .collect();
+    let views: Vec<PlaneView<'_>> = laser_views
+        .iter()
+        .zip(&pixels)
+        .map(|((_, v), pixels)| PlaneView {
+            corners: &v.corners,
+            pixels,
+        })
+        .collect();
+    with_full_covariance(
+        &plane,
+        camera,
+        &uncertainty.covariance,
+        uncertainty.corner_sigma_px,
+        board,
+        &views,
+    )
+    .with_context(|| format!("propagating the covariance of {}", args.camera.display()))
+}
+
+/// What the report draws of a laser view: its corners with their residuals (board posed with
+/// the camera fixed) and the laser pixels the plane used.
+fn plane_detection(
+    camera: &laserprof_camera::PinholeCamera,
+    board: &BoardGeometry,
+    view: &LaserView,
+) -> PhotoDetection {
+    let residuals = board
+        .object_points()
+        .iter()
+        .zip(&view.corners)
+        .map(|(x, c)| {
+            camera
+                .project(&view.pose.apply(x))
+                .map_or([f64::NAN; 2], |p| [p.x - c.x, p.y - c.y])
+        })
+        .collect();
+    PhotoDetection {
+        corners: view.corners.clone(),
+        residuals,
+        laser: view.plane_pixels(camera),
+    }
+}
+
+/// The photos of `records` for the report: a used one indexes the next detection.
+fn report_photos(records: &[ImageRecord]) -> Vec<ReportPhoto> {
+    let mut used = 0;
+    records
+        .iter()
+        .map(|r| ReportPhoto {
+            path: PathBuf::from(&r.image),
+            outcome: match &r.error {
+                Some(e) => PhotoOutcome::Rejected(e.clone()),
+                None => {
+                    used += 1;
+                    PhotoOutcome::View(used - 1)
+                }
+            },
+        })
+        .collect()
 }
 
 /// Runs the subcommand.
@@ -267,9 +363,14 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         })
         .collect();
     let plane = fit_plane(&points)?;
+    let plane_detections: Vec<PhotoDetection> = laser_views
+        .iter()
+        .map(|(_, v)| plane_detection(&camera, &board, v))
+        .collect();
     let (camera, camera_std, plane) = if args.joint {
         joint_head(args, &board, &camera, &plane, &laser_views)?
     } else {
+        let plane = two_step_full_plane(args, &board, &camera, plane, &laser_views)?;
         (camera, Vec::new(), plane)
     };
     let mut head = PinholeHead {
@@ -281,6 +382,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     };
     let mut jig_images = Vec::new();
     let mut per_image = Vec::new();
+    let mut jig_detections = Vec::new();
     if let Some(table) = &args.jig {
         let mut samples = Vec::new();
         for (path, d) in read_jig_table(table, unit)? {
@@ -290,6 +392,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                         image: path.display().to_string(),
                         points: s.len(),
                         error: None,
+                    });
+                    jig_detections.push(PhotoDetection {
+                        laser: s.iter().map(|(p, _)| *p).collect(),
+                        ..PhotoDetection::default()
                     });
                     per_image.push(JigImageSamples {
                         image: path.file_name().map_or_else(
@@ -352,6 +458,19 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             model.statistics.seed_average_error,
             file.unit
         );
+    }
+    if let Some(report) = &args.report {
+        let html = laser_plane_report(
+            &file.head,
+            &file.unit,
+            &report_photos(&file.plane_images),
+            &plane_detections,
+            &report_photos(&file.jig_images),
+            &jig_detections,
+        );
+        files
+            .stage(report, html.as_bytes())
+            .with_context(|| format!("writing {}", report.display()))?;
     }
     files.commit()?;
     let p = &file.head.plane;

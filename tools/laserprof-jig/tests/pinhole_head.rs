@@ -139,6 +139,8 @@ fn full_pinhole_head_gives_the_jig_distance_on_any_row() {
         ];
         let model_file = tmp.path().join(format!("{name}_pinhole.json"));
         args.extend(["--model-out", model_file.to_str().unwrap(), "--head", name]);
+        let report = tmp.path().join(format!("{name}_laser.html"));
+        args.extend(["--report", report.to_str().unwrap()]);
         let lasers = sorted(&boards, "laser_");
         args.extend(lasers.iter().map(String::as_str));
         let out = jig_tool(&args);
@@ -162,9 +164,39 @@ fn full_pinhole_head_gives_the_jig_distance_on_any_row() {
                 "{image}: {stderr}"
             );
         }
-        let model = HeadFile::open(&head_file).unwrap().head;
-        // --joint on the same laser views: the plane carries the camera-and-plane covariance,
-        // and the radius uncertainty grows by the camera's share.
+        let file = HeadFile::open(&head_file).unwrap();
+        let model = file.head;
+        // The two-step plane carries the camera's covariance from camera.json.
+        assert_eq!(
+            model.plane.camera_covariance.as_ref().map(Vec::len),
+            Some(model.camera.params.len() + 3)
+        );
+        // The report: one figure per plane and jig photo (a rejected one under its reason),
+        // and the uncertainty map.
+        let html = std::fs::read_to_string(&report).unwrap();
+        let photos = file.plane_images.len() + file.jig_images.len();
+        let rejected = file
+            .plane_images
+            .iter()
+            .chain(&file.jig_images)
+            .filter(|r| r.error.is_some())
+            .count();
+        assert_eq!(rejected, corrupt.len());
+        assert_eq!(
+            html.matches("<figure").count(),
+            photos,
+            "{name}: figures in the report"
+        );
+        for image in &corrupt {
+            assert!(
+                html.contains("truncated") && html.contains(image),
+                "{image}"
+            );
+        }
+        assert!(html.contains("Radius standard uncertainty over the image"));
+        assert!(html.contains("includes the camera's parameters"));
+        // --joint on the same laser views: the plane carries the camera-and-plane covariance
+        // of the camera the laser views' corners and lines refined.
         let joint_file = tmp.path().join(format!("{name}_joint_head.json"));
         let mut joint_args = args.clone();
         let out_at = joint_args.iter().position(|a| *a == "--out").unwrap();
@@ -196,6 +228,14 @@ fn full_pinhole_head_gives_the_jig_distance_on_any_row() {
             "{name}: joint radius {}",
             joint_r.radius
         );
+        assert!(
+            (two_step_r.radius - 5.9).abs() < 0.002,
+            "{name}: two-step radius {}",
+            two_step_r.radius
+        );
+        // Both propagate the camera's uncertainty, but the joint fit here refines it from the
+        // laser views alone (no --joint-corners), so its camera is less determined than the
+        // 20-view calibration the two-step plane carries.
         assert!(
             joint_r.u > two_step_r.u,
             "{name}: u {} vs {}",
