@@ -502,10 +502,10 @@ fn joint_radius_uncertainty_covers_95_percent_of_recalibrations() {
     );
 }
 
-/// The two-step path with the camera's covariance: without it (the plane's scatter alone) the
-/// intervals of head 0 cover far less than 95 %. 200 draws: the 45 intervals of one draw move
+/// The two-step path with the camera's covariance. 200 draws: the 45 intervals of one draw move
 /// together, so the count is worth about 200 independent trials, a standard error of 1.5
-/// points about 95 %; the seed is fixed, so the figure is the same on every run.
+/// points about 95 % (fewer draws would put the 93-97 % band within one standard error); the
+/// seed is fixed, so the figure is the same on every run.
 #[test]
 fn two_step_radius_uncertainty_with_the_camera_covers_95_percent_of_recalibrations() {
     let (coverage, n) = radius_coverage(&heads()[0], 78, 200, HeadPath::TwoStep);
