@@ -19,7 +19,7 @@
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
-use crate::raster::{ImageRows, read_rows};
+use crate::raster::{ImageRows, ImageShape, RowVisitor, read_rows, visit_rows};
 use crate::{PeakError, PeakOptions};
 
 /// Where each image's laser-off frame comes from.
@@ -269,14 +269,96 @@ pub(crate) enum BackgroundFrames {
     PerImage(BackgroundPattern),
 }
 
-/// A laser image's profiles, background subtracted, and the clip level of each row when the
-/// detector's saturation level cannot be used as is.
-pub(crate) struct LaserRows {
-    pub(crate) image: ImageRows,
-    /// One level per requested row (`None`: no sample of the row is clipped), in profile
-    /// units; `None` when the profiles are plain channels with no background, whose samples
-    /// are compared with the saturation level itself.
-    pub(crate) clip_levels: Option<Vec<Option<f64>>>,
+/// Which frame, if any, is subtracted from the image being read.
+enum Frame<'a> {
+    /// No background: the profiles as read.
+    None,
+    /// The frame, read once for the run or with this image.
+    Rows(FrameRows<'a>),
+    /// The frame could not be named, read or matched: the image's error, once the image
+    /// itself has read without error.
+    Failed(PeakError),
+}
+
+/// A frame's rows: the run's fixed frame, or the image's own.
+enum FrameRows<'a> {
+    Fixed(&'a ImageRows),
+    Own(ImageRows),
+}
+
+impl FrameRows<'_> {
+    fn rows(&self) -> &ImageRows {
+        match self {
+            FrameRows::Fixed(rows) => rows,
+            FrameRows::Own(rows) => rows,
+        }
+    }
+}
+
+/// The [`RowVisitor`] of a laser image: subtracts its frame and hands each row, with the
+/// saturation level its detector is to use, to `on_row`.
+struct LaserVisitor<'a, F> {
+    path: &'a Path,
+    options: &'a PeakOptions,
+    frames: &'a BackgroundFrames,
+    frame: Frame<'a>,
+    /// The detector's level, or the image's full scale.
+    saturation: Option<f64>,
+    on_row: F,
+}
+
+impl<F> RowVisitor for LaserVisitor<'_, F>
+where
+    F: FnMut(usize, usize, Result<&[f64], PeakError>, Option<f64>),
+{
+    fn begin(&mut self, shape: ImageShape, _requested: usize, _probed: bool) {
+        self.saturation = self.options.detector.saturation.or(shape.full_scale);
+        self.frame = match self.frames.frame_for(self.path, self.options) {
+            Ok(None) => Frame::None,
+            Ok(Some((frame_path, frame))) => {
+                match check_match(self.path, shape, &frame_path, frame.rows().shape()) {
+                    Ok(()) => Frame::Rows(frame),
+                    Err(err) => Frame::Failed(err),
+                }
+            }
+            Err(err) => Frame::Failed(err),
+        };
+    }
+
+    fn row(
+        &mut self,
+        index: usize,
+        row: usize,
+        profile: Result<&mut [f64], PeakError>,
+        probe: Option<&[f64]>,
+    ) {
+        let saturation = self.saturation;
+        match (&self.frame, profile) {
+            (Frame::Failed(_), _) => {}
+            (_, Err(err)) => (self.on_row)(index, row, Err(err), None),
+            (Frame::None, Ok(laser)) => {
+                // Difference channels carry their own clip level per row.
+                let level = match probe {
+                    Some(probe) => clip_level(laser, probe, saturation),
+                    None => saturation,
+                };
+                (self.on_row)(index, row, Ok(laser), level);
+            }
+            (Frame::Rows(frame), Ok(laser)) => match &frame.rows().rows[index].1 {
+                Ok(dark) => {
+                    let level = subtract(laser, dark, probe, saturation);
+                    (self.on_row)(index, row, Ok(laser), level);
+                }
+                Err(e) => {
+                    let err = PeakError::Background {
+                        path: self.path.to_path_buf(),
+                        detail: format!("row {row}: {e}"),
+                    };
+                    (self.on_row)(index, row, Err(err), None);
+                }
+            },
+        }
+    }
 }
 
 impl BackgroundFrames {
@@ -293,52 +375,24 @@ impl BackgroundFrames {
         }
     }
 
-    /// Reads the rows of the laser image at `path` and subtracts its background frame.
-    ///
-    /// # Errors
-    /// The image's own read errors, and, naming the image: a frame that cannot be named or
-    /// read, or whose size, bit depth or channel count differs from the image's.
-    pub(crate) fn read_laser_rows(
+    /// The frame of the laser image at `path`, if the run subtracts one.
+    fn frame_for(
         &self,
         path: &Path,
         options: &PeakOptions,
-    ) -> Result<LaserRows, PeakError> {
-        let mut image = read_rows(path, options.channel, &options.rows, options.band)?;
-        let saturation = options.detector.saturation.or(image.full_scale);
-        let read_frame = |frame_path: &Path| {
-            read_rows(frame_path, options.channel, &options.rows, options.band).map_err(|e| {
-                PeakError::Background {
-                    path: path.to_path_buf(),
-                    detail: e.to_string(),
-                }
-            })
-        };
-        let owned;
-        let (frame_path, frame) = match self {
-            BackgroundFrames::None => {
-                let clip_levels = image.clip_probes.take().map(|probes| {
-                    image
-                        .rows
-                        .iter()
-                        .zip(&probes)
-                        .map(|((_, profile), probe)| {
-                            let profile = profile.as_ref().ok()?;
-                            clip_level(profile, probe, saturation)
-                        })
-                        .collect()
-                });
-                return Ok(LaserRows { image, clip_levels });
-            }
+    ) -> Result<Option<(PathBuf, FrameRows<'_>)>, PeakError> {
+        match self {
+            BackgroundFrames::None => Ok(None),
             BackgroundFrames::Fixed {
                 path: frame_path,
                 frame,
-            } => {
-                let frame = frame.as_ref().map_err(|detail| PeakError::Background {
+            } => match frame {
+                Ok(frame) => Ok(Some((frame_path.clone(), FrameRows::Fixed(frame)))),
+                Err(detail) => Err(PeakError::Background {
                     path: path.to_path_buf(),
                     detail: detail.clone(),
-                })?;
-                (frame_path.clone(), frame)
-            }
+                }),
+            },
             BackgroundFrames::PerImage(pattern) => {
                 let frame_path =
                     pattern
@@ -347,48 +401,66 @@ impl BackgroundFrames {
                             path: path.to_path_buf(),
                             detail,
                         })?;
-                owned = read_frame(&frame_path)?;
-                (frame_path, &owned)
-            }
-        };
-        check_match(path, &image, &frame_path, frame)?;
-        let probes = image.clip_probes.take();
-        let mut clip_levels = Vec::with_capacity(image.rows.len());
-        for (k, ((row, profile), (_, frame_row))) in
-            image.rows.iter_mut().zip(&frame.rows).enumerate()
-        {
-            let level = match (profile.as_mut(), frame_row) {
-                (Ok(laser), Ok(dark)) => {
-                    let probe = probes.as_ref().map(|p| p[k].as_slice());
-                    subtract(laser, dark, probe, saturation)
-                }
-                (Ok(_), Err(e)) => {
-                    *profile = Err(PeakError::Background {
+                let frame = read_rows(&frame_path, options.channel, &options.rows, options.band)
+                    .map_err(|e| PeakError::Background {
                         path: path.to_path_buf(),
-                        detail: format!("row {row}: {e}"),
-                    });
-                    None
-                }
-                (Err(_), _) => None,
-            };
-            clip_levels.push(level);
+                        detail: e.to_string(),
+                    })?;
+                Ok(Some((frame_path, FrameRows::Own(frame))))
+            }
         }
-        Ok(LaserRows {
-            image,
-            clip_levels: Some(clip_levels),
-        })
+    }
+
+    /// Reads the rows of the laser image at `path`, subtracts its background frame and hands
+    /// each requested row to `on_row(index, row, profile, saturation)` as it is decoded:
+    /// `index` in request order, the profile (or the row's error), and the level at or above
+    /// which its samples are clipped (the detector's saturation level, or for difference
+    /// channels and subtracted rows the row's own level, `None` when nothing is clipped).
+    ///
+    /// # Errors
+    /// The image's own read errors, and, naming the image: a frame that cannot be named or
+    /// read, or whose size, bit depth or channel count differs from the image's. Rows handed
+    /// over before an error are to be discarded.
+    pub(crate) fn read_laser_rows<F>(
+        &self,
+        path: &Path,
+        options: &PeakOptions,
+        on_row: F,
+    ) -> Result<(), PeakError>
+    where
+        F: FnMut(usize, usize, Result<&[f64], PeakError>, Option<f64>),
+    {
+        let mut visitor = LaserVisitor {
+            path,
+            options,
+            frames: self,
+            frame: Frame::None,
+            saturation: None,
+            on_row,
+        };
+        visit_rows(
+            path,
+            options.channel,
+            &options.rows,
+            options.band,
+            &mut visitor,
+        )?;
+        match visitor.frame {
+            Frame::Failed(err) => Err(err),
+            Frame::None | Frame::Rows(_) => Ok(()),
+        }
     }
 }
 
 /// An error unless the frame has the image's size, bit depth and channel count.
 fn check_match(
     path: &Path,
-    image: &ImageRows,
+    image: ImageShape,
     frame_path: &Path,
-    frame: &ImageRows,
+    frame: ImageShape,
 ) -> Result<(), PeakError> {
-    let describe = |rows: &ImageRows| {
-        let depth = match rows.full_scale {
+    let describe = |shape: ImageShape| {
+        let depth = match shape.full_scale {
             Some(255.0) => "8-bit".to_string(),
             Some(65535.0) => "16-bit".to_string(),
             Some(other) => format!("full scale {other}"),
@@ -396,7 +468,7 @@ fn check_match(
         };
         format!(
             "{} x {} pixels, {depth}, {} channel(s)",
-            rows.width, rows.height, rows.channels
+            shape.width, shape.height, shape.channels
         )
     };
     let (ours, theirs) = (describe(image), describe(frame));

@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Condvar, Mutex, PoisonError, mpsc};
 
-use crate::background::{Background, BackgroundFrames, LaserRows};
+use crate::background::{Background, BackgroundFrames};
 use crate::noise::NoiseScratch;
 use crate::profile::detect_reusing;
 use crate::raster::{Channel, RowSpec};
@@ -100,51 +100,44 @@ fn detect_file_with(
     options: &PeakOptions,
     backgrounds: &BackgroundFrames,
 ) -> Vec<RowRecord> {
-    let LaserRows { image, clip_levels } = match backgrounds.read_laser_rows(path, options) {
-        Ok(rows) => rows,
-        Err(err) => {
-            return match options.rows.known_rows() {
-                Some(rows) => rows
-                    .into_iter()
-                    .map(|r| RowRecord::error(path, Some(r), &err))
-                    .collect(),
-                None => vec![RowRecord::error(path, None, &err)],
-            };
-        }
-    };
     let mut detector = options.detector.clone();
-    if detector.saturation.is_none() {
-        detector.saturation = image.full_scale;
-    }
     let mut scratch = NoiseScratch::default();
-    image
-        .rows
-        .into_iter()
-        .enumerate()
-        .map(|(k, (row, profile))| {
-            // Difference channels and subtracted rows carry their own clip level per row.
-            if let Some(levels) = &clip_levels {
-                detector.saturation = levels[k];
-            }
-            match profile.and_then(|p| detect_reusing(&p, &detector, &mut scratch)) {
-                Err(err) => RowRecord::error(path, Some(row), &err),
-                Ok(found) => RowRecord {
-                    path: path.to_path_buf(),
-                    row: Some(row),
-                    status: if found.peaks.is_empty() {
-                        RowStatus::NoPeak
-                    } else {
-                        RowStatus::Ok
-                    },
-                    peaks: found.peaks,
-                    peaks_found: found.peaks_found,
-                    width_used: found.width_used,
-                    threshold: Some(found.threshold),
-                    message: String::new(),
+    let mut records: Vec<Option<RowRecord>> = Vec::new();
+    let read = backgrounds.read_laser_rows(path, options, |index, row, profile, saturation| {
+        detector.saturation = saturation;
+        let record = match profile.and_then(|p| detect_reusing(p, &detector, &mut scratch)) {
+            Err(err) => RowRecord::error(path, Some(row), &err),
+            Ok(found) => RowRecord {
+                path: path.to_path_buf(),
+                row: Some(row),
+                status: if found.peaks.is_empty() {
+                    RowStatus::NoPeak
+                } else {
+                    RowStatus::Ok
                 },
-            }
-        })
-        .collect()
+                peaks: found.peaks,
+                peaks_found: found.peaks_found,
+                width_used: found.width_used,
+                threshold: Some(found.threshold),
+                message: String::new(),
+            },
+        };
+        if records.len() <= index {
+            records.resize_with(index + 1, || None);
+        }
+        records[index] = Some(record);
+    });
+    match read {
+        // Every requested row is handed over exactly once.
+        Ok(()) => records.into_iter().flatten().collect(),
+        Err(err) => match options.rows.known_rows() {
+            Some(rows) => rows
+                .into_iter()
+                .map(|r| RowRecord::error(path, Some(r), &err))
+                .collect(),
+            None => vec![RowRecord::error(path, None, &err)],
+        },
+    }
 }
 
 /// Images in flight (claimed by a worker, or done and waiting for their turn in the output) per

@@ -263,19 +263,68 @@ fn probe_channels(channel: Channel, weights: &[(usize, f64)]) -> Option<Vec<usiz
         .then(|| weights.iter().filter(|t| t.1 > 0.0).map(|t| t.0).collect())
 }
 
+/// The size and sample format of an image, known once its header is read.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ImageShape {
+    pub(crate) width: usize,
+    pub(crate) height: usize,
+    /// 255 or 65535 for integer samples, `None` for floating point.
+    pub(crate) full_scale: Option<f64>,
+    /// Channels stored per pixel.
+    pub(crate) channels: usize,
+}
+
+impl ImageRows {
+    /// The image's size and sample format.
+    pub(crate) fn shape(&self) -> ImageShape {
+        ImageShape {
+            width: self.width,
+            height: self.height,
+            full_scale: self.full_scale,
+            channels: self.channels,
+        }
+    }
+}
+
+/// Receives each requested row as soon as the decoded rows of its band have streamed past,
+/// so that a reader holds one decoded row (and the sums of the bands still open), never the
+/// whole image.
+pub(crate) trait RowVisitor {
+    /// Called once, after the header and before any row: the image's shape, how many rows
+    /// were requested, and whether each row comes with a clip probe
+    /// ([`ImageRows::clip_probes`]).
+    fn begin(&mut self, shape: ImageShape, requested: usize, probed: bool);
+
+    /// Requested row `index` (in request order; rows arrive in image order) is image row
+    /// `row`: its profile averaged over the band, or the row's error, and its clip probe
+    /// when the channel has one (`None` for a row in error). The profile is the visitor's
+    /// to change (it is overwritten afterwards).
+    fn row(
+        &mut self,
+        index: usize,
+        row: usize,
+        profile: Result<&mut [f64], PeakError>,
+        probe: Option<&[f64]>,
+    );
+}
+
 /// One requested row's running sums.
 struct BandTarget {
     row: usize,
+    /// Decoded rows in its band (clipped to the image); 0 for a row outside the image.
+    expected: usize,
+    count: usize,
     sum: Vec<f64>,
     /// Running sum of the clip probe (see [`ImageRows::clip_probes`]); empty without one.
     probe: Vec<f64>,
-    count: usize,
+    /// Handed to the visitor already.
+    visited: bool,
 }
 
-/// Accumulates the band sums of the requested rows as decoded rows stream past.
+/// Accumulates the band sums of the requested rows as decoded rows stream past, and hands
+/// each to a [`RowVisitor`] when its band is complete.
 struct BandAccumulator {
     width: usize,
-    height: usize,
     /// The requested rows' sums, in request order.
     targets: Vec<BandTarget>,
     /// The stored channels of the clip probe, if the profile has one.
@@ -288,49 +337,58 @@ struct BandAccumulator {
     values: Vec<f64>,
     /// One decoded row of the clip probe (empty without one), reused from row to row.
     probe: Vec<f64>,
+    /// Buffers of finished band sums, reused by the next bands.
+    spare: Vec<Vec<f64>>,
 }
 
 impl BandAccumulator {
-    /// The sums of `rows` of an image of `width x height` for `channel`, made of the stored
-    /// channels `weights`.
+    /// The sums of `rows` of an image of `shape` for `channel`, made of the stored channels
+    /// `weights`; tells `visitor` the shape.
     fn new(
-        width: usize,
-        height: usize,
+        shape: ImageShape,
         rows: &RowSpec,
         band: usize,
         channel: Channel,
         weights: &[(usize, f64)],
+        visitor: &mut dyn RowVisitor,
     ) -> Self {
+        let height = shape.height;
         let rows = rows.rows(height);
         let probe_channels = probe_channels(channel, weights);
-        let targets: Vec<_> = rows
+        visitor.begin(shape, rows.len(), probe_channels.is_some());
+        let mut by_row = vec![Vec::new(); height];
+        let targets = rows
             .iter()
-            .map(|&row| BandTarget {
-                row,
-                sum: Vec::new(),
-                probe: Vec::new(),
-                count: 0,
+            .enumerate()
+            .map(|(t, &row)| {
+                let mut expected = 0;
+                if row < height {
+                    let band_rows = row.saturating_sub(band)..=(row + band).min(height - 1);
+                    expected = band_rows.clone().count();
+                    for contributors in &mut by_row[band_rows] {
+                        contributors.push(t);
+                    }
+                }
+                BandTarget {
+                    row,
+                    expected,
+                    count: 0,
+                    sum: Vec::new(),
+                    probe: Vec::new(),
+                    visited: false,
+                }
             })
             .collect();
-        let mut by_row = vec![Vec::new(); height];
-        for (t, &r) in rows.iter().enumerate() {
-            if r < height {
-                for contributors in &mut by_row[r.saturating_sub(band)..=(r + band).min(height - 1)]
-                {
-                    contributors.push(t);
-                }
-            }
-        }
         let last_needed = by_row.iter().rposition(|t| !t.is_empty());
         Self {
-            width,
-            height,
+            width: shape.width,
             targets,
             probe_channels,
             by_row,
             last_needed,
             values: Vec::new(),
             probe: Vec::new(),
+            spare: Vec::new(),
         }
     }
 
@@ -338,25 +396,28 @@ impl BandAccumulator {
         self.by_row.get(row).is_some_and(|t| !t.is_empty())
     }
 
-    fn add(&mut self, row: usize, bytes: &[u8], layout: &Layout, weights: &[(usize, f64)]) {
+    fn add(
+        &mut self,
+        row: usize,
+        bytes: &[u8],
+        layout: &Layout,
+        weights: &[(usize, f64)],
+        visitor: &mut dyn RowVisitor,
+    ) {
         let Some(targets) = self.by_row.get(row).filter(|t| !t.is_empty()) else {
             return;
         };
+        let width = self.width;
         let values = &mut self.values;
         values.clear();
         if let ([(c, w)], SampleKind::U8) = (weights, layout.kind) {
             // One 8-bit channel (the common case): a strided copy, the same values as the
             // general sum below (which adds one product to -0.0).
             let (c, w) = (*c, *w);
-            values.extend(
-                bytes[c..]
-                    .iter()
-                    .step_by(layout.channels)
-                    .take(self.width)
-                    .map(|&b| w * f64::from(b)),
-            );
+            let pixels = bytes.chunks_exact(layout.channels).take(width);
+            values.extend(pixels.map(|pixel| w * f64::from(pixel[c])));
         } else {
-            values.extend((0..self.width).map(|x| {
+            values.extend((0..width).map(|x| {
                 weights
                     .iter()
                     .map(|&(c, w)| w * layout.sample(bytes, x * layout.channels + c))
@@ -366,74 +427,127 @@ impl BandAccumulator {
         let probe = &mut self.probe;
         if let Some(channels) = &self.probe_channels {
             probe.clear();
-            probe.extend((0..self.width).map(|x| {
+            probe.extend((0..width).map(|x| {
                 channels
                     .iter()
                     .map(|&c| layout.sample(bytes, x * layout.channels + c))
                     .fold(f64::NEG_INFINITY, f64::max)
             }));
         }
+        let probed = self.probe_channels.is_some();
+        if let [t] = targets[..]
+            && self.targets[t].expected == 1
+        {
+            // A band of one row (the common case): the decoded row is the profile, handed
+            // over without a copy (the average of one row, `v * 1.0`, is `v`).
+            let target = &mut self.targets[t];
+            target.visited = true;
+            visitor.row(t, target.row, Ok(values), probed.then_some(&probe[..]));
+            return;
+        }
         for &t in targets {
             let target = &mut self.targets[t];
+            if target.count == 0 {
+                target.sum = self.spare.pop().unwrap_or_default();
+                target.sum.clear();
+                target.probe = self.spare.pop().unwrap_or_default();
+                target.probe.clear();
+            }
             add_into(&mut target.sum, values);
-            add_into(&mut target.probe, probe);
+            if probed {
+                add_into(&mut target.probe, probe);
+            }
             target.count += 1;
+            if target.count == target.expected {
+                let scale = 1.0 / target.count as f64;
+                for v in target.sum.iter_mut().chain(target.probe.iter_mut()) {
+                    *v *= scale;
+                }
+                target.visited = true;
+                visitor.row(
+                    t,
+                    target.row,
+                    Ok(&mut target.sum),
+                    probed.then_some(&target.probe[..]),
+                );
+                self.spare.push(std::mem::take(&mut target.sum));
+                self.spare.push(std::mem::take(&mut target.probe));
+            }
         }
     }
 
-    fn finish(self, path: &Path, full_scale: Option<f64>, channels: usize) -> ImageRows {
-        let height = self.height;
-        let mut probes = self.probe_channels.as_ref().map(|_| Vec::new());
-        let rows = self
-            .targets
-            .into_iter()
-            .map(|target| {
-                let BandTarget {
+    /// Hands the rows not yet visited (outside the image, or not decoded) to `visitor` as
+    /// errors.
+    fn finish(self, path: &Path, visitor: &mut dyn RowVisitor) {
+        let height = self.by_row.len();
+        for (t, target) in self.targets.iter().enumerate() {
+            if target.visited {
+                continue;
+            }
+            let r = target.row;
+            let err = if r >= height {
+                PeakError::RowOutOfRange {
+                    path: path.to_path_buf(),
                     row: r,
-                    mut sum,
-                    mut probe,
-                    count,
-                } = target;
-                let scale = 1.0 / count.max(1) as f64;
-                if let Some(probes) = &mut probes {
-                    for v in &mut probe {
-                        *v *= scale;
-                    }
-                    probes.push(probe);
+                    height,
                 }
-                if r >= height {
-                    return (
-                        r,
-                        Err(PeakError::RowOutOfRange {
-                            path: path.to_path_buf(),
-                            row: r,
-                            height,
-                        }),
-                    );
+            } else {
+                // Only when a decoder ended early; the decoders report that as an error.
+                PeakError::Decode {
+                    path: path.to_path_buf(),
+                    detail: format!("row {r} was not decoded"),
                 }
-                if count == 0 {
-                    // Only when a decoder ended early; the decoders report that as an error.
-                    return (
-                        r,
-                        Err(PeakError::Decode {
-                            path: path.to_path_buf(),
-                            detail: format!("row {r} was not decoded"),
-                        }),
-                    );
-                }
-                for v in &mut sum {
-                    *v *= scale;
-                }
-                (r, Ok(sum))
-            })
-            .collect();
+            };
+            visitor.row(t, r, Err(err), None);
+        }
+    }
+}
+
+/// Collects the visited rows into [`ImageRows`].
+#[derive(Default)]
+struct CollectRows {
+    shape: Option<ImageShape>,
+    rows: Vec<Option<(usize, Result<Vec<f64>, PeakError>)>>,
+    probes: Option<Vec<Vec<f64>>>,
+}
+
+impl RowVisitor for CollectRows {
+    fn begin(&mut self, shape: ImageShape, requested: usize, probed: bool) {
+        self.shape = Some(shape);
+        self.rows = (0..requested).map(|_| None).collect();
+        self.probes = probed.then(|| vec![Vec::new(); requested]);
+    }
+
+    fn row(
+        &mut self,
+        index: usize,
+        row: usize,
+        profile: Result<&mut [f64], PeakError>,
+        probe: Option<&[f64]>,
+    ) {
+        self.rows[index] = Some((row, profile.map(|p| p.to_vec())));
+        if let (Some(probes), Some(probe)) = (&mut self.probes, probe) {
+            probes[index] = probe.to_vec();
+        }
+    }
+}
+
+impl CollectRows {
+    fn into_rows(self) -> ImageRows {
+        let shape = self.shape.unwrap_or(ImageShape {
+            width: 0,
+            height: 0,
+            full_scale: None,
+            channels: 0,
+        });
         ImageRows {
-            width: self.width,
-            height,
-            full_scale,
-            channels,
-            rows,
-            clip_probes: probes,
+            width: shape.width,
+            height: shape.height,
+            full_scale: shape.full_scale,
+            channels: shape.channels,
+            // Every requested row is visited once, by `add` or by `finish`.
+            rows: self.rows.into_iter().flatten().collect(),
+            clip_probes: self.probes,
         }
     }
 }
@@ -524,17 +638,37 @@ pub fn read_rows(
     rows: &RowSpec,
     band: usize,
 ) -> Result<ImageRows, PeakError> {
+    let mut collected = CollectRows::default();
+    visit_rows(path, channel, rows, band, &mut collected)?;
+    Ok(collected.into_rows())
+}
+
+/// [`read_rows`], handing each row to `visitor` as soon as it is decoded instead of
+/// collecting them: decode once, detect many rows, with one decoded row in memory.
+///
+/// # Errors
+/// As [`read_rows`]; rows visited before an error that stops the read are to be discarded.
+pub(crate) fn visit_rows(
+    path: &Path,
+    channel: Channel,
+    rows: &RowSpec,
+    band: usize,
+    visitor: &mut dyn RowVisitor,
+) -> Result<(), PeakError> {
     let format = sniff(path)?;
     // A decoder pads an image that ends early, and the row-by-row readers stop before the end.
     check_complete(path)?;
     match format {
-        Format::Png => read_png_streaming(path, channel, rows, band),
-        Format::Bmp => match read_bmp_seeking(path, channel, rows, band)? {
-            Some(found) => Ok(found),
-            None => decode_whole(path, channel, rows, band),
-        },
-        Format::Jpeg | Format::Tiff => decode_whole(path, channel, rows, band),
-        Format::Exr => read_exr(path, channel, rows, band),
+        Format::Png => read_png_streaming(path, channel, rows, band, visitor),
+        Format::Bmp => {
+            if read_bmp_seeking(path, channel, rows, band, visitor)? {
+                Ok(())
+            } else {
+                decode_whole(path, channel, rows, band, visitor)
+            }
+        }
+        Format::Jpeg | Format::Tiff => decode_whole(path, channel, rows, band, visitor),
+        Format::Exr => read_exr(path, channel, rows, band, visitor),
     }
 }
 
@@ -549,7 +683,9 @@ pub fn read_decoded(
     band: usize,
 ) -> Result<ImageRows, PeakError> {
     check_complete(path)?;
-    decode_whole(path, channel, rows, band)
+    let mut collected = CollectRows::default();
+    decode_whole(path, channel, rows, band, &mut collected)?;
+    Ok(collected.into_rows())
 }
 
 /// [`read_decoded`] on a file already checked complete.
@@ -558,7 +694,8 @@ fn decode_whole(
     channel: Channel,
     rows: &RowSpec,
     band: usize,
-) -> Result<ImageRows, PeakError> {
+    visitor: &mut dyn RowVisitor,
+) -> Result<(), PeakError> {
     let reader = image::ImageReader::open(path)
         .map_err(|source| PeakError::Io {
             path: path.to_path_buf(),
@@ -594,15 +731,28 @@ fn decode_whole(
     let (width, height) = (img.width() as usize, img.height() as usize);
     let weights = layout.weights(channel, path)?;
     check_size(path, width, height)?;
-    let mut acc = BandAccumulator::new(width, height, rows, band, channel, &weights);
+    let shape = ImageShape {
+        width,
+        height,
+        full_scale: layout.full_scale(),
+        channels,
+    };
+    let mut acc = BandAccumulator::new(shape, rows, band, channel, &weights, visitor);
     let bytes = img.as_bytes();
     let stride = width * usize::from(color.bytes_per_pixel());
     for r in 0..height {
         if acc.needs(r) {
-            acc.add(r, &bytes[r * stride..(r + 1) * stride], &layout, &weights);
+            acc.add(
+                r,
+                &bytes[r * stride..(r + 1) * stride],
+                &layout,
+                &weights,
+                visitor,
+            );
         }
     }
-    Ok(acc.finish(path, layout.full_scale(), channels))
+    acc.finish(path, visitor);
+    Ok(())
 }
 
 /// An I/O error while reading `path`: running out of data is a truncated (undecodable) file,
@@ -637,7 +787,8 @@ fn read_png_streaming(
     channel: Channel,
     rows: &RowSpec,
     band: usize,
-) -> Result<ImageRows, PeakError> {
+    visitor: &mut dyn RowVisitor,
+) -> Result<(), PeakError> {
     let file = File::open(path).map_err(|source| PeakError::Io {
         path: path.to_path_buf(),
         source,
@@ -648,7 +799,7 @@ fn read_png_streaming(
     let mut reader = decoder.read_info().map_err(|e| png_error(path, e))?;
     if reader.info().interlaced {
         // Adam7 rows arrive out of order: decode the whole image.
-        return decode_whole(path, channel, rows, band);
+        return decode_whole(path, channel, rows, band, visitor);
     }
     let (color, depth) = reader.output_color_type();
     let layout = Layout {
@@ -664,7 +815,13 @@ fn read_png_streaming(
     let (width, height) = (info.width as usize, info.height as usize);
     let weights = layout.weights(channel, path)?;
     check_size(path, width, height)?;
-    let mut acc = BandAccumulator::new(width, height, rows, band, channel, &weights);
+    let shape = ImageShape {
+        width,
+        height,
+        full_scale: layout.full_scale(),
+        channels: layout.channels,
+    };
+    let mut acc = BandAccumulator::new(shape, rows, band, channel, &weights, visitor);
     if let Some(last) = acc.last_needed {
         for r in 0..=last {
             let row = reader.next_row().map_err(|e| png_error(path, e))?;
@@ -675,11 +832,12 @@ fn read_png_streaming(
                 });
             };
             if acc.needs(r) {
-                acc.add(r, row.data(), &layout, &weights);
+                acc.add(r, row.data(), &layout, &weights, visitor);
             }
         }
     }
-    Ok(acc.finish(path, layout.full_scale(), layout.channels))
+    acc.finish(path, visitor);
+    Ok(())
 }
 
 fn le_u16(b: &[u8], at: usize) -> u16 {
@@ -690,14 +848,15 @@ fn le_u32(b: &[u8], at: usize) -> u32 {
     u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
 }
 
-/// Reads rows of an uncompressed 24- or 32-bit BMP by seeking to them; `Ok(None)` for any
-/// other kind of BMP (decoded whole instead).
+/// Reads rows of an uncompressed 24- or 32-bit BMP by seeking to them; `Ok(false)` for any
+/// other kind of BMP (to be decoded whole instead).
 fn read_bmp_seeking(
     path: &Path,
     channel: Channel,
     rows: &RowSpec,
     band: usize,
-) -> Result<Option<ImageRows>, PeakError> {
+    visitor: &mut dyn RowVisitor,
+) -> Result<bool, PeakError> {
     let io = |source| PeakError::Io {
         path: path.to_path_buf(),
         source,
@@ -725,7 +884,7 @@ fn read_bmp_seeking(
         || width <= 0
         || raw_height == 0
     {
-        return Ok(None);
+        return Ok(false);
     }
     let width = width as usize;
     let height = raw_height.unsigned_abs() as usize;
@@ -745,7 +904,13 @@ fn read_bmp_seeking(
         bgr: true,
     };
     let weights = layout.weights(channel, path)?;
-    let mut acc = BandAccumulator::new(width, height, rows, band, channel, &weights);
+    let shape = ImageShape {
+        width,
+        height,
+        full_scale: layout.full_scale(),
+        channels: layout.channels,
+    };
+    let mut acc = BandAccumulator::new(shape, rows, band, channel, &weights, visitor);
     let mut buf = vec![0u8; stride];
     if let Some(last) = acc.last_needed {
         for r in 0..=last {
@@ -756,10 +921,11 @@ fn read_bmp_seeking(
             file.seek(SeekFrom::Start(data_offset + (stored * stride) as u64))
                 .map_err(io)?;
             file.read_exact(&mut buf).map_err(io)?;
-            acc.add(r, &buf, &layout, &weights);
+            acc.add(r, &buf, &layout, &weights, visitor);
         }
     }
-    Ok(Some(acc.finish(path, layout.full_scale(), layout.channels)))
+    acc.finish(path, visitor);
+    Ok(true)
 }
 
 /// Reads rows of the first layer of an OpenEXR file (every sample converted to f64).
@@ -768,7 +934,8 @@ fn read_exr(
     channel: Channel,
     rows: &RowSpec,
     band: usize,
-) -> Result<ImageRows, PeakError> {
+    visitor: &mut dyn RowVisitor,
+) -> Result<(), PeakError> {
     use exr::prelude::*;
     let image = read()
         .no_deep_data()
@@ -841,7 +1008,13 @@ fn read_exr(
         .map(|(k, &(_, w))| (k, w))
         .collect();
     check_size(path, width, height)?;
-    let mut acc = BandAccumulator::new(width, height, rows, band, channel, &packed_weights);
+    let shape = ImageShape {
+        width,
+        height,
+        full_scale: None,
+        channels: list.len(),
+    };
+    let mut acc = BandAccumulator::new(shape, rows, band, channel, &packed_weights, visitor);
     let mut buf = Vec::with_capacity(width * weights.len() * 4);
     for r in 0..height {
         if !acc.needs(r) {
@@ -857,7 +1030,8 @@ fn read_exr(
                 buf.extend_from_slice(&v.to_ne_bytes());
             }
         }
-        acc.add(r, &buf, &layout, &packed_weights);
+        acc.add(r, &buf, &layout, &packed_weights, visitor);
     }
-    Ok(acc.finish(path, None, list.len()))
+    acc.finish(path, visitor);
+    Ok(())
 }
