@@ -194,6 +194,16 @@ impl Layout {
         }
     }
 
+    /// The shape of an image of `width x height` pixels stored in this layout.
+    fn shape(&self, width: usize, height: usize) -> ImageShape {
+        ImageShape {
+            width,
+            height,
+            full_scale: self.full_scale(),
+            channels: self.channels,
+        }
+    }
+
     fn sample(&self, bytes: &[u8], index: usize) -> f64 {
         match self.kind {
             SampleKind::U8 => f64::from(bytes[index]),
@@ -731,12 +741,7 @@ fn decode_whole(
     let (width, height) = (img.width() as usize, img.height() as usize);
     let weights = layout.weights(channel, path)?;
     check_size(path, width, height)?;
-    let shape = ImageShape {
-        width,
-        height,
-        full_scale: layout.full_scale(),
-        channels,
-    };
+    let shape = layout.shape(width, height);
     let mut acc = BandAccumulator::new(shape, rows, band, channel, &weights, visitor);
     let bytes = img.as_bytes();
     let stride = width * usize::from(color.bytes_per_pixel());
@@ -815,12 +820,7 @@ fn read_png_streaming(
     let (width, height) = (info.width as usize, info.height as usize);
     let weights = layout.weights(channel, path)?;
     check_size(path, width, height)?;
-    let shape = ImageShape {
-        width,
-        height,
-        full_scale: layout.full_scale(),
-        channels: layout.channels,
-    };
+    let shape = layout.shape(width, height);
     let mut acc = BandAccumulator::new(shape, rows, band, channel, &weights, visitor);
     if let Some(last) = acc.last_needed {
         for r in 0..=last {
@@ -904,12 +904,7 @@ fn read_bmp_seeking(
         bgr: true,
     };
     let weights = layout.weights(channel, path)?;
-    let shape = ImageShape {
-        width,
-        height,
-        full_scale: layout.full_scale(),
-        channels: layout.channels,
-    };
+    let shape = layout.shape(width, height);
     let mut acc = BandAccumulator::new(shape, rows, band, channel, &weights, visitor);
     let mut buf = vec![0u8; stride];
     if let Some(last) = acc.last_needed {
