@@ -513,11 +513,15 @@ impl BandAccumulator {
     }
 }
 
+/// One entry of [`ImageRows::rows`]: the row and its profile, or its error.
+type RowProfile = (usize, Result<Vec<f64>, PeakError>);
+
 /// Collects the visited rows into [`ImageRows`].
 #[derive(Default)]
 struct CollectRows {
     shape: Option<ImageShape>,
-    rows: Vec<Option<(usize, Result<Vec<f64>, PeakError>)>>,
+    /// By request index; `None` until visited.
+    rows: Vec<Option<RowProfile>>,
     probes: Option<Vec<Vec<f64>>>,
 }
 
