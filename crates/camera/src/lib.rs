@@ -61,6 +61,12 @@ pub mod pinhole;
 pub mod plane;
 pub mod pose;
 pub mod raster;
+pub mod ring_head;
+pub mod ring_head_calibration;
+pub mod ring_head_certify;
+pub mod ring_head_file;
+pub mod ring_head_report;
+pub mod ring_records;
 mod svd;
 pub mod zhang;
 
@@ -76,6 +82,7 @@ pub use pinhole::{LensModel, PinholeCamera};
 pub use plane::LaserPlane;
 pub use pose::Pose;
 pub use raster::PinholeRaster;
+pub use ring_head::{LaserSurface, RingHead, RingSample};
 
 #[cfg(test)]
 mod sim_tests;
