@@ -194,7 +194,8 @@ impl LaserSurface {
                     // The squared equation holds on both nappes: keep the one whose points
                     // make the half-angle with the axis.
                     let v = x - apex;
-                    (v.dot(axis) - v.norm() * half_angle_rad.cos()).abs() <= 1e-9 * v.norm().max(1.0)
+                    (v.dot(axis) - v.norm() * half_angle_rad.cos()).abs()
+                        <= 1e-9 * v.norm().max(1.0)
                 };
                 roots
                     .into_iter()
@@ -277,7 +278,9 @@ impl RingHead {
         let q = v - axis * axis.dot(&v);
         let (right, top) = self.angle_basis();
         (
-            q.dot(&top).atan2(q.dot(&right)).rem_euclid(std::f64::consts::TAU),
+            q.dot(&top)
+                .atan2(q.dot(&right))
+                .rem_euclid(std::f64::consts::TAU),
             q.norm(),
         )
     }
@@ -336,7 +339,12 @@ impl RingHead {
             .zip(&g)
             .map(|(row, gi)| gi * row.iter().zip(&g).map(|(c, gj)| c * gj).sum::<f64>())
             .sum();
-        for (p, std) in self.camera_std.iter().enumerate().take(self.camera.params.len()) {
+        for (p, std) in self
+            .camera_std
+            .iter()
+            .enumerate()
+            .take(self.camera.params.len())
+        {
             if *std > 0.0 {
                 let h = 1e-6 * self.camera.params[p].abs().max(1.0);
                 let at = |e: f64| {
@@ -485,7 +493,10 @@ mod tests {
             },
         );
         let e = head.sample_at(&Vector2::new(100.0, 357.0)).unwrap_err();
-        assert!(e.to_string().contains("does not meet the laser surface"), "{e}");
+        assert!(
+            e.to_string().contains("does not meet the laser surface"),
+            "{e}"
+        );
         let e = head.sample_at(&Vector2::new(f64::NAN, 357.0)).unwrap_err();
         assert!(e.to_string().contains("not finite"), "{e}");
     }

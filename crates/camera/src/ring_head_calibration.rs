@@ -281,7 +281,9 @@ fn check_spread(
     let pooled = rms_beyond(&all, dims);
     if !(pooled > 3.0 * per_view && pooled > 1e-9 * rms_beyond(&all, 1)) {
         let shape = match kind {
-            SurfaceKind::Plane => "on one line: every board is in one plane, or meets the laser along one line",
+            SurfaceKind::Plane => {
+                "on one line: every board is in one plane, or meets the laser along one line"
+            }
             SurfaceKind::Cone => "in one plane: every board is in one plane",
         };
         return Err(CameraError::Calibration(format!(
@@ -385,10 +387,18 @@ fn cone_start(points: &[Vector3<f64>], w0: &Vector3<f64>) -> Option<LaserSurface
     })
 }
 
-fn fit_cone(points: &[Vector3<f64>], plane_normal: &Vector3<f64>) -> Result<SurfaceFit, CameraError> {
+fn fit_cone(
+    points: &[Vector3<f64>],
+    plane_normal: &Vector3<f64>,
+) -> Result<SurfaceFit, CameraError> {
     let mean = points.iter().sum::<Vector3<f64>>() / points.len() as f64;
     let run = |start: LaserSurface, keep: &[bool]| {
-        let used: Vec<&Vector3<f64>> = points.iter().zip(keep).filter(|(_, k)| **k).map(|(p, _)| p).collect();
+        let used: Vec<&Vector3<f64>> = points
+            .iter()
+            .zip(keep)
+            .filter(|(_, k)| **k)
+            .map(|(p, _)| p)
+            .collect();
         laserprof_stats::nls::levenberg_marquardt_on(
             start,
             6,
@@ -418,7 +428,12 @@ fn fit_cone(points: &[Vector3<f64>], plane_normal: &Vector3<f64>) -> Result<Surf
             continue;
         }
         if let Ok(sol) = run(start, &all) {
-            if best.as_ref().is_none_or(|b: &laserprof_stats::nls::NlsSolution<LaserSurface>| sol.rss() < b.rss()) {
+            if best
+                .as_ref()
+                .is_none_or(|b: &laserprof_stats::nls::NlsSolution<LaserSurface>| {
+                    sol.rss() < b.rss()
+                })
+            {
                 best = Some(sol);
             }
         }

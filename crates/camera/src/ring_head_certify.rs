@@ -56,7 +56,6 @@ impl RingWorst {
             None => at,
         }
     }
-
 }
 
 /// `candidate` when it is worse than `worst` (larger, or not finite where `worst` is finite)
@@ -64,7 +63,8 @@ impl RingWorst {
 fn keep_worse(worst: Option<RingWorst>, candidate: RingWorst) -> Option<RingWorst> {
     match worst {
         Some(w)
-            if !(candidate.value > w.value || (!candidate.value.is_finite() && w.value.is_finite())) =>
+            if !(candidate.value > w.value
+                || (!candidate.value.is_finite() && w.value.is_finite())) =>
         {
             Some(w)
         }
@@ -112,7 +112,10 @@ impl RingHeadCertification {
             s.push_str(&format!("  reason: {r}\n"));
         }
         for (what, w) in [
-            ("prediction interval half-width", &self.max_prediction_half_width),
+            (
+                "prediction interval half-width",
+                &self.max_prediction_half_width,
+            ),
             ("largest residual", &self.max_abs_residual),
             ("largest leave-one-view-out error", &self.max_abs_loo),
         ] {
@@ -166,9 +169,11 @@ pub fn certify_ring_head(
     for p in &used {
         band = keep_worse(band, at_point(p, half_width_at(&Vector2::new(p.u, p.v))));
     }
-    let (r_lo, r_hi) = used.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-        (a.min(p.radius), b.max(p.radius))
-    });
+    let (r_lo, r_hi) = used
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.radius), b.max(p.radius))
+        });
     if r_lo.is_finite() && r_hi.is_finite() {
         let (w, h) = (f64::from(head.camera.width), f64::from(head.camera.height));
         for i in 0..5 {
@@ -181,12 +186,15 @@ pub fn certify_ring_head(
                 if px.x < -0.5 || px.y < -0.5 || px.x > w - 0.5 || px.y > h - 0.5 {
                     continue;
                 }
-                band = keep_worse(band, RingWorst {
-                    value: half_width_at(&px),
-                    view: None,
-                    angle_deg: angle.to_degrees(),
-                    radius,
-                });
+                band = keep_worse(
+                    band,
+                    RingWorst {
+                        value: half_width_at(&px),
+                        view: None,
+                        angle_deg: angle.to_degrees(),
+                        radius,
+                    },
+                );
             }
         }
     }
@@ -204,7 +212,10 @@ pub fn certify_ring_head(
     }
     for (what, w) in [
         (
-            format!("the {:.0} % prediction interval's half-width", confidence * 100.0),
+            format!(
+                "the {:.0} % prediction interval's half-width",
+                confidence * 100.0
+            ),
             &band,
         ),
         ("a residual".to_string(), &residual),

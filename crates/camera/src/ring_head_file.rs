@@ -80,8 +80,12 @@ impl RingHeadFile {
             line,
             message,
         };
-        let f: Self = serde_json::from_str(text)
-            .map_err(|e| fail(e.line(), format!("not a laserprof ring-head model file: {e}")))?;
+        let f: Self = serde_json::from_str(text).map_err(|e| {
+            fail(
+                e.line(),
+                format!("not a laserprof ring-head model file: {e}"),
+            )
+        })?;
         if f.format != RING_HEAD_FORMAT {
             return Err(fail(
                 0,
@@ -91,7 +95,10 @@ impl RingHeadFile {
         if f.version != RING_HEAD_VERSION {
             return Err(fail(
                 0,
-                format!("version {}, this tool reads version {RING_HEAD_VERSION}", f.version),
+                format!(
+                    "version {}, this tool reads version {RING_HEAD_VERSION}",
+                    f.version
+                ),
             ));
         }
         f.head()

@@ -48,10 +48,15 @@ pub fn ring_head_report(file: &RingHeadFile) -> String {
             html_escape(&c.summary())
         );
     }
-    h.push_str("<h2>Laser surface (camera frame)</h2><table><tr><th>parameter</th><th>value</th></tr>");
+    h.push_str(
+        "<h2>Laser surface (camera frame)</h2><table><tr><th>parameter</th><th>value</th></tr>",
+    );
     let rows: Vec<(String, String)> = match &head.surface {
         LaserSurface::Plane { normal, distance } => vec![
-            ("normal".into(), format!("({:.6}, {:.6}, {:.6})", normal.x, normal.y, normal.z)),
+            (
+                "normal".into(),
+                format!("({:.6}, {:.6}, {:.6})", normal.x, normal.y, normal.z),
+            ),
             ("distance".into(), format!("{distance:.5} {unit}")),
         ],
         LaserSurface::Cone {
@@ -59,9 +64,18 @@ pub fn ring_head_report(file: &RingHeadFile) -> String {
             axis,
             half_angle_rad,
         } => vec![
-            ("apex".into(), format!("({:.4}, {:.4}, {:.4}) {unit}", apex.x, apex.y, apex.z)),
-            ("axis".into(), format!("({:.6}, {:.6}, {:.6})", axis.x, axis.y, axis.z)),
-            ("half-angle".into(), format!("{:.5} deg", half_angle_rad.to_degrees())),
+            (
+                "apex".into(),
+                format!("({:.4}, {:.4}, {:.4}) {unit}", apex.x, apex.y, apex.z),
+            ),
+            (
+                "axis".into(),
+                format!("({:.6}, {:.6}, {:.6})", axis.x, axis.y, axis.z),
+            ),
+            (
+                "half-angle".into(),
+                format!("{:.5} deg", half_angle_rad.to_degrees()),
+            ),
         ],
     };
     for (k, v) in rows {
@@ -69,7 +83,11 @@ pub fn ring_head_report(file: &RingHeadFile) -> String {
     }
     h.push_str("</table><table><tr><th>covariance parameter</th><th>std</th></tr>");
     for (i, name) in head.surface.param_names().iter().enumerate() {
-        let sd = head.covariance.get(i).and_then(|r| r.get(i)).map_or(f64::NAN, |v| v.max(0.0).sqrt());
+        let sd = head
+            .covariance
+            .get(i)
+            .and_then(|r| r.get(i))
+            .map_or(f64::NAN, |v| v.max(0.0).sqrt());
         let _ = write!(h, "<tr><td>{name}</td><td>{sd:.3e}</td></tr>");
     }
     h.push_str("</table>");
@@ -80,7 +98,11 @@ pub fn ring_head_report(file: &RingHeadFile) -> String {
         let e = by_view.entry(&p.view).or_insert((0, 0.0, 0.0));
         e.0 += 1;
         e.1 += p.residual * p.residual;
-        e.2 = if p.loo_error.is_finite() { e.2.max(p.loo_error.abs()) } else { f64::NAN };
+        e.2 = if p.loo_error.is_finite() {
+            e.2.max(p.loo_error.abs())
+        } else {
+            f64::NAN
+        };
     }
     for (view, (n, ss, loo)) in by_view {
         let _ = write!(

@@ -111,11 +111,9 @@ pub fn parse_ring_records(text: &str, source: &str) -> Result<Vec<RingImage>, Ca
 /// # Errors
 /// As [`parse_ring_records`], and when the file cannot be read.
 pub fn read_ring_records(path: &Path) -> Result<Vec<RingImage>, CameraError> {
-    let text = laserprof_stats::text_table::read_text_file(
-        path,
-        &laserprof_stats::InputLimits::default(),
-    )
-    .map_err(|e| CameraError::InvalidArgument(e.to_string()))?;
+    let text =
+        laserprof_stats::text_table::read_text_file(path, &laserprof_stats::InputLimits::default())
+            .map_err(|e| CameraError::InvalidArgument(e.to_string()))?;
     parse_ring_records(&text, &path.display().to_string())
 }
 
@@ -149,7 +147,9 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("rings.csv:2") && e.contains("ray index"), "{e}");
-        let e = parse_ring_records("path,ray\n", "rings.csv").unwrap_err().to_string();
+        let e = parse_ring_records("path,ray\n", "rings.csv")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("rings.csv"), "{e}");
     }
 }

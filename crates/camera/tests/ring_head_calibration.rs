@@ -3,13 +3,15 @@
 //! noise, board poses estimated from the noisy corners, the surface refitted; the radius error
 //! over a pipe's wall must stay within 0.1 % of its diameter.
 
+// Test helpers outside #[test] functions may unwrap: a failure is a test failure.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::f64::consts::TAU;
 
 use laserprof_camera::ring_head_calibration::{RingView, SurfaceKind, calibrate_ring_head};
 use laserprof_camera::ring_head_certify::certify_ring_head;
 use laserprof_camera::{
-    BoardGeometry, BoardSize, LaserSurface, LensModel, PinholeCamera, Pose, RingHead,
-    estimate_pose,
+    BoardGeometry, BoardSize, LaserSurface, LensModel, PinholeCamera, Pose, RingHead, estimate_pose,
 };
 use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
 use rand::SeedableRng;
@@ -79,7 +81,12 @@ fn board_pose(truth: &RingHead, phi: f64, radius: f64, tilt: f64) -> Pose {
 
 /// Ring pixels of the laser on a posed board: the surface's generators (apex + t g) met with
 /// the board plane, projected, with Gaussian pixel noise.
-fn ring_pixels(truth: &RingHead, pose: &Pose, sigma: f64, rng: &mut ChaCha8Rng) -> Vec<Vector2<f64>> {
+fn ring_pixels(
+    truth: &RingHead,
+    pose: &Pose,
+    sigma: f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Vector2<f64>> {
     let noise = Normal::new(0.0, sigma).unwrap();
     let (origin, axis) = truth.surface.axis();
     let half_angle = match truth.surface {
@@ -92,8 +99,8 @@ fn ring_pixels(truth: &RingHead, pose: &Pose, sigma: f64, rng: &mut ChaCha8Rng) 
     let mut out = Vec::new();
     for k in 0..7200 {
         let theta = TAU * f64::from(k) / 7200.0;
-        let g = axis * half_angle.cos()
-            + (right * theta.cos() + top * theta.sin()) * half_angle.sin();
+        let g =
+            axis * half_angle.cos() + (right * theta.cos() + top * theta.sin()) * half_angle.sin();
         let t = (d - n.dot(&origin)) / n.dot(&g);
         if !(t > 0.0) {
             continue;
@@ -128,7 +135,10 @@ fn views(truth: &RingHead, ring_sigma: f64, seed: u64) -> Vec<RingView> {
                 .iter()
                 .map(|p| {
                     truth.camera.project(&pose.apply(p)).map(|c| {
-                        c + Vector2::new(corner_noise.sample(&mut rng), corner_noise.sample(&mut rng))
+                        c + Vector2::new(
+                            corner_noise.sample(&mut rng),
+                            corner_noise.sample(&mut rng),
+                        )
                     })
                 })
                 .collect();
@@ -172,8 +182,15 @@ fn plane_head_is_recovered_within_a_thousandth_of_the_diameter() {
     let truth = RingHead::exact(camera(), plane());
     let views = views(&truth, 0.1, 1);
     assert!(views.len() >= 16, "{} views", views.len());
-    let cal = calibrate_ring_head(&truth.camera, &[], &board(), &views, SurfaceKind::Plane, 0.1)
-        .unwrap();
+    let cal = calibrate_ring_head(
+        &truth.camera,
+        &[],
+        &board(),
+        &views,
+        SurfaceKind::Plane,
+        0.1,
+    )
+    .unwrap();
     let tilt = axis_angle_deg(&truth.surface, &cal.head.surface);
     assert!(tilt < 0.05, "normal off by {tilt} deg");
     for radius in [60.0, 90.0] {
@@ -183,12 +200,19 @@ fn plane_head_is_recovered_within_a_thousandth_of_the_diameter() {
             views.len(),
             100.0 * err / (2.0 * radius)
         );
-        assert!(err <= 1e-3 * 2.0 * radius, "radius {radius}: error {err} mm");
+        assert!(
+            err <= 1e-3 * 2.0 * radius,
+            "radius {radius}: error {err} mm"
+        );
     }
     let verdict = certify_ring_head(&cal, "mm", 0.2, 0.95).unwrap();
     assert!(verdict.pass, "{}", verdict.summary());
     let strict = certify_ring_head(&cal, "mm", 1e-4, 0.95).unwrap();
-    assert!(!strict.pass && strict.reasons.len() >= 2, "{}", strict.summary());
+    assert!(
+        !strict.pass && strict.reasons.len() >= 2,
+        "{}",
+        strict.summary()
+    );
 }
 
 #[test]
@@ -196,16 +220,27 @@ fn cone_head_is_recovered_within_a_thousandth_of_the_diameter() {
     let truth = RingHead::exact(camera(), cone());
     let views = views(&truth, 0.1, 2);
     assert!(views.len() >= 16, "{} views", views.len());
-    let cal = calibrate_ring_head(&truth.camera, &[], &board(), &views, SurfaceKind::Cone, 0.1)
-        .unwrap();
+    let cal =
+        calibrate_ring_head(&truth.camera, &[], &board(), &views, SurfaceKind::Cone, 0.1).unwrap();
     let tilt = axis_angle_deg(&truth.surface, &cal.head.surface);
     assert!(tilt < 0.2, "axis off by {tilt} deg");
-    let (LaserSurface::Cone { half_angle_rad: a, .. }, LaserSurface::Cone { half_angle_rad: b, .. }) =
-        (&truth.surface, &cal.head.surface)
+    let (
+        LaserSurface::Cone {
+            half_angle_rad: a, ..
+        },
+        LaserSurface::Cone {
+            half_angle_rad: b, ..
+        },
+    ) = (&truth.surface, &cal.head.surface)
     else {
         panic!("not a cone: {:?}", cal.head.surface)
     };
-    assert!((a - b).abs().to_degrees() < 0.1, "half-angle {} vs {}", b.to_degrees(), a.to_degrees());
+    assert!(
+        (a - b).abs().to_degrees() < 0.1,
+        "half-angle {} vs {}",
+        b.to_degrees(),
+        a.to_degrees()
+    );
     for radius in [60.0, 90.0] {
         let err = max_radius_error(&truth, &cal.head, radius);
         println!(
@@ -214,7 +249,10 @@ fn cone_head_is_recovered_within_a_thousandth_of_the_diameter() {
             (a - b).abs().to_degrees(),
             100.0 * err / (2.0 * radius)
         );
-        assert!(err <= 1e-3 * 2.0 * radius, "radius {radius}: error {err} mm");
+        assert!(
+            err <= 1e-3 * 2.0 * radius,
+            "radius {radius}: error {err} mm"
+        );
     }
     // The reported uncertainty covers the error it claims to.
     let px = truth.pixel_of(1.0, 80.0).unwrap();
@@ -226,8 +264,15 @@ fn cone_head_is_recovered_within_a_thousandth_of_the_diameter() {
 fn a_plane_fit_to_a_cone_fails_its_certification() {
     let truth = RingHead::exact(camera(), cone());
     let views = views(&truth, 0.1, 3);
-    let cal = calibrate_ring_head(&truth.camera, &[], &board(), &views, SurfaceKind::Plane, 0.1)
-        .unwrap();
+    let cal = calibrate_ring_head(
+        &truth.camera,
+        &[],
+        &board(),
+        &views,
+        SurfaceKind::Plane,
+        0.1,
+    )
+    .unwrap();
     let verdict = certify_ring_head(&cal, "mm", 0.2, 0.95).unwrap();
     assert!(!verdict.pass, "{}", verdict.summary());
 }
@@ -237,13 +282,27 @@ fn degenerate_views_are_clear_errors() {
     let truth = RingHead::exact(camera(), plane());
     let all = views(&truth, 0.1, 4);
     // One board: its ring points lie on one line.
-    let one = calibrate_ring_head(&truth.camera, &[], &board(), &all[..1], SurfaceKind::Plane, 0.1)
-        .unwrap_err()
-        .to_string();
+    let one = calibrate_ring_head(
+        &truth.camera,
+        &[],
+        &board(),
+        &all[..1],
+        SurfaceKind::Plane,
+        0.1,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(one.contains("lie on one line"), "{one}");
-    let e = calibrate_ring_head(&truth.camera, &[], &board(), &all[..1], SurfaceKind::Cone, 0.1)
-        .unwrap_err()
-        .to_string();
+    let e = calibrate_ring_head(
+        &truth.camera,
+        &[],
+        &board(),
+        &all[..1],
+        SurfaceKind::Cone,
+        0.1,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("lie in one plane"), "{e}");
     // The same board pose repeated is no better.
     let same = vec![all[0].clone(), all[0].clone(), all[0].clone()];
@@ -257,14 +316,20 @@ fn degenerate_views_are_clear_errors() {
     let e = calibrate_ring_head(&truth.camera, &[], &board(), &[few], SurfaceKind::Cone, 0.1)
         .unwrap_err()
         .to_string();
-    assert!(e.contains("too few ring points") && e.contains("at least 12"), "{e}");
+    assert!(
+        e.contains("too few ring points") && e.contains("at least 12"),
+        "{e}"
+    );
     // A NaN pixel names its view.
     let mut bad = all.clone();
     bad[2].pixels[5].x = f64::NAN;
     let e = calibrate_ring_head(&truth.camera, &[], &board(), &bad, SurfaceKind::Plane, 0.1)
         .unwrap_err()
         .to_string();
-    assert!(e.contains(&bad[2].name) && e.contains("ring pixel 6"), "{e}");
+    assert!(
+        e.contains(&bad[2].name) && e.contains("ring pixel 6"),
+        "{e}"
+    );
     // No views at all.
     let e = calibrate_ring_head(&truth.camera, &[], &board(), &[], SurfaceKind::Plane, 0.1)
         .unwrap_err()
