@@ -58,6 +58,7 @@ mod error;
 mod laser;
 mod outputs;
 mod process;
+pub mod ring_scan;
 pub mod scan_list;
 
 pub use attitude::accelerometer_stops;
