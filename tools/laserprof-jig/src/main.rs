@@ -16,6 +16,7 @@ mod corners;
 mod export;
 mod intrinsics;
 mod laser_plane;
+mod ring_head;
 
 /// Calibrate and certify camera-laser heads on a one-axis jig.
 #[derive(Debug, Parser)]
@@ -50,6 +51,8 @@ enum Command {
     LaserPlane(laser_plane::Args),
     /// Export a camera model to OpenCV, ROS or mrcal.
     Export(export::Args),
+    /// Calibrate and certify a ring head (camera + laser plane or cone) from its ring on boards.
+    RingHead(ring_head::Args),
 }
 
 fn main() -> ExitCode {
@@ -66,5 +69,6 @@ fn run() -> anyhow::Result<ExitCode> {
         Command::Intrinsics(args) => intrinsics::run(&args),
         Command::LaserPlane(args) => laser_plane::run(&args),
         Command::Export(args) => export::run(&args),
+        Command::RingHead(args) => ring_head::run(&args),
     }
 }
