@@ -11,6 +11,7 @@ mod pose;
 mod predict;
 mod process;
 mod ring;
+mod ring_scan;
 mod simulate;
 mod summary;
 
@@ -38,6 +39,8 @@ enum Command {
     Process(Box<process::Args>),
     /// Centroid, diameters and ovality of one ring.
     Ring(ring::Args),
+    /// Per-frame rings, ovality and pose of a ring-laser scan (ring records + frames + model).
+    RingScan(ring_scan::Args),
     /// Robot yaw and pitch relative to the pipe from a front and a rear ring.
     Pose(pose::Args),
     /// Chapter-3 predictions: erroneous ovality, distance error, bump pitch, liner over-design.
@@ -67,6 +70,7 @@ fn run() -> anyhow::Result<ExitCode> {
     match Cli::parse().command {
         Command::Process(args) => process::run(&args),
         Command::Ring(args) => ring::run(&args),
+        Command::RingScan(args) => ring_scan::run(&args),
         Command::Pose(args) => pose::run(&args),
         Command::Predict(args) => predict::run(&args),
         Command::Simulate(args) => simulate::run(&args),
