@@ -65,6 +65,12 @@ pub mod plane;
 pub mod plane_covariance;
 pub mod pose;
 pub mod raster;
+pub mod ring_head;
+pub mod ring_head_calibration;
+pub mod ring_head_certify;
+pub mod ring_head_file;
+pub mod ring_head_report;
+pub mod ring_records;
 mod svd;
 pub mod zhang;
 
@@ -80,6 +86,7 @@ pub use pinhole::{LensModel, PinholeCamera};
 pub use plane::LaserPlane;
 pub use pose::Pose;
 pub use raster::PinholeRaster;
+pub use ring_head::{LaserSurface, RingHead, RingSample};
 
 #[cfg(test)]
 mod sim_tests;
