@@ -190,7 +190,7 @@ fn peak_settings(args: &Args, row: Option<usize>) -> serde_json::Value {
     serde_json::json!({
         "row": row,
         "band": p.band,
-        "channel": p.channel.0.to_string(),
+        "channel": p.image.channel.0.to_string(),
         "method": d.method.0.name(),
         "width": d.width,
         "threshold": d.threshold,

@@ -1,7 +1,7 @@
 //! One image's channel as a plane of samples (background subtracted, with its clipping), and
 //! the bilinear profile along a ray.
 
-use crate::background::{BackgroundFrames, LaserRows};
+use crate::background::BackgroundFrames;
 use crate::{PeakError, PeakOptions};
 
 /// An image's channel, row-major, and which of its samples are clipped.
@@ -40,8 +40,24 @@ impl ChannelPlane {
         options: &PeakOptions,
         backgrounds: &BackgroundFrames,
     ) -> Result<Self, PeakError> {
-        let LaserRows { image, clip_levels } = backgrounds.read_laser_rows(path, options)?;
-        let (width, height) = (image.width, image.height);
+        // Rows arrive in image order, each with the level at or above which its samples are
+        // clipped (the detector's, the image's full scale, or a subtracted row's own).
+        let (mut values, mut levels, mut width) = (Vec::new(), Vec::new(), 0);
+        let mut row_error = None;
+        backgrounds.read_laser_rows(path, options, |_, _, profile, level| match profile {
+            Ok(row) => {
+                width = row.len();
+                values.extend_from_slice(row);
+                levels.push(level);
+            }
+            Err(err) => {
+                row_error.get_or_insert(err);
+            }
+        })?;
+        if let Some(err) = row_error {
+            return Err(err);
+        }
+        let height = levels.len();
         if width < 2 || height < 2 {
             return Err(PeakError::Decode {
                 path: path.to_path_buf(),
@@ -50,15 +66,6 @@ impl ChannelPlane {
                 ),
             });
         }
-        let saturation = options.detector.saturation.or(image.full_scale);
-        let mut values = Vec::with_capacity(width * height);
-        for (_, row) in image.rows {
-            values.extend_from_slice(&row?);
-        }
-        let levels: Vec<Option<f64>> = match clip_levels {
-            Some(levels) => levels,
-            None => vec![saturation; height],
-        };
         let any_clipped = levels.iter().enumerate().any(|(r, level)| {
             level.is_some_and(|l| values[r * width..(r + 1) * width].iter().any(|&v| v >= l))
         });
