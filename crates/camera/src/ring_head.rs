@@ -325,7 +325,7 @@ impl RingHead {
         let k = self.surface.n_params();
         let mut g = vec![0.0; k];
         for (i, gi) in g.iter_mut().enumerate() {
-            let h = 1e-7 * radius.max(1.0).min(1e3);
+            let h = 1e-7 * radius.clamp(1.0, 1e3);
             let mut delta = vec![0.0; k];
             delta[i] = h;
             let up = radius_with(&self.camera, &self.surface.perturbed(&delta), pixel)?;

@@ -100,6 +100,10 @@ pub struct RingHeadCalibration {
     pub views_used: usize,
 }
 
+/// A ring pixel lifted onto its board: the view's index, the pixel, and the point in the
+/// camera frame.
+pub type LiftedRingPoint = (usize, Vector2<f64>, Vector3<f64>);
+
 /// Lifts each view's ring pixels onto its board plane: `(view index, pixel, point)`.
 ///
 /// # Errors
@@ -109,7 +113,7 @@ pub fn lift_ring_views(
     camera: &PinholeCamera,
     board: &BoardGeometry,
     views: &[RingView],
-) -> Result<Vec<(usize, Vector2<f64>, Vector3<f64>)>, CameraError> {
+) -> Result<Vec<LiftedRingPoint>, CameraError> {
     let mut out = Vec::new();
     for (i, view) in views.iter().enumerate() {
         if let Some((k, p)) = view
@@ -427,15 +431,14 @@ fn fit_cone(
         if start.validate().is_err() {
             continue;
         }
-        if let Ok(sol) = run(start, &all) {
-            if best
+        if let Ok(sol) = run(start, &all)
+            && best
                 .as_ref()
                 .is_none_or(|b: &laserprof_stats::nls::NlsSolution<LaserSurface>| {
                     sol.rss() < b.rss()
                 })
-            {
-                best = Some(sol);
-            }
+        {
+            best = Some(sol);
         }
     }
     let first = best.ok_or_else(|| {

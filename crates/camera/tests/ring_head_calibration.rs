@@ -102,7 +102,8 @@ fn ring_pixels(
         let g =
             axis * half_angle.cos() + (right * theta.cos() + top * theta.sin()) * half_angle.sin();
         let t = (d - n.dot(&origin)) / n.dot(&g);
-        if !(t > 0.0) {
+        // Also skips a NaN t (a ray parallel to the plane).
+        if t.is_nan() || t <= 0.0 {
             continue;
         }
         let x = origin + g * t;

@@ -6,6 +6,7 @@ use laserprof_sim::camera::CameraPose;
 use laserprof_sim::chessboard::LaserSheet;
 use nalgebra::Vector3;
 use rand_distr::{Distribution, Normal};
+use rayon::prelude::*;
 
 use super::*;
 use crate::joint::{JointCalibration, JointInput, refine_jointly};
@@ -452,44 +453,54 @@ pub(crate) fn radius_coverage(
     let mut rng = ChaCha8Rng::seed_from_u64(seed + 2000);
     let e = radial(head);
     let field = field_points(head);
-    let (mut inside, mut total) = (0usize, 0usize);
-    for _ in 0..draws {
-        let d = draw(head, &poses, &mut rng);
-        let two = two_step(&d);
-        let (camera, camera_std, plane) = match path {
-            HeadPath::Joint => {
-                let j = joint(&d, &two);
-                (j.camera, j.camera_std, j.plane)
-            }
-            HeadPath::TwoStep => {
-                let plane = two.full_plane(&d);
-                (two.calibration.camera, two.calibration.std, plane)
-            }
-            HeadPath::TwoStepScatterOnly => {
-                (two.calibration.camera, two.calibration.std, two.plane)
-            }
-        };
-        let model = PinholeHead {
-            camera,
-            camera_std,
-            plane,
-            frame: Some(crate::head::HeadFrame {
-                radial: e,
-                offset: 0.0,
-                covariance: [[0.0; 2]; 2],
-                rms: 0.0,
-                n_samples: 0,
-            }),
-            // The field pixels are exact: only the calibration's uncertainty.
-            pixel_sigma: 0.0,
-        };
-        for (px, truth) in &field {
-            let r = model.radius_at(px).unwrap();
-            assert!(r.u > 0.0);
-            inside += usize::from((r.radius - e.dot(truth)).abs() <= 1.96 * r.u);
-            total += 1;
-        }
-    }
+    // The draws come from one seeded stream in order; the recalibrations, the cost, run in
+    // parallel and their counts add up the same in any order.
+    let data: Vec<_> = (0..draws).map(|_| draw(head, &poses, &mut rng)).collect();
+    let counts: Vec<(usize, usize)> = data
+        .par_iter()
+        .map(|d| {
+            let two = two_step(d);
+            let (camera, camera_std, plane) = match path {
+                HeadPath::Joint => {
+                    let j = joint(d, &two);
+                    (j.camera, j.camera_std, j.plane)
+                }
+                HeadPath::TwoStep => {
+                    let plane = two.full_plane(d);
+                    (two.calibration.camera, two.calibration.std, plane)
+                }
+                HeadPath::TwoStepScatterOnly => {
+                    (two.calibration.camera, two.calibration.std, two.plane)
+                }
+            };
+            let model = PinholeHead {
+                camera,
+                camera_std,
+                plane,
+                frame: Some(crate::head::HeadFrame {
+                    radial: e,
+                    offset: 0.0,
+                    covariance: [[0.0; 2]; 2],
+                    rms: 0.0,
+                    n_samples: 0,
+                }),
+                // The field pixels are exact: only the calibration's uncertainty.
+                pixel_sigma: 0.0,
+            };
+            let inside = field
+                .iter()
+                .filter(|(px, truth)| {
+                    let r = model.radius_at(px).unwrap();
+                    assert!(r.u > 0.0);
+                    (r.radius - e.dot(truth)).abs() <= 1.96 * r.u
+                })
+                .count();
+            (inside, field.len())
+        })
+        .collect();
+    let (inside, total) = counts
+        .iter()
+        .fold((0, 0), |(i, t), &(di, dt)| (i + di, t + dt));
     (inside as f64 / total as f64, total)
 }
 
