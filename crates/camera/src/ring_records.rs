@@ -10,19 +10,8 @@ use nalgebra::Vector2;
 
 use crate::CameraError;
 
-/// The columns of a ring-records table, in order.
-pub const RING_RECORD_COLUMNS: [&str; 10] = [
-    "path",
-    "ray",
-    "angle_deg",
-    "status",
-    "u",
-    "v",
-    "radius_px",
-    "amplitude",
-    "width_used",
-    "message",
-];
+/// The columns of a ring-records table, in order: those `laserprof-peak rings` writes.
+pub use laserprof_peak::rings::RING_COLUMNS as RING_RECORD_COLUMNS;
 
 /// One (image, ray) record.
 #[derive(Debug, Clone, PartialEq)]

@@ -56,6 +56,21 @@ pub mod table;
 use curve::{RadiusCurve, fit_ellipse, fit_radius_curve};
 use plane::{ChannelPlane, RaySpan};
 
+/// The columns of a ring record, in order (the table's header, and what readers of ring
+/// tables require).
+pub const RING_COLUMNS: [&str; 10] = [
+    "path",
+    "ray",
+    "angle_deg",
+    "status",
+    "u",
+    "v",
+    "radius_px",
+    "amplitude",
+    "width_used",
+    "message",
+];
+
 /// Rays of the coarse pass that estimates the centre.
 pub const COARSE_RAYS: usize = 180;
 /// The fewest rays that must agree on a curve for an image to have a ring (and at least 5 % of

@@ -15,18 +15,7 @@ use super::{RayRecord, RayStatus, RingOptions, extract_rings_batch};
 use crate::table::{TableError, TableFormat, TableSummary, write_error};
 
 /// The column names of the ring table, in order.
-pub const COLUMNS: [&str; 10] = [
-    "path",
-    "ray",
-    "angle_deg",
-    "status",
-    "u",
-    "v",
-    "radius_px",
-    "amplitude",
-    "width_used",
-    "message",
-];
+pub use super::RING_COLUMNS as COLUMNS;
 
 #[derive(Serialize)]
 struct JsonRecord<'a> {
