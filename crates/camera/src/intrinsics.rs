@@ -2,7 +2,7 @@
 //! over all views (intrinsics, distortion and one pose per view) with analytic Jacobians.
 //!
 //! Each LM step solves the damped, column-scaled system `[J D^-1; sqrt(lambda) I] z = [-r; 0]`
-//! by Householder QR (faer); the covariance comes from the thin SVD of the column-scaled
+//! through `laserprof_stats::nls` (Householder QR, then the SVD of the triangle); the covariance comes from the thin SVD of the column-scaled
 //! Jacobian at the solution, `sigma^2 (J^T J)^-1` with `sigma^2 = SS / (n - k)` (k counts every
 //! free parameter, poses included) — never from the normal equations.
 //!
@@ -10,8 +10,9 @@
 //! `sigma^2 * 2 ln(100 N)` (N corners in use) is dropped and the fit repeated, until none is
 //! (at most 10 rounds). For Gaussian pixel noise `|r|^2 / sigma^2` is chi-square with 2 degrees
 //! of freedom, whose tail is `exp(-t/2)`, so a round wrongly drops any corner with chance 1 %.
+//! Below a residual sigma of 1e-6 px the residuals are round-off of exact data (no corner
+//! detector measures to a millionth of a pixel) and nothing is dropped.
 
-use faer::Mat;
 use laserprof_stats::nls::{Evaluation, JacobianSvd, NlsOptions, levenberg_marquardt_on};
 use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -88,6 +89,10 @@ pub struct CameraCalibration {
     pub view_names: Vec<String>,
 }
 
+/// Residual variance (px^2) under which the outlier rule stands down: a sigma of 1e-6 px is
+/// round-off of exact corners, and the rule would drop corners for their last digits.
+const ROUND_OFF_VARIANCE_PX2: f64 = 1e-12;
+
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
@@ -117,11 +122,14 @@ impl Problem<'_> {
             }
     }
 
+    /// The residuals at (`cam`, `poses`) and, given `jac = (buffer, stride)`, the Jacobian
+    /// written row-major into `buffer` (row `i` at `i * stride`, this problem's columns first):
+    /// the layout the solver takes, so no copy (the joint fit appends its own columns).
     pub(crate) fn evaluate(
         &self,
         cam: &PinholeCamera,
         poses: &[Pose],
-        jac: Option<&mut Mat<f64>>,
+        jac: Option<(&mut [f64], usize)>,
     ) -> Result<Vec<f64>, CameraError> {
         let mut r = Vec::with_capacity(self.n_rows());
         let nf = self.free.len();
@@ -142,19 +150,21 @@ impl Problem<'_> {
                 })?;
                 r.push(proj.pixel.x - obs.x);
                 r.push(proj.pixel.y - obs.y);
-                if let Some(j) = jac.as_deref_mut() {
+                if let Some((j, stride)) = jac.as_mut() {
+                    let (first, second) =
+                        j[row * *stride..(row + 2) * *stride].split_at_mut(*stride);
                     for (col, &p) in self.free.iter().enumerate() {
-                        j[(row, col)] = proj.d_params[0][p];
-                        j[(row + 1, col)] = proj.d_params[1][p];
+                        first[col] = proj.d_params[0][p];
+                        second[col] = proj.d_params[1][p];
                     }
                     if self.poses_free {
                         let dw = -(proj.d_point * skew(&xb));
                         let base = nf + 6 * v;
                         for i in 0..3 {
-                            j[(row, base + i)] = dw[(0, i)];
-                            j[(row + 1, base + i)] = dw[(1, i)];
-                            j[(row, base + 3 + i)] = proj.d_point[(0, i)];
-                            j[(row + 1, base + 3 + i)] = proj.d_point[(1, i)];
+                            first[base + i] = dw[(0, i)];
+                            second[base + i] = dw[(1, i)];
+                            first[base + 3 + i] = proj.d_point[(0, i)];
+                            second[base + 3 + i] = proj.d_point[(1, i)];
                         }
                     }
                 }
@@ -200,12 +210,8 @@ fn evaluation(
     state: &(PinholeCamera, Vec<Pose>),
 ) -> Result<Evaluation, CameraError> {
     let (n, k) = (problem.n_rows(), problem.n_cols());
-    let mut jac = Mat::<f64>::zeros(n, k);
-    let residuals = problem.evaluate(&state.0, &state.1, Some(&mut jac))?;
-    let jacobian = (0..n)
-        .flat_map(|row| (0..k).map(move |c| (row, c)))
-        .map(|(row, c)| jac[(row, c)])
-        .collect();
+    let mut jacobian = vec![0.0; n * k];
+    let residuals = problem.evaluate(&state.0, &state.1, Some((&mut jacobian, k)))?;
     Ok(Evaluation {
         residuals,
         jacobian,
@@ -304,6 +310,9 @@ pub fn calibrate_intrinsics(
         let r = problem.evaluate(&cam, &poses, None)?;
         let (n, k) = (problem.n_rows(), problem.n_cols());
         let sigma2 = r.iter().map(|x| x * x).sum::<f64>() / (n - k) as f64;
+        if sigma2 < ROUND_OFF_VARIANCE_PX2 {
+            break;
+        }
         let threshold = sigma2 * 2.0 * (100.0 * (n / 2) as f64).ln();
         let mut idx = 0;
         let mut dropped = 0;
@@ -442,22 +451,34 @@ pub fn estimate_pose(
         .map(|p| camera.undistort(p))
         .collect::<Result<_, _>>()?;
     let h = homography(&obj, &norm)?;
-    let mut pose = pose_from_homography(&Matrix3::identity(), &h)?;
+    let start = pose_from_homography(&Matrix3::identity(), &h)?;
+    refine_pose(camera, &obj, corners, start)
+}
+
+/// The board pose that best reprojects `corners` (as many as `obj`, checked by the caller)
+/// through the fixed `camera`, by Levenberg–Marquardt from `start`. Callers that re-pose a board
+/// for a slightly perturbed camera (central differences) start from the unperturbed pose: the
+/// same minimum in a step or two instead of the whole descent from the homography.
+pub(crate) fn refine_pose(
+    camera: &PinholeCamera,
+    obj: &[Vector3<f64>],
+    corners: &[Vector2<f64>],
+    start: Pose,
+) -> Result<Pose, CameraError> {
     let views = [View {
         name: "pose".into(),
         corners: corners.to_vec(),
     }];
     let inlier = vec![vec![true; corners.len()]];
     let problem = Problem {
-        obj: &obj,
+        obj,
         views: &views,
         inlier: &inlier,
         free: Vec::new(),
         poses_free: true,
     };
     let mut cam = camera.clone();
-    let mut poses = vec![pose];
+    let mut poses = vec![start];
     solve(&problem, &mut cam, &mut poses)?;
-    pose = poses[0];
-    Ok(pose)
+    Ok(poses[0])
 }

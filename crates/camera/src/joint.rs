@@ -22,7 +22,6 @@
 //! Laser outlier rule: after a fit, a laser pixel whose residual exceeds 3.5 sigma is dropped
 //! and the fit repeated, until none is (at most 5 rounds). Corners keep the inlier mask given.
 
-use faer::Mat;
 use laserprof_stats::nls::{Evaluation, JacobianSvd, NlsOptions, levenberg_marquardt_on};
 use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -209,17 +208,10 @@ impl JointProblem<'_> {
     fn evaluate(&self, state: &State) -> Result<Evaluation, CameraError> {
         let (n, k) = (self.n_rows(), self.n_cols());
         let nc = self.corners.n_rows();
-        let kc = self.corners.n_cols();
-        let mut corner_jac = Mat::<f64>::zeros(nc, kc);
+        let mut jacobian = vec![0.0; n * k];
         let mut residuals =
             self.corners
-                .evaluate(&state.camera, &state.poses, Some(&mut corner_jac))?;
-        let mut jacobian = vec![0.0; n * k];
-        for row in 0..nc {
-            for c in 0..kc {
-                jacobian[row * k + c] = corner_jac[(row, c)];
-            }
-        }
+                .evaluate(&state.camera, &state.poses, Some((&mut jacobian, k)))?;
         let nf = self.corners.free.len();
         let mut row = nc;
         for v in 0..self.laser.len() {

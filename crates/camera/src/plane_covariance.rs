@@ -21,7 +21,7 @@ use nalgebra::{DMatrix, Matrix3, Vector2, Vector3};
 
 use crate::CameraError;
 use crate::board::BoardGeometry;
-use crate::intrinsics::estimate_pose;
+use crate::intrinsics::{estimate_pose, refine_pose};
 use crate::pinhole::PinholeCamera;
 use crate::plane::LaserPlane;
 use crate::pose::Pose;
@@ -79,7 +79,9 @@ pub fn with_full_covariance(
     let keep = refit.inliers(camera, &poses)?;
     let tilt = |cam: &PinholeCamera, poses: &[Pose]| refit.tilt(cam, poses, &keep);
 
-    // Camera: d(a, b, d)/d parameter by central differences (poses re-estimated each side).
+    // Camera: d(a, b, d)/d parameter by central differences (poses re-estimated each side,
+    // from the unperturbed ones).
+    let obj = board.object_points();
     let mut g_camera = DMatrix::<f64>::zeros(3, np);
     for (p, row) in camera_covariance.iter().enumerate() {
         if row[p] <= 0.0 {
@@ -89,11 +91,12 @@ pub fn with_full_covariance(
         let side = |e: f64| -> Result<Vector3<f64>, CameraError> {
             let mut cam = camera.clone();
             cam.params[p] += e;
-            let poses: Vec<Pose> = views
+            let moved: Vec<Pose> = views
                 .iter()
-                .map(|v| estimate_pose(&cam, board, v.corners))
+                .zip(&poses)
+                .map(|(v, pose)| refine_pose(&cam, &obj, v.corners, *pose))
                 .collect::<Result<_, _>>()?;
-            tilt(&cam, &poses)
+            tilt(&cam, &moved)
         };
         let g = (side(h)? - side(-h)?) / (2.0 * h);
         g_camera.set_column(p, &g);
@@ -102,7 +105,6 @@ pub fn with_full_covariance(
 
     // Poses: each view's pose covariance from its corners, through d(a, b, d)/d pose.
     let mut c_plane = Matrix3::from_fn(|i, j| plane.covariance[i][j]);
-    let obj = board.object_points();
     for (j, pose) in poses.iter().enumerate() {
         let step = |k: usize, e: f64| {
             let mut w = Vector3::zeros();

@@ -14,7 +14,9 @@
 //! - **Step.** The damped step solves `[J_s; sqrt(lambda) I] z = [-r; 0]` in the least-squares
 //!   sense, by the thin SVD `J_s = U S V^T`: `z = -sum_i s_i / (s_i^2 + lambda) (u_i . r) v_i`,
 //!   then `delta = D^-1 z`. This is the exact solution of the augmented system, and one SVD
-//!   serves every `lambda` tried at the same point; `J^T J` is never formed, so conditioning
+//!   serves every `lambda` tried at the same point. A tall `J_s` is first reduced by
+//!   Householder QR, `J_s = Q R`, and the SVD taken of the `k x k` triangle `R` (same singular
+//!   values and `V`, with `u_i . r` from `Q^T r`), so the tall left factor is never formed; `J^T J` is never formed, so conditioning
 //!   is that of `J`, not its square.
 //! - **Damping.** Starts at [`NlsOptions::initial_damping`]; an accepted step (cost not
 //!   increased, finite) divides it by 10 (floor 1e-12), a rejected one multiplies it by 10, with at
@@ -66,9 +68,16 @@
 //! ```
 
 use faer::diag::Diag;
-use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::householder::{
+    apply_block_householder_sequence_transpose_on_the_left_in_place_scratch,
+    apply_block_householder_sequence_transpose_on_the_left_in_place_with_conj,
+};
+use faer::linalg::qr::no_pivoting::factor::{
+    qr_in_place, qr_in_place_scratch, recommended_block_size,
+};
 use faer::linalg::svd::{ComputeSvdVectors, svd, svd_scratch};
-use faer::{Mat, Par};
+use faer::{Conj, Mat, Par};
 
 use crate::StatsError;
 
@@ -291,14 +300,23 @@ fn decompose(
     }
     let scale = column_scale(jacobian, k);
     let scaled = Mat::<f64>::from_fn(rows, k, |i, c| jacobian[i * k + c] / scale[c]);
-    let m = rows.min(k);
-    let (mut u, mut v_mat, mut s) = (Mat::zeros(rows, m), Mat::zeros(k, m), Diag::zeros(m));
     // On the calling thread: callers parallelise over whole fits (batches, Monte Carlo draws),
     // and faer's own rayon tasks would queue behind theirs in the shared pool.
     let par = Par::Seq;
+    // A tall Jacobian is reduced to its k x k triangle first, `J_s = Q R`: `J_s` and `R` have
+    // the same singular values and right vectors, and `U^T r = U_R^T (Q^T r)[..k]`, so the
+    // tall `n x k` left factor is never formed (it was most of the cost for thousands of rows).
+    let (square, projected) = if rows > k {
+        triangular_factor(scaled, project, par)
+    } else {
+        (scaled, project.to_vec())
+    };
+    let n_square = square.nrows();
+    let m = n_square.min(k);
+    let (mut u, mut v_mat, mut s) = (Mat::zeros(n_square, m), Mat::zeros(k, m), Diag::zeros(m));
     let thin = ComputeSvdVectors::Thin;
     let mut scratch = MemBuffer::new(svd_scratch::<f64>(
-        rows,
+        n_square,
         k,
         thin,
         thin,
@@ -306,7 +324,7 @@ fn decompose(
         Default::default(),
     ));
     svd(
-        scaled.as_ref(),
+        square.as_ref(),
         s.as_mut(),
         Some(u.as_mut()),
         Some(v_mat.as_mut()),
@@ -330,7 +348,7 @@ fn decompose(
         .count();
     let utr = if project.len() == rows {
         (0..m)
-            .map(|i| (0..rows).map(|row| u[(row, i)] * project[row]).sum())
+            .map(|i| (0..n_square).map(|row| u[(row, i)] * projected[row]).sum())
             .collect()
     } else {
         Vec::new()
@@ -344,6 +362,43 @@ fn decompose(
         rank_tolerance,
     };
     Ok((decomposition, utr))
+}
+
+/// Householder QR of the tall `scaled` (`n x k`, `n > k`): the `k x k` upper triangle `R` and,
+/// when `project` has one value per row, the first `k` values of `Q^T project` (else empty).
+fn triangular_factor(mut scaled: Mat<f64>, project: &[f64], par: Par) -> (Mat<f64>, Vec<f64>) {
+    let (rows, k) = (scaled.nrows(), scaled.ncols());
+    let block = recommended_block_size::<f64>(rows, k);
+    let mut coefficients = Mat::<f64>::zeros(block, k);
+    let mut scratch = MemBuffer::new(StackReq::any_of(&[
+        qr_in_place_scratch::<f64>(rows, k, block, par, Default::default()),
+        apply_block_householder_sequence_transpose_on_the_left_in_place_scratch::<f64>(
+            rows, block, 1,
+        ),
+    ]));
+    qr_in_place(
+        scaled.as_mut(),
+        coefficients.as_mut(),
+        par,
+        MemStack::new(&mut scratch),
+        Default::default(),
+    );
+    let r = Mat::from_fn(k, k, |i, j| if i <= j { scaled[(i, j)] } else { 0.0 });
+    let projected = if project.len() == rows {
+        let mut column = Mat::from_fn(rows, 1, |i, _| project[i]);
+        apply_block_householder_sequence_transpose_on_the_left_in_place_with_conj(
+            scaled.as_ref(),
+            coefficients.as_ref(),
+            Conj::No,
+            column.as_mut(),
+            par,
+            MemStack::new(&mut scratch),
+        );
+        (0..k).map(|i| column[(i, 0)]).collect()
+    } else {
+        Vec::new()
+    };
+    (r, projected)
 }
 
 /// A converged (or budget-exhausted, see [`NlsSolution::stop`]) Levenberg–Marquardt fit.
