@@ -33,7 +33,7 @@
 //! tells them apart, too weakly to estimate both. An offset the rings share is therefore
 //! absorbed by the tilt: the fitted axis passes through the rings' centres, the diameters stay
 //! right, and a ring centred on the true axis then reads off-centre by about `e`. The residuals
-//! cannot show a shared offset, so the certification passes; `crates/camera/tests/ring_head_pipe.rs`
+//! cannot show a shared offset, so the certification passes; `crates/camera/tests/integration/ring_head_pipe.rs`
 //! measures it (an offset of 0.3 to 0.5 % of the diameters: mean radius error 0.0006 %, an
 //! apparent offset of 1.03 `e` on a centred ring).
 

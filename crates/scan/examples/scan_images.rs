@@ -1,5 +1,5 @@
 //! Generates a simulated scan on disk for `laserprof-pipe process`: the raw data file, one laser
-//! image per (stop, head, angular stop) and the two head models (see `tests/support/scan_gen.rs`).
+//! image per (stop, head, angular stop) and the two head models (see `tests/integration/support/scan_gen.rs`).
 //!
 //! ```sh
 //! cargo run -p laserprof-scan --example scan_images -- scan88 88 200
@@ -7,7 +7,7 @@
 //! Arguments: output directory, stops (default 4), angular stops (default 200), meander in
 //! degrees (default 3).
 
-#[path = "../tests/support/scan_gen.rs"]
+#[path = "../tests/integration/support/scan_gen.rs"]
 #[allow(dead_code)] // the generator also carries the tests' helper for spoiling a scan
 mod scan_gen;
 

@@ -1,6 +1,7 @@
-//! Checks every tool's end-to-end tests share: each tool's test crate includes this file with
-//! `#[path = "../../../crates/cli/tests/support/tool_checks.rs"] mod tool_checks;` (Cargo gives
-//! an integration test only its own package's binaries, so the checks cannot live in one test).
+//! Checks every tool's end-to-end tests share: each tool's test modules include this file with
+//! `#[path = "../../../../crates/cli/tests/support/tool_checks.rs"] mod tool_checks;` (from
+//! `tests/integration/`; Cargo gives an integration test only its own package's binaries, so
+//! the checks cannot live in one test).
 
 // Each tool's tests use the checks they need.
 #![allow(dead_code)]

@@ -2,7 +2,7 @@
 //! sets, including bad input.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-#[path = "../../../crates/cli/tests/support/tool_checks.rs"]
+#[path = "../../../../crates/cli/tests/support/tool_checks.rs"]
 mod tool_checks;
 
 use std::path::Path;

@@ -5,7 +5,7 @@
 //! the whole row, every parameter unknown.
 //!
 //! The table of every method:
-//! `cargo test -p laserprof-peak --test varying_background -- --ignored --nocapture`
+//! `cargo test -p laserprof-peak --test integration varying_background:: -- --ignored --nocapture`
 
 #![allow(clippy::unwrap_used)] // Test code: a failed unwrap is a failed test.
 

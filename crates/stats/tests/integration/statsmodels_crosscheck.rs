@@ -41,7 +41,7 @@ impl Checker {
 
 #[test]
 fn every_shared_field_agrees_with_statsmodels() {
-    let text = include_str!("fixtures/statsmodels_cases.json");
+    let text = include_str!("../fixtures/statsmodels_cases.json");
     let all: Value = serde_json::from_str(text).unwrap();
     let mut total = 0;
     let mut worst_overall: f64 = 0.0;
@@ -143,7 +143,7 @@ fn every_shared_field_agrees_with_statsmodels() {
 
 #[test]
 fn ill_conditioned_case_matches_50_digit_reference() {
-    let all: Value = serde_json::from_str(include_str!("fixtures/statsmodels_cases.json")).unwrap();
+    let all: Value = serde_json::from_str(include_str!("../fixtures/statsmodels_cases.json")).unwrap();
     for case in all["mpmath"].as_array().unwrap() {
         let nums = |k: &str| -> Vec<f64> {
             case[k]

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
-#[path = "../../../crates/cli/tests/support/tool_checks.rs"]
+#[path = "../../../../crates/cli/tests/support/tool_checks.rs"]
 mod tool_checks;
 use tool_checks::assert_exit_code;
 

@@ -80,7 +80,7 @@ fn coverage(trials: u64) -> (Vec<f64>, f64, Vec<f64>) {
 }
 
 /// The 200-trial study of BENCHMARKS.md (about 0.3 s, so it runs by default):
-/// `cargo test -p laserprof-accel --test sim_recovery within_3_se -- --nocapture`
+/// `cargo test -p laserprof-accel --test integration sim_recovery::within_3_se -- --nocapture`
 #[test]
 fn calibration_recovers_truth_within_3_se_in_200_trials() {
     let (per, joint, _) = coverage(200);
@@ -93,7 +93,7 @@ fn calibration_recovers_truth_within_3_se_in_200_trials() {
 /// when they are right. Its sampling SD over n trials is about sqrt(1 / 2n): 0.05 at 200 trials,
 /// where one parameter of nine reaches 1.20 (BENCHMARKS.md), 0.022 at the 1000 here, so
 /// 0.85-1.15 is about seven of them either way (1.5 s):
-/// `cargo test -p laserprof-accel --test sim_recovery honest -- --nocapture`
+/// `cargo test -p laserprof-accel --test integration sim_recovery::honest -- --nocapture`
 #[test]
 fn standard_errors_are_honest_rms_z_within_0_85_to_1_15_over_1000_trials() {
     let (_, _, rms_z) = coverage(1000);
@@ -174,7 +174,7 @@ fn rotation_error_deg(a: &nalgebra::Matrix3<f64>, b: &nalgebra::Matrix3<f64>) ->
 
 /// Level + one reference tilted 30 deg about y, 10 000 samples per window (about 1 s at the
 /// the dissertation's 11 kHz), ideal sensor with 1 mg noise and the 14-bit ADC, 20 seeded
-/// mountings. `cargo test -p laserprof-accel --test sim_recovery alignment -- --nocapture` prints
+/// mountings. `cargo test -p laserprof-accel --test integration sim_recovery::alignment -- --nocapture` prints
 /// the distribution recorded in BENCHMARKS.md.
 #[test]
 fn alignment_from_level_and_one_tilt_is_within_0_01_deg() {

@@ -18,10 +18,7 @@ use laserprof_scan::{
     write_outputs,
 };
 
-mod support {
-    pub mod pinhole_head;
-    pub mod scan_gen;
-}
+use crate::support;
 use support::pinhole_head::{laser_rows, write_pinhole_model};
 use support::scan_gen::{GenSpec, Generated, TACTILE_ZERO_IN, copy_with_two_bad_images, generate};
 

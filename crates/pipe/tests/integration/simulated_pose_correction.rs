@@ -378,7 +378,7 @@ fn assert_figure(name: &str, value: f64, stated: f64, tolerance: f64) {
 
 /// The table in BENCHMARKS.md, printed and held to the figures it states (each to one unit of
 /// its last printed digit), 1.4 s in the test profile:
-/// `cargo test -p laserprof-pipe --test simulated_pose_correction benchmark_figures -- --nocapture`.
+/// `cargo test -p laserprof-pipe --test integration simulated_pose_correction::benchmark_figures -- --nocapture`.
 #[test]
 fn pose_correction_table_holds_the_benchmark_figures() {
     let spec = scan_spec(88, 200);

@@ -3,7 +3,7 @@
 //! curve, lens distortion, 8-bit quantisation), not on the extractor's radius-curve model.
 //!
 //! The figures of each scene:
-//! `cargo test -p laserprof-peak --test rings -- --nocapture`
+//! `cargo test -p laserprof-peak --test integration rings:: -- --nocapture`
 
 #![allow(clippy::unwrap_used)] // Test code: a failed unwrap is a failed test.
 

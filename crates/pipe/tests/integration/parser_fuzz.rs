@@ -16,7 +16,7 @@ use laserprof_pipe::{Error, parse_ring_csv};
 use proptest::prelude::*;
 
 // The mutations of laserprof-accel's parser tests, shared rather than copied.
-#[path = "../../accel/tests/support/mutation.rs"]
+#[path = "../../../accel/tests/integration/support/mutation.rs"]
 mod mutation;
 use mutation::{mutated, random_text};
 

@@ -10,7 +10,7 @@ use std::path::Path;
 use std::process::Command;
 
 // The scan generator of laserprof-scan's own tests, shared rather than copied.
-#[path = "../../../crates/scan/tests/support/scan_gen.rs"]
+#[path = "../../../../crates/scan/tests/integration/support/scan_gen.rs"]
 #[allow(dead_code)] // the tests here do not spoil scans
 mod scan_gen;
 use scan_gen::{GenSpec, Generated, TACTILE_ZERO_IN, generate};

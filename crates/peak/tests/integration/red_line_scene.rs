@@ -5,7 +5,7 @@
 //! truth is the beam's centre in each row; the old way without a laser-off frame
 //! (`gauss-fit` on `r-(g+b)/2`) is scored beside it.
 //!
-//! The figures: `cargo test -p laserprof-peak --test red_line_scene -- --nocapture`
+//! The figures: `cargo test -p laserprof-peak --test integration red_line_scene:: -- --nocapture`
 
 #![allow(clippy::unwrap_used)] // Test code: a failed unwrap is a failed test.
 

@@ -2,7 +2,7 @@
 
 #![allow(clippy::unwrap_used)] // Test helpers: a failed unwrap is a failed test.
 
-#[path = "../../../crates/cli/tests/support/tool_checks.rs"]
+#[path = "../../../../crates/cli/tests/support/tool_checks.rs"]
 mod tool_checks;
 
 use std::fs;

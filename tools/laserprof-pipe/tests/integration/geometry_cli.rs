@@ -1,7 +1,7 @@
 //! End-to-end tests of `ring`, `pose`, `predict` and `simulate`.
 #![allow(clippy::unwrap_used)] // tests: a failed unwrap is a failed test
 
-#[path = "../../../crates/cli/tests/support/tool_checks.rs"]
+#[path = "../../../../crates/cli/tests/support/tool_checks.rs"]
 mod tool_checks;
 
 use std::process::Command;

@@ -1,7 +1,7 @@
 //! NIST StRD linear regression: the log relative error (LRE) of every certified value.
 //!
 //! Data: `tests/data/nist-strd` in this crate (public domain; source in its README). Each test
-//! prints its LRE table (`cargo test -p laserprof-stats --test nist_strd -- --nocapture`) and
+//! prints its LRE table (`cargo test -p laserprof-stats --test integration nist_strd:: -- --nocapture`) and
 //! asserts the floor the README states: at least 13 correct digits on every certified value of
 //! all eleven data sets (the smallest measured is 13.2, Wampler2's coefficients, so the floor
 //! leaves 0.2 digit for a different libm or FMA contraction).

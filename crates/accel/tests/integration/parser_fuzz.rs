@@ -16,9 +16,7 @@ use proptest::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-mod support {
-    pub mod mutation;
-}
+use crate::support;
 use support::mutation::{mutated, random_text};
 
 const SOURCE: &str = "fuzzed-input.csv";

@@ -24,7 +24,7 @@
 //! `gauss-fit` with its defaults: on the red channel less the laser-off frame, and, without a
 //! laser-off frame, on `r-(g+b)/2` (the other methods and channels are printed beside it).
 //!
-//! The figures: `cargo test -p laserprof-peak --test real_stripes -- --nocapture`
+//! The figures: `cargo test -p laserprof-peak --test integration real_stripes:: -- --nocapture`
 
 #![allow(clippy::unwrap_used)] // Test code: a failed unwrap is a failed test.
 

@@ -1,0 +1,15 @@
+//! The integration tests of `laserprof-peak`, one test binary with a module per area (one link
+//! and one copy of the shared code instead of one per file). Run one area with
+//! `cargo test -p laserprof-peak --test integration <module>::`.
+
+mod accuracy;
+mod backgrounds;
+mod default_threshold;
+mod images;
+mod real_stripes;
+mod red_line_scene;
+mod rings;
+#[cfg(feature = "table")]
+mod shard_merge;
+mod truncated_images;
+mod varying_background;

@@ -1,0 +1,7 @@
+//! The integration tests of `laserprof-peak-tool`, one test binary with a module per area (one link
+//! and one copy of the shared code instead of one per file). Run one area with
+//! `cargo test -p laserprof-peak-tool --test integration <module>::`.
+
+mod cli;
+mod rings;
+mod shard;
