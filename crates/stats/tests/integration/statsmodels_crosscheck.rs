@@ -143,7 +143,8 @@ fn every_shared_field_agrees_with_statsmodels() {
 
 #[test]
 fn ill_conditioned_case_matches_50_digit_reference() {
-    let all: Value = serde_json::from_str(include_str!("../fixtures/statsmodels_cases.json")).unwrap();
+    let all: Value =
+        serde_json::from_str(include_str!("../fixtures/statsmodels_cases.json")).unwrap();
     for case in all["mpmath"].as_array().unwrap() {
         let nums = |k: &str| -> Vec<f64> {
             case[k]
