@@ -10,6 +10,8 @@ use laserprof_peak::{
     Background, BackgroundPattern, Channel, DetectorOptions, Method, PeakOptions, RowRecord,
     RowSpec, RowStatus, detect_batch, detect_file, read_rows,
 };
+
+use crate::support::options;
 use laserprof_sim::encode::{ImageFormat, encode_raster};
 use laserprof_sim::laser_scene::{LaserScene, RenderedScene, render_laser_scene};
 use laserprof_sim::stripes::RgbRaster;
@@ -81,19 +83,6 @@ fn points(records: &[RowRecord]) -> Vec<Option<f64>> {
         .iter()
         .map(|r| r.peaks.first().map(|p| p.location))
         .collect()
-}
-
-fn options(method: Method, channel: Channel, background: Option<Background>) -> PeakOptions {
-    PeakOptions {
-        detector: DetectorOptions {
-            method,
-            ..DetectorOptions::default()
-        },
-        channel,
-        rows: RowSpec::All,
-        background,
-        ..PeakOptions::default()
-    }
 }
 
 #[test]

@@ -2,6 +2,25 @@
 //! and one copy of the shared code instead of one per file). Run one area with
 //! `cargo test -p laserprof-peak --test integration <module>::`.
 
+/// Helpers of more than one module.
+mod support {
+    use laserprof_peak::{Background, Channel, DetectorOptions, Method, PeakOptions, RowSpec};
+
+    /// Every row with `method` on `channel`, less `background` when given; defaults otherwise.
+    pub fn options(method: Method, channel: Channel, background: Option<Background>) -> PeakOptions {
+        PeakOptions {
+            detector: DetectorOptions {
+                method,
+                ..DetectorOptions::default()
+            },
+            channel,
+            rows: RowSpec::All,
+            background,
+            ..PeakOptions::default()
+        }
+    }
+}
+
 mod accuracy;
 mod backgrounds;
 mod default_threshold;

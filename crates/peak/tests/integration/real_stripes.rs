@@ -31,9 +31,11 @@
 use std::path::{Path, PathBuf};
 
 use laserprof_peak::{
-    Background, BackgroundPattern, Channel, DetectorOptions, Method, PeakOptions, RowRecord,
-    RowSpec, RowStatus, detect_batch, detect_file, read_rows,
+    Background, BackgroundPattern, Channel, Method, RowRecord, RowSpec, RowStatus, detect_batch,
+    detect_file, read_rows,
 };
+
+use crate::support::options;
 use nalgebra::{DMatrix, DVector};
 
 /// A point within this distance of the reference is on the line (px).
@@ -276,19 +278,6 @@ fn detector_profiles(laser: &Path, channel: Channel, off: Option<&Path>) -> Vec<
             .zip(read(off))
             .map(|(a, b)| a.iter().zip(b).map(|(x, y)| x - y).collect())
             .collect(),
-    }
-}
-
-fn options(method: Method, channel: Channel, background: Option<Background>) -> PeakOptions {
-    PeakOptions {
-        detector: DetectorOptions {
-            method,
-            ..DetectorOptions::default()
-        },
-        channel,
-        rows: RowSpec::All,
-        background,
-        ..PeakOptions::default()
     }
 }
 

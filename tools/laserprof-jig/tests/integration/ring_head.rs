@@ -14,7 +14,7 @@ use laserprof_camera::camera_file::CameraFile;
 use laserprof_camera::ring_head_calibration::RingCalibrationSource;
 use laserprof_camera::ring_head_file::RingHeadFile;
 use laserprof_camera::{LaserSurface, LensModel, PinholeCamera, RingHead};
-use laserprof_peak::rings::{RingOptions, extract_rings_file};
+use laserprof_peak::rings::{RING_COLUMNS, RingOptions, extract_rings_file};
 use laserprof_sim::camera::{Camera, CameraPose};
 use laserprof_sim::chessboard::{self, Board, Look};
 use laserprof_sim::encode::{ImageFormat, encode_raster};
@@ -236,8 +236,7 @@ fn ring_head_from_rendered_calibration_pipes_measures_a_held_out_pipe() {
         serde_json::to_string(&CameraFile::from_camera(&camera)).unwrap(),
     )
     .unwrap();
-    let mut table =
-        String::from("path,ray,angle_deg,status,u,v,radius_px,amplitude,width_used,message\n");
+    let mut table = RING_COLUMNS.join(",") + "\n";
     let mut diameters = String::from("path,diameter\n");
     for (i, diameter) in [200.0, 260.0, 330.0].into_iter().enumerate() {
         let name = write_pipe_frame(tmp.path(), diameter, i as u64, &mut table);
