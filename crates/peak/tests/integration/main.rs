@@ -7,7 +7,11 @@ mod support {
     use laserprof_peak::{Background, Channel, DetectorOptions, Method, PeakOptions, RowSpec};
 
     /// Every row with `method` on `channel`, less `background` when given; defaults otherwise.
-    pub fn options(method: Method, channel: Channel, background: Option<Background>) -> PeakOptions {
+    pub fn options(
+        method: Method,
+        channel: Channel,
+        background: Option<Background>,
+    ) -> PeakOptions {
         PeakOptions {
             detector: DetectorOptions {
                 method,

@@ -2,8 +2,7 @@
 
 #![allow(clippy::unwrap_used)] // Test code: a failed unwrap is a failed test.
 
-#[path = "../../../../crates/cli/tests/support/tool_checks.rs"]
-mod tool_checks;
+use crate::tool_checks;
 
 use std::io::Write;
 use std::path::Path;

@@ -9,9 +9,7 @@
 use std::path::Path;
 use std::process::Command;
 
-// The scan generator of laserprof-scan's own tests, shared rather than copied.
-#[path = "../../../../crates/scan/tests/integration/support/scan_gen.rs"]
-mod scan_gen;
+use crate::scan_gen;
 use scan_gen::{GenSpec, TACTILE_ZERO_IN, copy_with_two_bad_images, generate};
 
 fn bin() -> Command {

@@ -9,10 +9,7 @@
 use std::path::Path;
 use std::process::Command;
 
-// The scan generator of laserprof-scan's own tests, shared rather than copied.
-#[path = "../../../../crates/scan/tests/integration/support/scan_gen.rs"]
-#[allow(dead_code)] // the tests here do not spoil scans
-mod scan_gen;
+use crate::scan_gen;
 use scan_gen::{GenSpec, Generated, TACTILE_ZERO_IN, generate};
 
 /// Runs the tool with `env` added to (and every scheduler variable removed from) its
