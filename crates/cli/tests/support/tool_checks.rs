@@ -3,8 +3,8 @@
 //! `tests/integration/`; Cargo gives an integration test only its own package's binaries, so
 //! the checks cannot live in one test).
 
-// Each tool's tests use the checks they need.
-#![allow(dead_code)]
+// Each tool's tests use the checks they need; a failed unwrap is a failed check.
+#![allow(dead_code, clippy::unwrap_used)]
 
 use std::process::{Command, Output};
 
