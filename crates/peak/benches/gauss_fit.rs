@@ -1,7 +1,7 @@
-//! Criterion bench: the cost per row of `gauss-fit`'s own Levenberg–Marquardt (streamed Givens
-//! QR, no allocation) against the workspace's general solver, `laserprof_stats::nls`, on the
-//! same pixel-integrated Gaussian rows, the same model (quadratic background over +-5 sigma),
-//! window and starting point.
+//! Criterion bench: the cost per row of `gauss-fit`'s own Levenberg–Marquardt (Householder QR
+//! of the window's Jacobian, one buffer per fit) against the workspace's general solver,
+//! `laserprof_stats::nls`, on the same pixel-integrated Gaussian rows, the same model
+//! (quadratic background over +-5 sigma), window and starting point.
 //!
 //! `cargo bench -p laserprof-peak --bench gauss_fit -- --warm-up-time 1 --measurement-time 3`
 //!

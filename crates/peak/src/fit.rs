@@ -45,11 +45,15 @@
 //!
 //! # Solver
 //!
-//! Levenberg–Marquardt with the analytic Jacobian. Each evaluation streams the rows of the
-//! Jacobian through Givens rotations into a `p x p` triangle (QR of the Jacobian, never the
-//! normal equations, and no allocation); a damped step adds the rows `sqrt(lambda) D` to a copy
-//! of that triangle, `D` the running maximum of the column norms (Moré's scaling). The erf and
-//! exp of each pixel edge are computed once and shared by the two pixels that meet there.
+//! Levenberg–Marquardt with the analytic Jacobian. Each evaluation writes the Jacobian and the
+//! residuals of the window column by column into one buffer (allocated once per fit) and
+//! reduces them to a `p x p` triangle by Householder reflections (QR of the Jacobian, never the
+//! normal equations): each reflection is a few dot products over the window's samples, which
+//! run independently, where rotating one sample at a time into the triangle made every sample
+//! wait on a square root and two divisions per column. A damped step adds the rows
+//! `sqrt(lambda) D` to a copy of that triangle by Givens rotations, `D` the running maximum of
+//! the column norms (Moré's scaling). The erf and exp of each pixel edge are computed once and
+//! shared by the two pixels that meet there.
 //!
 //! # Why not `laserprof_stats::nls`
 //!
@@ -139,6 +143,50 @@ impl Triangle {
             qtr: [0.0; MAX_PARAMS],
             params,
         }
+    }
+
+    /// The triangle of `[J | r]` given by columns: `columns` holds `params + 1` columns (the
+    /// Jacobian's, then the residuals), column `j` in `columns[j * stride..][..rows]`, and is
+    /// overwritten by the Householder reflections. A zero column leaves a zero on the diagonal
+    /// (a singular `R`).
+    fn from_columns(columns: &mut [f64], stride: usize, rows: usize, params: usize) -> Self {
+        let mut triangle = Self::new(params);
+        for k in 0..params.min(rows) {
+            let (done, after) = columns.split_at_mut((k + 1) * stride);
+            let v = &mut done[k * stride + k..k * stride + rows];
+            let norm = v.iter().map(|a| a * a).sum::<f64>().sqrt();
+            if norm == 0.0 {
+                continue;
+            }
+            // The reflection sending `v` to `alpha e_k`; `alpha` takes the sign opposite to
+            // `v[0]` so that forming `v - alpha e_k` cancels nothing.
+            let alpha = if v[0] > 0.0 { -norm } else { norm };
+            let half_sq = norm * (norm + v[0].abs());
+            v[0] -= alpha;
+            let v = &*v;
+            // `H x = x - v (v . x) / (|v|^2 / 2)`; returns the new `x[0]`.
+            let reflect = |x: &mut [f64]| {
+                let t = v.iter().zip(&*x).map(|(a, b)| a * b).sum::<f64>() / half_sq;
+                for (xi, vi) in x.iter_mut().zip(v) {
+                    *xi -= t * vi;
+                }
+                x[0]
+            };
+            // The diagonal is made positive (row k of `R` and of `Q^T r` flipped together), as
+            // the rotations of a damped step expect of any triangle.
+            let sign = if alpha < 0.0 { -1.0 } else { 1.0 };
+            triangle.r[k][k] = sign * alpha;
+            for j in k + 1..=params {
+                let column = &mut after[(j - k - 1) * stride + k..(j - k - 1) * stride + rows];
+                let top = sign * reflect(column);
+                if j < params {
+                    triangle.r[k][j] = top;
+                } else {
+                    triangle.qtr[k] = top;
+                }
+            }
+        }
+        triangle
     }
 
     /// Rotates the row `(a, b)` of `[J | r]` into the triangle.
@@ -232,9 +280,16 @@ impl Window<'_> {
     }
 
     /// The cost, the Jacobian's triangle and column norms at `p`; `None` when not finite.
-    fn evaluate(&self, p: &[f64; MAX_PARAMS], censoring: Censoring) -> Option<Evaluation> {
+    /// `columns` is the buffer of [`Window::columns`].
+    fn evaluate(
+        &self,
+        p: &[f64; MAX_PARAMS],
+        censoring: Censoring,
+        columns: &mut [f64],
+    ) -> Option<Evaluation> {
         let (x0, s, h) = (p[0], p[1], p[2]);
-        let mut triangle = Triangle::new(self.params);
+        let stride = self.end - self.start + 1;
+        let mut rows = 0;
         let mut column_sq = [0.0; MAX_PARAMS];
         let (mut cost, mut unclipped_cost) = (0.0, 0.0);
         let mut lower = Edge::at(self.start as f64 - 0.5, x0, s);
@@ -263,17 +318,24 @@ impl Window<'_> {
                 unclipped_cost += r * r;
                 r
             };
-            for (sq, a) in column_sq.iter_mut().zip(&row).take(self.params) {
+            for (j, (sq, a)) in column_sq.iter_mut().zip(&row).take(self.params).enumerate() {
                 *sq += a * a;
+                columns[j * stride + rows] = *a;
             }
-            triangle.add_row(row, residual);
+            columns[self.params * stride + rows] = residual;
+            rows += 1;
         }
         cost.is_finite().then(|| Evaluation {
             cost,
-            triangle,
+            triangle: Triangle::from_columns(columns, stride, rows, self.params),
             column_norms: column_sq.map(f64::sqrt),
             unclipped_cost,
         })
+    }
+
+    /// A buffer for [`Window::evaluate`]: room for the Jacobian's columns and the residuals.
+    fn columns(&self) -> Vec<f64> {
+        vec![0.0; (self.params + 1) * (self.end - self.start + 1)]
     }
 }
 
@@ -355,13 +417,15 @@ pub(crate) fn gauss_fit_at(y: &[f64], c: usize, saturation: Option<f64>) -> Opti
     let start = [start_guess.x0, s0, h0, b0, slope, 0.0];
 
     let censored = unclipped < window.end - window.start + 1;
-    let mut p = levenberg_marquardt(&window, start, Censoring::Hard)?;
+    let mut columns = window.columns();
+    let mut p = levenberg_marquardt(&window, start, Censoring::Hard, &mut columns)?;
     if censored {
         let dof = unclipped.saturating_sub(window.params).max(1);
-        let noise = (window.evaluate(&p, Censoring::Hard)?.unclipped_cost / dof as f64).sqrt();
+        let hard = window.evaluate(&p, Censoring::Hard, &mut columns)?;
+        let noise = (hard.unclipped_cost / dof as f64).sqrt();
         // Below a thousandth of a DN the hard limit is the censored fit already.
         if noise > 1e-3 {
-            p = levenberg_marquardt(&window, p, Censoring::Gaussian(noise))?;
+            p = levenberg_marquardt(&window, p, Censoring::Gaussian(noise), &mut columns)?;
         }
     }
     let [x0, s, h, b0, b1, b2] = p;
@@ -426,9 +490,10 @@ fn levenberg_marquardt(
     window: &Window<'_>,
     mut p: [f64; MAX_PARAMS],
     censoring: Censoring,
+    columns: &mut [f64],
 ) -> Option<[f64; MAX_PARAMS]> {
     let params = window.params;
-    let mut current = window.evaluate(&p, censoring)?;
+    let mut current = window.evaluate(&p, censoring, columns)?;
     let mut lambda: f64 = 1e-4;
     let mut scale = [0.0f64; MAX_PARAMS];
     for _ in 0..MAX_ITERATIONS {
@@ -459,7 +524,7 @@ fn levenberg_marquardt(
                 return trial[1].is_finite().then_some(trial);
             }
             if trial[1] > 0.0
-                && let Some(next) = window.evaluate(&trial, censoring)
+                && let Some(next) = window.evaluate(&trial, censoring, columns)
                 && next.cost <= current.cost
             {
                 p = trial;
@@ -523,6 +588,39 @@ mod tests {
         let delta = t.step().unwrap();
         for (got, want) in delta.iter().zip([1.0, 2.0, -0.5]) {
             assert!((got - want).abs() < 1e-12, "{delta:?}");
+        }
+    }
+
+    #[test]
+    fn householder_triangle_is_the_streamed_givens_triangle() {
+        // Both give the R of positive diagonal, which is unique: the same triangle and Q^T r.
+        let (rows, params, stride) = (11, 5, 13);
+        let entry = |i: usize, j: usize| ((i * 7 + j * 3) % 11) as f64 - 4.5 + 0.1 * (i * j) as f64;
+        let mut givens = Triangle::new(params);
+        let mut columns = vec![f64::NAN; (params + 1) * stride];
+        for i in 0..rows {
+            let mut row = [0.0; MAX_PARAMS];
+            for (j, a) in row.iter_mut().enumerate().take(params) {
+                *a = entry(i, j);
+                columns[j * stride + i] = *a;
+            }
+            let residual = entry(i, params + 2) * 0.5;
+            columns[params * stride + i] = residual;
+            givens.add_row(row, residual);
+        }
+        let householder = Triangle::from_columns(&mut columns, stride, rows, params);
+        for k in 0..params {
+            assert!(givens.r[k][k] > 0.0);
+            for j in k..params {
+                assert!(
+                    (householder.r[k][j] - givens.r[k][j]).abs() < 1e-12,
+                    "r[{k}][{j}]"
+                );
+            }
+            assert!(
+                (householder.qtr[k] - givens.qtr[k]).abs() < 1e-12,
+                "qtr[{k}]"
+            );
         }
     }
 
