@@ -254,15 +254,7 @@ pub(crate) fn detect_reusing(
     options: &DetectorOptions,
     scratch: &mut NoiseScratch,
 ) -> Result<Detection, PeakError> {
-    // One branch-free (vectorised) pass for the common case; the index is searched for only
-    // when something is wrong.
-    if !samples
-        .iter()
-        .fold(true, |finite, v| finite & v.is_finite())
-        && let Some((index, &value)) = samples.iter().enumerate().find(|(_, v)| !v.is_finite())
-    {
-        return Err(PeakError::NonFinite { index, value });
-    }
+    check_finite(samples)?;
     let negated: Vec<f64>;
     let (y, sign, saturation) = match options.polarity {
         Polarity::Peaks => (samples, 1.0, options.saturation),
@@ -309,6 +301,85 @@ pub(crate) fn detect_reusing(
         width_used,
         threshold: sign * threshold,
     })
+}
+
+/// `Err` naming the first sample that is NaN or infinite.
+fn check_finite(samples: &[f64]) -> Result<(), PeakError> {
+    // One branch-free (vectorised) pass for the common case; the index is searched for only
+    // when something is wrong.
+    if !samples
+        .iter()
+        .fold(true, |finite, v| finite & v.is_finite())
+        && let Some((index, &value)) = samples.iter().enumerate().find(|(_, v)| !v.is_finite())
+    {
+        return Err(PeakError::NonFinite { index, value });
+    }
+    Ok(())
+}
+
+/// A [`Method::GaussFit`] candidate before its fit: the local maximum's sample and its 3-point
+/// parabola, a location to within a fraction of a sample at a hundredth of the fit's cost.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Screened {
+    /// The local maximum.
+    pub(crate) sample: usize,
+    /// Its 3-point parabola.
+    pub(crate) peak: Peak,
+}
+
+/// How far (samples) on each side of a screened candidate its flanks are searched for the
+/// background it must stand above: beyond 3 sigma of a stripe of sigma 3 px.
+const SCREEN_REACH: usize = 10;
+
+/// The candidates [`detect_reusing`] would fit for [`Method::GaussFit`] peaks, screened instead
+/// of fitted, into `out` (cleared first): the local maxima at or above the threshold (none
+/// left out for being many) that stand the noise margin ([`crate::NOISE_THRESHOLD_SIGMAS`]
+/// noise SDs) above the higher of their two flanks' lowest samples within
+/// [`SCREEN_REACH`] samples, each with its 3-point parabola; returns the threshold applied.
+/// A maximum of the noise on a background above the threshold (a lit wall, the bright end of
+/// a gradient) passes the threshold but not the margin, and its fit would mostly fail after
+/// many iterations. [`refine_screened`] fits one candidate as `gauss-fit` would.
+/// `options.method` and `options.polarity` are not read: peaks, `gauss-fit`.
+///
+/// # Errors
+/// [`PeakError::NonFinite`] when a sample is NaN or infinite.
+pub(crate) fn screen_reusing(
+    samples: &[f64],
+    options: &DetectorOptions,
+    scratch: &mut NoiseScratch,
+    out: &mut Vec<Screened>,
+) -> Result<f64, PeakError> {
+    check_finite(samples)?;
+    out.clear();
+    let noise = RowNoise::of(samples, scratch);
+    let threshold = options.threshold.unwrap_or_else(|| noise.threshold());
+    let margin = noise.margin();
+    let floor = |range: Range<usize>| samples[range].iter().copied().fold(f64::INFINITY, f64::min);
+    out.extend(
+        local_maxima(samples, threshold)
+            .into_iter()
+            .filter(|&c| {
+                let left = floor(c.saturating_sub(SCREEN_REACH)..c);
+                let right = floor(c + 1..(c + 1 + SCREEN_REACH).min(samples.len()));
+                samples[c] - left.max(right) >= margin
+            })
+            .map(|sample| Screened {
+                sample,
+                peak: parabolic3_at(samples, sample),
+            }),
+    );
+    Ok(threshold)
+}
+
+/// The `gauss-fit` peak of a screened candidate ([`screen_reusing`]) with the rules of
+/// [`find_peaks`]: `None` when the fit fails or its amplitude falls below `threshold`.
+pub(crate) fn refine_screened(
+    samples: &[f64],
+    screened: &Screened,
+    threshold: f64,
+    saturation: Option<f64>,
+) -> Option<Peak> {
+    fit::gauss_fit_at(samples, screened.sample, saturation).filter(|p| p.amplitude >= threshold)
 }
 
 /// Keeps the peaks `selection` asks for; `peaks` must be in order of location.

@@ -19,16 +19,24 @@
 //! [`RingOptions::centre`], or estimated from the image: a coarse pass of [`COARSE_RAYS`] rays
 //! from the image's centre, the ring found on it as below, the ellipse through its points
 //! (algebraic, by the SVD, refitted without outliers; with a second curve in view, first
-//! through the ring's points where it is the brighter of the two, then through the points of
-//! either curve near that ellipse), the ellipse's centre, then the full pass from there. With a
-//! second curve on the full pass, the ring is refound among the candidates within 4 gates of
-//! that same ellipse (the curve found first can mix the ring and its reflection). The first record of each image (ray 0) says which centre was used in its message
-//! (`centre U,V (given)` or `(estimated ...)`).
+//! through the brighter of the two curves' points on each ray both are on, whichever curve
+//! holds it, then through the points of either curve near that ellipse), the ellipse's centre,
+//! then the full pass from there. With a second curve on the full pass, the ring is refound
+//! among the candidates within 4 gates of that same ellipse (the curve found first can mix the
+//! ring and its reflection), and the second curve is sought again beside it. The first record
+//! of each image (ray 0) says which centre was used in its message (`centre U,V (given)` or
+//! `(estimated ...)`).
 //!
 //! # Choosing the ring's peak on each ray
 //!
-//! Every peak the detector finds on a ray (at most [`crate::GAUSS_FIT_MAX_CANDIDATES`] for
-//! `gauss-fit`) is a candidate. The ring is the smooth closed curve `r(angle)` (a Fourier series
+//! Every peak the detector finds on a ray is a candidate. With `gauss-fit` the candidates are
+//! first screened: every local maximum at or above the ray's threshold, located by its 3-point
+//! parabola (no cap on their number); the ring is chosen among them as below, then the fit runs
+//! on the screened candidates within 4 gates of the ring's curve (and of a second curve's),
+//! those whose fit fails are dropped, and the choice is made again on the fitted peaks, until
+//! every candidate it rests on is fitted. The points given are the fit's; the fits of the
+//! wall's own maxima that no curve comes near (on a lit, textured wall most of them, and
+//! most of those fits fail) are never run. The ring is the smooth closed curve `r(angle)` (a Fourier series
 //! of at most [`RingOptions::harmonics`] harmonics about the centre) that the most rays agree
 //! on: a seeded random-sample search of second-order curves through 5 candidates of rays spread
 //! around the circle, scored on a subset of rays within 4 gates, then least-squares refits
@@ -50,15 +58,18 @@
 //! at the first crossing of that ellipse inside the image and its message names the other
 //! crossing; a ray that misses the ellipse is `no_peak` (see the `crossing` module).
 
+use std::cell::RefCell;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use crate::background::BackgroundFrames;
 use crate::batch::ordered_batch;
 use crate::noise::NoiseScratch;
-use crate::profile::detect_reusing;
+use crate::profile::{Screened, detect_reusing, refine_screened, screen_reusing};
 use crate::raster::RowSpec;
-use crate::{Background, Channel, DetectorOptions, Method, PeakError, PeakOptions, Selection};
+use crate::{
+    Background, Channel, DetectorOptions, Method, PeakError, PeakOptions, Polarity, Selection,
+};
 
 mod crossing;
 mod curve;
@@ -263,6 +274,9 @@ pub struct RayRecord {
 struct Candidate {
     radius: f64,
     amplitude: f64,
+    /// `Some`: a screened `gauss-fit` candidate (its radius and amplitude the 3-point
+    /// parabola's), not yet fitted; `None`: the detector's peak.
+    screened: Option<Screened>,
 }
 
 /// One ray's profile as searched.
@@ -271,6 +285,10 @@ struct RayScan {
     span: RaySpan,
     /// Its candidates in the pass's list.
     candidates: Range<usize>,
+    /// Its samples in the scratch's profiles (kept while the pass has screened candidates).
+    samples: Range<usize>,
+    /// The detector's threshold on the profile.
+    threshold: f64,
     width_used: Option<usize>,
     error: Option<PeakError>,
 }
@@ -299,14 +317,25 @@ impl Pass {
     }
 }
 
-/// Buffers reused from ray to ray.
+thread_local! {
+    /// Each thread's buffers, reused from image to image: a frame's profiles take megabytes,
+    /// and fresh pages for them on every frame cost more than sampling a tenth of its rays.
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+}
+
+/// Buffers reused from pass to pass.
 #[derive(Default)]
 struct Scratch {
-    profile: Vec<f64>,
+    /// Every ray's samples, ray after ray.
+    profiles: Vec<f64>,
+    spans: Vec<(RaySpan, Range<usize>)>,
+    screened: Vec<Screened>,
     noise: NoiseScratch,
 }
 
-/// Samples and searches `count` rays from `centre`.
+/// Samples and searches `count` rays from `centre`. With `gauss-fit` (peaks) the candidates
+/// are screened, not fitted ([`crate::profile::screen_reusing`]): [`settle`] fits those the
+/// ring's choice needs.
 fn scan_rays(
     plane: &ChannelPlane,
     centre: (f64, f64),
@@ -316,30 +345,71 @@ fn scan_rays(
 ) -> Pass {
     let mut detector = options.detector.clone();
     detector.selection = Selection::All;
+    let screen = detector.method == Method::GaussFit && detector.polarity == Polarity::Peaks;
     let mut rays = Vec::with_capacity(count);
     let mut candidates = Vec::new();
-    for k in 0..count {
-        let angle = (360.0 * k as f64 / count as f64).to_radians();
-        let span = plane.sample_ray(centre, angle, options.step, &mut scratch.profile);
+    let angles: Vec<f64> = (0..count)
+        .map(|k| (360.0 * k as f64 / count as f64).to_radians())
+        .collect();
+    scratch.profiles.clear();
+    plane.sample_rays(
+        centre,
+        &angles,
+        options.step,
+        &mut scratch.profiles,
+        &mut scratch.spans,
+    );
+    for (&angle, (span, samples)) in angles.iter().zip(&scratch.spans) {
+        let profile = &scratch.profiles[samples.clone()];
         let start = candidates.len();
-        let (mut width_used, mut error) = (None, None);
-        if !scratch.profile.is_empty() {
-            detector.saturation = span.clip_level;
-            match detect_reusing(&scratch.profile, &detector, &mut scratch.noise) {
+        let (mut width_used, mut error, mut threshold) = (None, None, f64::NAN);
+        detector.saturation = span.clip_level;
+        let to_candidate = |location: f64, amplitude: f64, screened: Option<Screened>| Candidate {
+            radius: span.first + location * options.step,
+            amplitude,
+            screened,
+        };
+        if profile.is_empty() {
+            // The ray misses the image: no samples, no candidates.
+        } else if screen {
+            match screen_reusing(
+                profile,
+                &detector,
+                &mut scratch.noise,
+                &mut scratch.screened,
+            ) {
+                Ok(t) => {
+                    threshold = t;
+                    candidates.extend(
+                        scratch
+                            .screened
+                            .iter()
+                            .map(|c| to_candidate(c.peak.location, c.peak.amplitude, Some(*c))),
+                    );
+                }
+                Err(err) => error = Some(err),
+            }
+        } else {
+            match detect_reusing(profile, &detector, &mut scratch.noise) {
                 Ok(found) => {
                     width_used = found.width_used;
-                    candidates.extend(found.peaks.iter().map(|p| Candidate {
-                        radius: span.first + p.location * options.step,
-                        amplitude: p.amplitude,
-                    }));
+                    threshold = found.threshold;
+                    candidates.extend(
+                        found
+                            .peaks
+                            .iter()
+                            .map(|p| to_candidate(p.location, p.amplitude, None)),
+                    );
                 }
                 Err(err) => error = Some(err),
             }
         }
         rays.push(RayScan {
             angle,
-            span,
+            span: *span,
             candidates: start..candidates.len(),
+            samples: samples.clone(),
+            threshold,
             width_used,
             error,
         });
@@ -349,6 +419,84 @@ fn scan_rays(
         rays,
         candidates,
     }
+}
+
+/// What was decided on a pass: the ring, a second curve beside it, and (for a centre outside
+/// the ring) the rays' crossings of its ellipse.
+struct Decision {
+    ring: Option<RingFit>,
+    second: Option<RingFit>,
+    crossings: Option<crossing::NearerCrossings>,
+}
+
+/// Decides `pass` until every candidate the decision rests on is the detector's own: each
+/// round fits the screened candidates within 4 gates of the ring's or the second curve's
+/// radius curve, or taken at a crossing, dropping those whose fit fails, and decides again.
+/// The screening only spares the fits of candidates no curve comes near (on a lit, textured
+/// wall most local maxima above the threshold are the wall's, and most of their fits fail);
+/// the points given are the detector's.
+fn settle(
+    pass: &mut Pass,
+    profiles: &[f64],
+    options: &RingOptions,
+    decide: impl Fn(&Pass) -> Decision,
+) -> Decision {
+    loop {
+        let decision = decide(pass);
+        let loose = 4.0 * options.gate;
+        let curves: Vec<&RadiusCurve> = [&decision.ring, &decision.second]
+            .into_iter()
+            .flatten()
+            .map(|fit| &fit.curve)
+            .collect();
+        let mut wanted = vec![false; pass.candidates.len()];
+        for (k, scan) in pass.rays.iter().enumerate() {
+            let radii: Vec<f64> = curves.iter().map(|c| c.radius(scan.angle)).collect();
+            for (i, c) in pass.candidates(k).iter().enumerate() {
+                wanted[scan.candidates.start + i] =
+                    c.screened.is_some() && radii.iter().any(|r| (c.radius - r).abs() <= loose);
+            }
+        }
+        if let Some(crossings) = &decision.crossings {
+            for (k, i) in crossings.chosen() {
+                let at = pass.rays[k].candidates.start + i;
+                wanted[at] |= pass.candidates[at].screened.is_some();
+            }
+        }
+        if !wanted.contains(&true) {
+            return decision;
+        }
+        refine(pass, profiles, options, &wanted);
+    }
+}
+
+/// Fits the detector to the `wanted` screened candidates (flags over the pass's list) and
+/// drops those whose fit fails; the others stay as they are.
+fn refine(pass: &mut Pass, profiles: &[f64], options: &RingOptions, wanted: &[bool]) {
+    let mut candidates = Vec::with_capacity(pass.candidates.len());
+    for scan in &mut pass.rays {
+        let profile = &profiles[scan.samples.clone()];
+        let start = candidates.len();
+        for at in scan.candidates.clone() {
+            let c = pass.candidates[at];
+            match c.screened {
+                Some(screened) if wanted[at] => {
+                    let fitted =
+                        refine_screened(profile, &screened, scan.threshold, scan.span.clip_level);
+                    candidates.extend(fitted.map(|p| Candidate {
+                        radius: scan.span.first + p.location * options.step,
+                        amplitude: p.amplitude,
+                        screened: None,
+                    }));
+                }
+                _ => candidates.push(c),
+            }
+        }
+        // In order along the ray, as the detector gives them.
+        candidates[start..].sort_by(|a: &Candidate, b: &Candidate| a.radius.total_cmp(&b.radius));
+        scan.candidates = start..candidates.len();
+    }
+    pass.candidates = candidates;
 }
 
 /// A small, seeded generator (SplitMix64) for the curve search: the same choices on every run
@@ -553,7 +701,11 @@ enum CentreSource {
 }
 
 /// Estimates the centre: a coarse pass from the image's centre, the ellipse through the ring's
-/// points on it, and its centre.
+/// points on it, and its centre. Rays from a point outside the ring cross it twice or not at
+/// all while the curve holds one crossing per ray, so when that ellipse is missing or does not
+/// contain the image's centre, a second coarse pass starts from the mean of the ring's points
+/// (inside the ring's convex hull, so inside it), and its ellipse is taken if it contains that
+/// start (else the first ellipse, if any).
 fn estimate_centre(
     plane: &ChannelPlane,
     options: &RingOptions,
@@ -561,17 +713,57 @@ fn estimate_centre(
 ) -> ((f64, f64), CentreSource) {
     let (w, h) = (plane.width as f64, plane.height as f64);
     let image_centre = ((w - 1.0) / 2.0, (h - 1.0) / 2.0);
-    let coarse = scan_rays(plane, image_centre, COARSE_RAYS, options, scratch);
     let reach = 4.0 * w.max(h);
-    match curve::ring_ellipse(&coarse, options) {
-        Some(e)
-            if (e.centre.0 - image_centre.0).abs() < reach
-                && (e.centre.1 - image_centre.1).abs() < reach =>
-        {
-            (e.centre, CentreSource::Estimated)
-        }
-        _ => (image_centre, CentreSource::ImageCentre),
+    let near_the_image = |e: &curve::Ellipse| {
+        (e.centre.0 - image_centre.0).abs() < reach && (e.centre.1 - image_centre.1).abs() < reach
+    };
+    let (first, mean) = coarse_ellipse(plane, image_centre, options, scratch);
+    let first = first.filter(near_the_image);
+    if first.is_some_and(|e| e.contains(image_centre)) {
+        return (
+            first.map_or(image_centre, |e| e.centre),
+            CentreSource::Estimated,
+        );
     }
+    let inside = mean
+        .and_then(|start| {
+            let (again, _) = coarse_ellipse(plane, start, options, scratch);
+            again.filter(|e| near_the_image(e) && e.contains(start))
+        })
+        .or(first);
+    match inside {
+        Some(e) => (e.centre, CentreSource::Estimated),
+        None => (image_centre, CentreSource::ImageCentre),
+    }
+}
+
+/// The ring's ellipse on a coarse pass from `origin` ([`curve::ring_ellipse`]), and the mean of
+/// the ring's points.
+fn coarse_ellipse(
+    plane: &ChannelPlane,
+    origin: (f64, f64),
+    options: &RingOptions,
+    scratch: &mut Scratch,
+) -> (Option<curve::Ellipse>, Option<(f64, f64)>) {
+    let mut coarse = scan_rays(plane, origin, COARSE_RAYS, options, scratch);
+    let decision = settle(&mut coarse, &scratch.profiles, options, |pass| {
+        let (ring, second) = curve::ring_and_second(pass, options);
+        Decision {
+            ring,
+            second,
+            crossings: None,
+        }
+    });
+    let Some(ring) = decision.ring else {
+        return (None, None);
+    };
+    let n = ring.support as f64;
+    let mean =
+        ring_points(&coarse, &ring).fold((0.0, 0.0), |(u, v), (_, p)| (u + p.u / n, v + p.v / n));
+    (
+        curve::ring_ellipse(&coarse, options, &ring, decision.second.as_ref()),
+        Some(mean),
+    )
 }
 
 /// The chosen points of a ring, by ray.
@@ -624,19 +816,36 @@ fn extract_with(
         Ok(plane) => plane,
         Err(err) => return error_records(path, options, &err),
     };
-    let mut scratch = Scratch::default();
-    let (centre, source) = match options.centre {
-        Some(c) => (c, CentreSource::Given),
-        None => estimate_centre(&plane, options, &mut scratch),
-    };
-    let pass = scan_rays(&plane, centre, options.rays, options, &mut scratch);
-    let (mut ring, mut second) = curve::ring_and_second(&pass, options);
-    if second.is_some()
-        && let Some(refound) = curve::ring_near_its_ellipse(&pass, options)
-    {
-        ring = Some(refound);
-    }
-    let crossings = crossing::nearer_crossings(&pass, ring.as_ref(), second.as_ref(), options);
+    let (centre, source, pass, decision) = SCRATCH.with_borrow_mut(|scratch| {
+        let (centre, source) = match options.centre {
+            Some(c) => (c, CentreSource::Given),
+            None => estimate_centre(&plane, options, scratch),
+        };
+        let mut pass = scan_rays(&plane, centre, options.rays, options, scratch);
+        let decision = settle(&mut pass, &scratch.profiles, options, |pass| {
+            let (mut ring, mut second) = curve::ring_and_second(pass, options);
+            if let (Some(named), Some(other)) = (&ring, &second)
+                && let Some(refound) = curve::ring_near_its_ellipse(pass, options, named, other)
+            {
+                // The second curve beside the ring refound, not beside the curve named first.
+                second = curve::second_beside(pass, options, &refound);
+                ring = Some(refound);
+            }
+            let crossings =
+                crossing::nearer_crossings(pass, ring.as_ref(), second.as_ref(), options);
+            Decision {
+                ring,
+                second,
+                crossings,
+            }
+        });
+        (centre, source, pass, decision)
+    });
+    let Decision {
+        ring,
+        mut second,
+        crossings,
+    } = decision;
     let mut records: Vec<RayRecord> = pass
         .rays
         .iter()

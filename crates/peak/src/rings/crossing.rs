@@ -100,6 +100,7 @@ fn outcome(
         super::Candidate {
             radius: other,
             amplitude: 0.0,
+            screened: None,
         },
     );
     let other_note = format!(
@@ -145,6 +146,14 @@ fn outcome(
 }
 
 impl NearerCrossings {
+    /// The candidates the rule keeps: `(ray, candidate within the ray's)`.
+    pub(super) fn chosen(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.outcomes
+            .iter()
+            .enumerate()
+            .filter_map(|(k, outcome)| Some((k, outcome.as_ref()?.1?)))
+    }
+
     /// Rewrites the records of the rays the rule decides.
     pub(super) fn apply(&self, pass: &Pass, records: &mut [RayRecord]) {
         for (k, (record, outcome)) in records.iter_mut().zip(&self.outcomes).enumerate() {

@@ -144,7 +144,10 @@ pub(crate) fn fit_radius_curve(
 /// candidates beyond 4 gates of the first curve found agree on one on at least half as many
 /// rays. Of the two, the ring is the brighter: the curve whose chosen peak has the larger
 /// amplitude on most of the rays both are on (a reflection is a dimmer copy, however many rays
-/// see it); on a tie, the one on more rays.
+/// see it); on as many rays each, the larger summed amplitude over those rays, then the one on
+/// more rays. Which curve this names first decides little when the two are close: each curve
+/// can mix the ring and its reflection, and [`ring_near_its_ellipse`] refinds the ring from an
+/// ellipse that does not depend on the naming.
 pub(super) fn ring_and_second(
     pass: &Pass,
     options: &RingOptions,
@@ -152,68 +155,108 @@ pub(super) fn ring_and_second(
     let Some(first) = find_ring(pass, options, &|_, _| true) else {
         return (None, None);
     };
-    let left_out = |k: usize, i: usize| {
-        let r = first.curve.radius(pass.rays[k].angle);
-        (pass.candidates(k)[i].radius - r).abs() > 4.0 * options.gate
-    };
-    let Some(second) =
-        find_ring(pass, options, &left_out).filter(|second| second.support * 2 >= first.support)
-    else {
+    let Some(second) = second_beside(pass, options, &first) else {
         return (Some(first), None);
     };
     let (mut first_brighter, mut second_brighter) = (0usize, 0usize);
+    let (mut first_sum, mut second_sum) = (0.0, 0.0);
     for (k, (a, b)) in first.chosen.iter().zip(&second.chosen).enumerate() {
         if let (Some(a), Some(b)) = (a, b) {
             let candidates = pass.candidates(k);
-            if candidates[*b].amplitude > candidates[*a].amplitude {
+            let (a, b) = (candidates[*a].amplitude, candidates[*b].amplitude);
+            first_sum += a;
+            second_sum += b;
+            if b > a {
                 second_brighter += 1;
-            } else {
+            } else if a > b {
                 first_brighter += 1;
             }
         }
     }
-    if second_brighter > first_brighter {
+    let second_is_ring = (second_brighter, second_sum, second.support)
+        .partial_cmp(&(first_brighter, first_sum, first.support))
+        .is_some_and(std::cmp::Ordering::is_gt);
+    if second_is_ring {
         (Some(second), Some(first))
     } else {
         (Some(first), Some(second))
     }
 }
 
+/// A second curve beside `ring`: found among the candidates beyond 4 gates of its curve, on at
+/// least half as many rays.
+pub(super) fn second_beside(pass: &Pass, options: &RingOptions, ring: &RingFit) -> Option<RingFit> {
+    let left_out = |k: usize, i: usize| {
+        let r = ring.curve.radius(pass.rays[k].angle);
+        (pass.candidates(k)[i].radius - r).abs() > 4.0 * options.gate
+    };
+    find_ring(pass, options, &left_out).filter(|second| second.support * 2 >= ring.support)
+}
+
 /// The ellipse of a pass's ring, whose centre estimates the rays' centre. With a second curve
 /// in view the two curves can each be a mix of the ring and its reflection (on rays where only
 /// one of them shows, the curve takes it), and an ellipse through either is off. So the
-/// ellipse is first fitted through the ring's points on the rays where both curves have one
-/// and the ring's is the brighter (where the brighter-curve rule decided), then refitted
-/// through every point of either curve within 4 gates of it, twice. Without a second curve
-/// (or fewer than 6 such points): the ellipse through the ring's points.
-pub(super) fn ring_ellipse(pass: &Pass, options: &RingOptions) -> Option<Ellipse> {
-    let (ring, second) = ring_and_second(pass, options);
-    let ring = ring?;
-    let ring_uv = |fit: &RingFit| -> Vec<(usize, (f64, f64))> {
-        ring_points(pass, fit)
-            .map(|(k, p)| (k, (p.u, p.v)))
-            .collect()
+/// ellipse is first fitted through the brighter of the two curves' points on each ray both are
+/// on (the ring is the brighter wherever both show), then refitted through every point of
+/// either curve within 4 gates of it, twice. The points go in ray order whichever curve holds
+/// them, so the ellipse is the same to the bit whichever of the two is named the ring. Without a
+/// second curve (or fewer than 6 rays that both are on): the ellipse through the ring's points.
+pub(super) fn ring_ellipse(
+    pass: &Pass,
+    options: &RingOptions,
+    ring: &RingFit,
+    second: Option<&RingFit>,
+) -> Option<Ellipse> {
+    let uv = |k: usize, i: usize| {
+        let p = pass.point(k, pass.candidates(k)[i]);
+        (p.u, p.v)
     };
-    let all_ring: Vec<(f64, f64)> = ring_uv(&ring).into_iter().map(|(_, p)| p).collect();
+    let ring_only =
+        || -> Vec<(f64, f64)> { ring_points(pass, ring).map(|(_, p)| (p.u, p.v)).collect() };
     let Some(second) = second else {
-        return fit_ellipse(&all_ring);
+        return fit_ellipse(&ring_only());
     };
-    let brighter: Vec<(f64, f64)> = ring_uv(&ring)
-        .into_iter()
-        .filter(|(k, _)| {
-            let candidates = pass.candidates(*k);
-            matches!((ring.chosen[*k], second.chosen[*k]),
-                (Some(a), Some(b)) if candidates[a].amplitude >= candidates[b].amplitude)
+    let pairs = || {
+        ring.chosen
+            .iter()
+            .zip(&second.chosen)
+            .enumerate()
+            .map(|(k, (a, b))| (k, *a, *b))
+    };
+    let brighter: Vec<(f64, f64)> = pairs()
+        .filter_map(|(k, a, b)| {
+            let (a, b) = (a?, b?);
+            let candidates = pass.candidates(k);
+            // The brighter; on equal amplitudes the lower index, so that the naming is moot.
+            let key = |i: usize| (candidates[i].amplitude, std::cmp::Reverse(i));
+            let i = if key(a)
+                .partial_cmp(&key(b))
+                .is_some_and(std::cmp::Ordering::is_ge)
+            {
+                a
+            } else {
+                b
+            };
+            Some(uv(k, i))
         })
-        .map(|(_, p)| p)
         .collect();
     let Some(mut ellipse) = fit_ellipse(&brighter) else {
-        return fit_ellipse(&all_ring);
+        return fit_ellipse(&ring_only());
     };
-    let both: Vec<(usize, (f64, f64))> =
-        ring_uv(&ring).into_iter().chain(ring_uv(&second)).collect();
+    // Per ray the candidates either curve chose, each once, by index.
+    let either: Vec<(usize, (f64, f64))> = pairs()
+        .flat_map(|(k, a, b)| {
+            let (low, high) = match (a, b) {
+                (Some(a), Some(b)) if a != b => (Some(a.min(b)), Some(a.max(b))),
+                (Some(a), _) | (None, Some(a)) => (Some(a), None),
+                (None, None) => (None, None),
+            };
+            [low, high].into_iter().flatten().map(move |i| (k, i))
+        })
+        .map(|(k, i)| (k, uv(k, i)))
+        .collect();
     for _ in 0..2 {
-        let near: Vec<(f64, f64)> = both
+        let near: Vec<(f64, f64)> = either
             .iter()
             .filter(|(k, (u, v))| {
                 let radius = (u - pass.centre.0).hypot(v - pass.centre.1);
@@ -231,8 +274,13 @@ pub(super) fn ring_ellipse(pass: &Pass, options: &RingOptions) -> Option<Ellipse
 /// With a second curve in view and the centre inside the ring's ellipse ([`ring_ellipse`]),
 /// the ring refound among the candidates within 4 gates of that ellipse: the curve found first
 /// can be a mix of the ring and its reflection. `None` when it does not apply or finds none.
-pub(super) fn ring_near_its_ellipse(pass: &Pass, options: &RingOptions) -> Option<RingFit> {
-    let ellipse = ring_ellipse(pass, options)?;
+pub(super) fn ring_near_its_ellipse(
+    pass: &Pass,
+    options: &RingOptions,
+    ring: &RingFit,
+    second: &RingFit,
+) -> Option<RingFit> {
+    let ellipse = ring_ellipse(pass, options, ring, Some(second))?;
     if !ellipse.contains(pass.centre) {
         return None;
     }
@@ -420,6 +468,7 @@ fn sampson(c: &[f64; 6], (x, y): (f64, f64)) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    use super::super::{Candidate, RayScan, plane::RaySpan};
     use super::*;
 
     #[test]
@@ -440,6 +489,114 @@ mod tests {
         // Too few points, or all at one angle: no curve.
         assert!(fit_radius_curve(points[..4].iter().copied(), 2).is_none());
         assert!(fit_radius_curve((0..10).map(|_| (0.5, 100.0)), 1).is_none());
+    }
+
+    /// A pass from `centre` whose rays hold the given candidates.
+    fn pass_of(centre: (f64, f64), per_ray: &[Vec<Candidate>]) -> Pass {
+        let count = per_ray.len();
+        let mut candidates = Vec::new();
+        let rays = per_ray
+            .iter()
+            .enumerate()
+            .map(|(k, found)| {
+                let start = candidates.len();
+                candidates.extend_from_slice(found);
+                RayScan {
+                    angle: (360.0 * k as f64 / count as f64).to_radians(),
+                    span: RaySpan {
+                        first: 1.0,
+                        exit: Some(1000.0),
+                        clip_level: None,
+                    },
+                    candidates: start..candidates.len(),
+                    samples: 0..0,
+                    threshold: 0.0,
+                    width_used: None,
+                    error: None,
+                }
+            })
+            .collect();
+        Pass {
+            centre,
+            rays,
+            candidates,
+        }
+    }
+
+    #[test]
+    fn the_ring_ellipse_beside_a_reflection_does_not_depend_on_which_curve_is_named_first() {
+        // The ring: radius 200 about the rays' centre, amplitude 100, hidden on 0-90 degrees.
+        // Its reflection: radius 170 about a point 12.6 px away, amplitude 50, hidden on 90-180.
+        // Curve A takes the reflection where it shows alone and the ring elsewhere (a mix);
+        // curve B is the reflection beyond it. An ellipse through either alone is off.
+        let centre = (300.0, 300.0);
+        let reflection_centre = (312.0, 296.0);
+        let rays = 360;
+        let reflection_at = |angle: f64| {
+            // |centre + t d - reflection_centre| = 170, the positive root.
+            let (sin, cos) = angle.sin_cos();
+            let (dx, dy) = (
+                centre.0 - reflection_centre.0,
+                centre.1 - reflection_centre.1,
+            );
+            let b = dx * cos - dy * sin;
+            let c = dx * dx + dy * dy - 170.0 * 170.0;
+            -b + (b * b - c).sqrt()
+        };
+        let mut per_ray = Vec::new();
+        let (mut a_chosen, mut b_chosen) = (Vec::new(), Vec::new());
+        for k in 0..rays {
+            let degrees = 360.0 * k as f64 / rays as f64;
+            let angle = degrees.to_radians();
+            let ring = Candidate {
+                radius: 200.0,
+                amplitude: 100.0,
+                screened: None,
+            };
+            let reflection = Candidate {
+                radius: reflection_at(angle),
+                amplitude: 50.0,
+                screened: None,
+            };
+            let (found, a, b) = if degrees < 90.0 {
+                (vec![reflection], Some(0), None)
+            } else if degrees < 180.0 {
+                (vec![ring], Some(0), None)
+            } else {
+                (vec![reflection, ring], Some(1), Some(0))
+            };
+            per_ray.push(found);
+            a_chosen.push(a);
+            b_chosen.push(b);
+        }
+        let pass = pass_of(centre, &per_ray);
+        let fit = |chosen: Vec<Option<usize>>| RingFit {
+            curve: RadiusCurve {
+                coefficients: vec![190.0],
+            },
+            support: chosen.iter().flatten().count(),
+            chosen,
+        };
+        let (a, b) = (fit(a_chosen), fit(b_chosen));
+        let options = RingOptions::default();
+        let a_first = ring_ellipse(&pass, &options, &a, Some(&b)).unwrap();
+        let b_first = ring_ellipse(&pass, &options, &b, Some(&a)).unwrap();
+        assert_eq!(a_first, b_first);
+        assert!(
+            (a_first.centre.0 - centre.0).abs() < 1e-6
+                && (a_first.centre.1 - centre.1).abs() < 1e-6,
+            "{a_first:?}"
+        );
+        assert!(
+            (a_first.semi_axes.0 - 200.0).abs() < 1e-6
+                && (a_first.semi_axes.1 - 200.0).abs() < 1e-6
+        );
+        // The ring refound near that ellipse is the ring alone, on the 270 rays it shows on.
+        let refound = ring_near_its_ellipse(&pass, &options, &b, &a).unwrap();
+        assert_eq!(refound.support, 270);
+        for (_, p) in ring_points(&pass, &refound) {
+            assert!((p.radius - 200.0).abs() < 1e-9, "{p:?}");
+        }
     }
 
     #[test]

@@ -1,6 +1,8 @@
 //! One image's channel as a plane of samples (background subtracted, with its clipping), and
 //! the bilinear profile along a ray.
 
+use std::ops::Range;
+
 use crate::background::BackgroundFrames;
 use crate::{PeakError, PeakOptions};
 
@@ -9,7 +11,12 @@ use crate::{PeakError, PeakOptions};
 pub(crate) struct ChannelPlane {
     pub(crate) width: usize,
     pub(crate) height: usize,
-    values: Vec<f64>,
+    /// The samples in single precision: exact for those of 8- and 16-bit images and of EXR
+    /// (half or float), for sums, differences and halves of them (`r-g`, `r-(g+b)/2`) and for
+    /// their laser-off differences; other weights (luma) round at 6e-8 of the value, far below
+    /// any image's noise. Half the memory of `f64`, so the rays read half as many cache lines
+    /// (the sampling waits on them) and a frame maps half as many fresh pages.
+    values: Vec<f32>,
     /// Per row, the level at or above which a sample is clipped (`None`: none is), as the row
     /// reader gives it ([`BackgroundFrames::read_laser_rows`]); empty when no sample is.
     clip_levels: Vec<Option<f64>>,
@@ -47,7 +54,7 @@ impl ChannelPlane {
         backgrounds.read_laser_rows(path, options, |_, _, profile, level| match profile {
             Ok(row) => {
                 width = row.len();
-                values.extend_from_slice(row);
+                values.extend(row.iter().map(|&v| v as f32));
                 levels.push(level);
             }
             Err(err) => {
@@ -67,7 +74,11 @@ impl ChannelPlane {
             });
         }
         let any_clipped = levels.iter().enumerate().any(|(r, level)| {
-            level.is_some_and(|l| values[r * width..(r + 1) * width].iter().any(|&v| v >= l))
+            level.is_some_and(|l| {
+                values[r * width..(r + 1) * width]
+                    .iter()
+                    .any(|&v| f64::from(v) >= l)
+            })
         });
         Ok(Self {
             width,
@@ -84,13 +95,13 @@ impl ChannelPlane {
         Self {
             width,
             height,
-            values,
+            values: values.into_iter().map(|v| v as f32).collect(),
             clip_levels: Vec::new(),
         }
     }
 
     fn clipped(&self, x: usize, y: usize) -> bool {
-        self.clip_levels[y].is_some_and(|l| self.values[y * self.width + x] >= l)
+        self.clip_levels[y].is_some_and(|l| f64::from(self.values[y * self.width + x]) >= l)
     }
 
     /// The distances along the ray from `centre` in direction `(du, dv)` (a unit vector)
@@ -114,68 +125,103 @@ impl ChannelPlane {
         (lo <= hi).then_some((lo, hi))
     }
 
-    /// Samples the plane bilinearly along the ray from `centre` at `angle` (radians,
-    /// counter-clockwise as seen: direction `(cos a, -sin a)`), at the distances `j * step`
-    /// (`j >= 1`) that lie inside the image, into `profile` (cleared first).
-    pub(crate) fn sample_ray(
+    /// Samples the plane bilinearly along the rays from `centre` at `angles` (radians,
+    /// counter-clockwise as seen: direction `(cos a, -sin a)`), each at the distances
+    /// `j * step` (`j >= 1`) that lie inside the image, appended to `profiles` ray after ray:
+    /// `spans` (cleared first) holds each ray's span and the range of its samples there.
+    pub(crate) fn sample_rays(
         &self,
         centre: (f64, f64),
-        angle: f64,
+        angles: &[f64],
         step: f64,
-        profile: &mut Vec<f64>,
-    ) -> RaySpan {
-        profile.clear();
-        let (sin, cos) = angle.sin_cos();
-        let direction = (cos, -sin);
-        let Some((lo, hi)) = self.inside(centre, direction, step) else {
-            return RaySpan {
-                first: 0.0,
-                exit: None,
+        profiles: &mut Vec<f64>,
+        spans: &mut Vec<(RaySpan, Range<usize>)>,
+    ) {
+        spans.clear();
+        // Per ray: its direction and the index of its first sample.
+        let mut walks = Vec::with_capacity(angles.len());
+        for &angle in angles {
+            let (sin, cos) = angle.sin_cos();
+            let direction = (cos, -sin);
+            let start = profiles.len();
+            let Some((lo, hi)) = self.inside(centre, direction, step) else {
+                let span = RaySpan {
+                    first: 0.0,
+                    exit: None,
+                    clip_level: None,
+                };
+                spans.push((span, start..start));
+                walks.push((direction, 0.0));
+                continue;
+            };
+            // A hair of slack so that a sample on the last pixel centre is kept despite
+            // rounding.
+            let first_index = (lo / step - 1e-9).ceil();
+            let last_index = (hi / step + 1e-9).floor();
+            let count = (last_index - first_index + 1.0).max(0.0) as usize;
+            let span = RaySpan {
+                first: first_index * step,
+                exit: Some(hi),
                 clip_level: None,
             };
-        };
-        // A hair of slack so that a sample on the last pixel centre is kept despite rounding.
-        let first_index = (lo / step - 1e-9).ceil();
-        let last_index = (hi / step + 1e-9).floor();
-        let first = first_index * step;
-        let (max_u, max_v) = ((self.width - 1) as f64, (self.height - 1) as f64);
-        let mut clip_level = None::<f64>;
-        let count = (last_index - first_index + 1.0).max(0.0) as usize;
-        profile.reserve(count);
-        for j in 0..count {
-            let r = first + j as f64 * step;
-            let u = (centre.0 + r * direction.0).clamp(0.0, max_u);
-            let v = (centre.1 + r * direction.1).clamp(0.0, max_v);
-            // The cell's top-left pixel; the last cell of a row or column ends on its pixel.
-            let x = (u as usize).min(self.width - 2);
-            let y = (v as usize).min(self.height - 2);
-            let (fx, fy) = (u - x as f64, v - y as f64);
-            let at = y * self.width + x;
-            let top = self.values[at] + fx * (self.values[at + 1] - self.values[at]);
-            let below = self.values[at + self.width]
-                + fx * (self.values[at + self.width + 1] - self.values[at + self.width]);
-            let value = top + fy * (below - top);
-            if !self.clip_levels.is_empty()
-                && (self.clipped(x, y)
-                    || self.clipped(x + 1, y)
-                    || self.clipped(x, y + 1)
-                    || self.clipped(x + 1, y + 1))
-            {
-                clip_level = Some(clip_level.map_or(value, |l| l.min(value)));
+            spans.push((span, start..start + count));
+            walks.push((direction, span.first));
+            profiles.resize(start + count, 0.0);
+        }
+        for ((span, range), &(direction, first)) in spans.iter_mut().zip(&walks) {
+            for (j, out) in profiles[range.clone()].iter_mut().enumerate() {
+                let r = first + j as f64 * step;
+                let (value, clipped) =
+                    self.sample(centre.0 + r * direction.0, centre.1 + r * direction.1);
+                if clipped {
+                    span.clip_level = Some(span.clip_level.map_or(value, |l| l.min(value)));
+                }
+                *out = value;
             }
-            profile.push(value);
         }
-        RaySpan {
-            first,
-            exit: Some(hi),
-            clip_level,
-        }
+    }
+
+    /// The bilinear sample at `(u, v)` (clamped to the grid of pixel centres), and whether any
+    /// of its four pixels is clipped.
+    fn sample(&self, u: f64, v: f64) -> (f64, bool) {
+        let (max_u, max_v) = ((self.width - 1) as f64, (self.height - 1) as f64);
+        let (u, v) = (u.clamp(0.0, max_u), v.clamp(0.0, max_v));
+        // The cell's top-left pixel; the last cell of a row or column ends on its pixel.
+        let x = (u as usize).min(self.width - 2);
+        let y = (v as usize).min(self.height - 2);
+        let (fx, fy) = (u - x as f64, v - y as f64);
+        let at = y * self.width + x;
+        let value = |i: usize| f64::from(self.values[i]);
+        let top = value(at) + fx * (value(at + 1) - value(at));
+        let below =
+            value(at + self.width) + fx * (value(at + self.width + 1) - value(at + self.width));
+        let value = top + fy * (below - top);
+        let clipped = !self.clip_levels.is_empty()
+            && (self.clipped(x, y)
+                || self.clipped(x + 1, y)
+                || self.clipped(x, y + 1)
+                || self.clipped(x + 1, y + 1));
+        (value, clipped)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// One ray's samples into `profile`, and its span.
+    fn sample_ray(
+        plane: &ChannelPlane,
+        centre: (f64, f64),
+        angle: f64,
+        step: f64,
+        profile: &mut Vec<f64>,
+    ) -> RaySpan {
+        let mut spans = Vec::new();
+        profile.clear();
+        plane.sample_rays(centre, &[angle], step, profile, &mut spans);
+        spans[0].0
+    }
 
     #[test]
     fn bilinear_samples_reproduce_a_linear_image_and_stay_inside() {
@@ -186,7 +232,7 @@ mod tests {
         let plane = ChannelPlane::from_values(w, h, values);
         let mut profile = Vec::new();
         let angle = 30f64.to_radians();
-        let span = plane.sample_ray((1.5, 3.25), angle, 0.5, &mut profile);
+        let span = sample_ray(&plane, (1.5, 3.25), angle, 0.5, &mut profile);
         assert!(!profile.is_empty());
         for (j, value) in profile.iter().enumerate() {
             let r = span.first + j as f64 * 0.5;
@@ -202,11 +248,57 @@ mod tests {
         assert!((span.exit.unwrap() - 4.5 / angle.cos()).abs() < 1e-9);
         assert_eq!((span.first, profile.len()), (0.5, 10));
         // A ray pointing away from an image it starts outside of never enters it.
-        let away = plane.sample_ray((-5.0, 2.0), std::f64::consts::PI, 1.0, &mut profile);
+        let away = sample_ray(&plane, (-5.0, 2.0), std::f64::consts::PI, 1.0, &mut profile);
         assert_eq!((away.exit, profile.len()), (None, 0));
         // Along the last column exactly.
-        let edge = plane.sample_ray((6.0, 0.0), -std::f64::consts::FRAC_PI_2, 1.0, &mut profile);
+        let edge = sample_ray(
+            &plane,
+            (6.0, 0.0),
+            -std::f64::consts::FRAC_PI_2,
+            1.0,
+            &mut profile,
+        );
         assert_eq!(profile, vec![22.0, 32.0, 42.0, 52.0]);
         assert_eq!(edge.first, 1.0);
+    }
+}
+
+#[cfg(test)]
+mod many_rays {
+    use super::*;
+
+    #[test]
+    fn rays_sampled_together_are_the_rays_sampled_one_by_one() {
+        // A textured plane with clipped pixels; rays from inside and from outside the image,
+        // of different lengths, one that misses it.
+        let (w, h) = (23, 17);
+        let values: Vec<f32> = (0..w * h)
+            .map(|i| ((i * 37 % 101) as f32) * 2.5 + (i / w) as f32)
+            .collect();
+        let levels = vec![Some(240.0); h];
+        let plane = ChannelPlane {
+            width: w,
+            height: h,
+            values,
+            clip_levels: levels,
+        };
+        for centre in [(11.3, 8.6), (-4.0, 3.0)] {
+            let angles: Vec<f64> = (0..40).map(|k| f64::from(k) * 0.157).collect();
+            let (mut together, mut spans) = (Vec::new(), Vec::new());
+            plane.sample_rays(centre, &angles, 0.7, &mut together, &mut spans);
+            assert_eq!(spans.len(), angles.len());
+            let mut one = Vec::new();
+            let mut clipped_rays = 0;
+            for (&angle, (span, range)) in angles.iter().zip(&spans) {
+                let mut single = Vec::new();
+                one.clear();
+                plane.sample_rays(centre, &[angle], 0.7, &mut one, &mut single);
+                assert_eq!(single[0].0, *span);
+                assert_eq!(one[..], together[range.clone()]);
+                clipped_rays += usize::from(span.clip_level.is_some());
+            }
+            assert!(clipped_rays > 0, "the test should cross clipped pixels");
+            assert!(spans.iter().any(|(s, _)| s.exit.is_none()) == (centre.0 < 0.0));
+        }
     }
 }
