@@ -20,8 +20,10 @@
 //! from the image's centre, the ring found on it as below, the ellipse through its points
 //! (algebraic, by the SVD, refitted without outliers; with a second curve in view, first
 //! through the brighter of the two curves' points on each ray both are on, whichever curve
-//! holds it, then through the points of either curve near that ellipse), the ellipse's centre,
-//! then the full pass from there. With a second curve on the full pass, the ring is refound
+//! holds it, then through the points of either curve near that ellipse), the ellipse's centre
+//! (when that ellipse is missing or does not contain the image's centre, whose rays cross the
+//! ring twice or not at all, a second coarse pass from the mean of the ring's points, inside the
+//! ring), then the full pass from there. With a second curve on the full pass, the ring is refound
 //! among the candidates within 4 gates of that same ellipse (the curve found first can mix the
 //! ring and its reflection), and the second curve is sought again beside it. The first record
 //! of each image (ray 0) says which centre was used in its message (`centre U,V (given)` or
