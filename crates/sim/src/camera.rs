@@ -27,6 +27,12 @@ pub struct BrownConrady {
 }
 
 impl BrownConrady {
+    /// The coefficients in OpenCV's order, `[k1, k2, p1, p2, k3]` (the order of
+    /// `laserprof-camera`'s `LensModel::Opencv5`).
+    pub fn opencv(&self) -> [f64; 5] {
+        [self.k1, self.k2, self.p1, self.p2, self.k3]
+    }
+
     /// Distorts normalised coordinates `(x, y)`.
     pub fn distort(&self, x: f64, y: f64) -> (f64, f64) {
         let r2 = x * x + y * y;
@@ -96,6 +102,14 @@ pub struct Intrinsics {
     pub width: u32,
     /// Image height in pixels.
     pub height: u32,
+}
+
+impl Intrinsics {
+    /// `[fx, fy, cx, cy]`, the order of OpenCV's camera matrix entries (and of
+    /// `laserprof-camera`'s pinhole parameters).
+    pub fn focal_and_principal(&self) -> [f64; 4] {
+        [self.fx, self.fy, self.cx, self.cy]
+    }
 }
 
 /// A rigid transform from world to camera frame: `X_c = rotation * X_w + translation`.

@@ -49,15 +49,7 @@ fn exact_corners_recover_the_camera_to_1e6_px() {
     )
     .unwrap();
     let t = sim_intrinsics();
-    let d = t.distortion;
-    let truth = PinholeCamera::new(
-        640,
-        480,
-        LensModel::Opencv5,
-        [t.fx, t.fy, t.cx, t.cy],
-        &[d.k1, d.k2, d.p1, d.p2, d.k3],
-    )
-    .unwrap();
+    let truth = library_camera(&t);
     let (rms, max) = cross_validation::projection_difference(&truth, &cal.camera).unwrap();
     eprintln!(
         "exact: rms_px {:e}, projection diff rms {rms:e} max {max:e}, params {:?}",

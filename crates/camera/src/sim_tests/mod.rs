@@ -73,13 +73,12 @@ pub(crate) fn corner_rms(found: &[Vector2<f64>], truth: &[Vector2<f64>]) -> f64 
 
 /// The library camera equal to a sim camera's intrinsics.
 pub(crate) fn library_camera(k: &Intrinsics) -> PinholeCamera {
-    let d = k.distortion;
     PinholeCamera::new(
         k.width,
         k.height,
         LensModel::Opencv5,
-        [k.fx, k.fy, k.cx, k.cy],
-        &[d.k1, d.k2, d.p1, d.p2, d.k3],
+        k.focal_and_principal(),
+        &k.distortion.opencv(),
     )
     .unwrap()
 }

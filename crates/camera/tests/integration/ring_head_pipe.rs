@@ -26,13 +26,12 @@ fn intrinsics() -> laserprof_sim::camera::Intrinsics {
 
 fn camera() -> PinholeCamera {
     let k = intrinsics();
-    let d = k.distortion;
     PinholeCamera::new(
         k.width,
         k.height,
         LensModel::Opencv5,
-        [k.fx, k.fy, k.cx, k.cy],
-        &[d.k1, d.k2, d.p1, d.p2, d.k3],
+        k.focal_and_principal(),
+        &k.distortion.opencv(),
     )
     .unwrap()
 }

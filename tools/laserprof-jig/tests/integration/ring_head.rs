@@ -15,7 +15,7 @@ use laserprof_camera::ring_head_calibration::RingCalibrationSource;
 use laserprof_camera::ring_head_file::RingHeadFile;
 use laserprof_camera::{LaserSurface, LensModel, PinholeCamera, RingHead};
 use laserprof_peak::rings::{RING_COLUMNS, RingOptions, extract_rings_file};
-use laserprof_sim::camera::{Camera, CameraPose};
+use laserprof_sim::camera::{Camera, CameraPose, Intrinsics};
 use laserprof_sim::chessboard::{self, Board, Look};
 use laserprof_sim::encode::{ImageFormat, encode_raster};
 use laserprof_sim::rings::{PipePlacement, RingScene, render_ring};
@@ -30,17 +30,20 @@ const BOARD: Board = Board {
     margin: 6.0,
 };
 
-fn truth() -> RingHead {
-    let k = chessboard::vga_test_camera();
-    let d = k.distortion;
-    let camera = PinholeCamera::new(
+/// The library's camera for a simulated one (the same Brown-Conrady coefficients).
+fn library_camera(k: &Intrinsics) -> PinholeCamera {
+    PinholeCamera::new(
         k.width,
         k.height,
         LensModel::Opencv5,
-        [k.fx, k.fy, k.cx, k.cy],
-        &[d.k1, d.k2, d.p1, d.p2, d.k3],
+        k.focal_and_principal(),
+        &k.distortion.opencv(),
     )
-    .unwrap();
+    .unwrap()
+}
+
+fn truth() -> RingHead {
+    let camera = library_camera(&chessboard::vga_test_camera());
     RingHead::exact(
         camera,
         LaserSurface::Plane {
@@ -220,16 +223,7 @@ fn write_pipe_frame(dir: &Path, diameter: f64, seed: u64, table: &mut String) ->
 fn ring_head_from_rendered_calibration_pipes_measures_a_held_out_pipe() {
     let tmp = tempfile::tempdir().unwrap();
     let standard = RingScene::standard();
-    let k = standard.camera;
-    let d = k.distortion;
-    let camera = PinholeCamera::new(
-        k.width,
-        k.height,
-        LensModel::Opencv5,
-        [k.fx, k.fy, k.cx, k.cy],
-        &[d.k1, d.k2, d.p1, d.p2, d.k3],
-    )
-    .unwrap();
+    let camera = library_camera(&standard.camera);
     let camera_path = tmp.path().join("camera.json");
     std::fs::write(
         &camera_path,

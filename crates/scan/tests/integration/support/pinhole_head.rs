@@ -30,13 +30,12 @@ pub fn laser_rows() -> RowSpec {
 /// The library's camera for a simulated one (the same Brown-Conrady coefficients).
 fn library_camera(head: &JigHead) -> anyhow::Result<PinholeCamera> {
     let k = &head.camera.intrinsics;
-    let d = k.distortion;
     Ok(PinholeCamera::new(
         k.width,
         k.height,
         LensModel::Opencv5,
-        [k.fx, k.fy, k.cx, k.cy],
-        &[d.k1, d.k2, d.p1, d.p2, d.k3],
+        k.focal_and_principal(),
+        &k.distortion.opencv(),
     )?)
 }
 
