@@ -146,8 +146,8 @@ impl RingHeadCertification {
 /// `confidence` (module documentation).
 ///
 /// # Errors
-/// [`CameraError::InvalidArgument`] for a tolerance that is not positive or a confidence
-/// outside (0, 1); [`CameraError::Stats`] when the t quantile cannot be computed.
+/// [`CameraError::InvalidArgument`] for a tolerance that is not positive;
+/// [`CameraError::Stats`] for a confidence outside (0, 1).
 pub fn certify_ring_head(
     cal: &RingHeadCalibration,
     unit: &str,
@@ -159,13 +159,8 @@ pub fn certify_ring_head(
             "the tolerance must be a positive length, got {tolerance}"
         )));
     }
-    if !(confidence > 0.0 && confidence < 1.0) {
-        return Err(CameraError::InvalidArgument(format!(
-            "the confidence must lie in (0, 1), got {confidence}"
-        )));
-    }
     let group = cal.source.group_word();
-    let t = laserprof_stats::dist::t_quantile(0.5 * (1.0 + confidence), cal.dof.max(1) as f64)?;
+    let t = laserprof_stats::dist::t_two_sided_critical(confidence, cal.dof.max(1) as f64)?;
     let s = cal.residual_sd;
     let head = &cal.head;
     let half_width_at = |px: &Vector2<f64>| {

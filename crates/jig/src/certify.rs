@@ -120,8 +120,9 @@ impl Certification {
 /// FAIL.
 ///
 /// # Errors
-/// [`JigError::InvalidArgument`] for a tolerance that is not positive or a confidence outside
-/// (0, 1); [`JigError::Pixel`] when the model cannot be evaluated over its own range.
+/// [`JigError::InvalidArgument`] for a tolerance that is not positive; [`JigError::Stats`] for a
+/// confidence outside (0, 1); [`JigError::Pixel`] when the model cannot be evaluated over its
+/// own range.
 pub fn certify(
     model: &JigModel,
     tolerance: f64,
@@ -132,13 +133,8 @@ pub fn certify(
             "the tolerance must be a positive length, got {tolerance}"
         )));
     }
-    if !(confidence > 0.0 && confidence < 1.0) {
-        return Err(JigError::InvalidArgument(format!(
-            "the confidence must lie in (0, 1), got {confidence}"
-        )));
-    }
     let dof = model.statistics.dof.max(1) as f64;
-    let t_critical = laserprof_stats::dist::t_quantile(0.5 * (1.0 + confidence), dof)?;
+    let t_critical = laserprof_stats::dist::t_two_sided_critical(confidence, dof)?;
     let r = model.valid_range;
     let mut pixels: Vec<f64> = (0..RANGE_SAMPLES)
         .map(|i| r.pixel_min + (r.pixel_max - r.pixel_min) * i as f64 / (RANGE_SAMPLES - 1) as f64)

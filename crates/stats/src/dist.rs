@@ -162,6 +162,41 @@ pub fn t_two_sided_p(t: f64, dof: f64) -> Result<f64, StatsError> {
         .unwrap_or_else(|| 2.0 * ContinuousCDF::sf(&d, t.abs())))
 }
 
+/// The probability `(1 + confidence) / 2` below the upper end of a two-sided interval at
+/// `confidence`.
+///
+/// ```
+/// assert_eq!(laserprof_stats::dist::two_sided_probability(0.95).unwrap(), 0.975);
+/// assert!(laserprof_stats::dist::two_sided_probability(1.0).is_err());
+/// ```
+///
+/// # Errors
+/// [`StatsError::InvalidArgument`] when `confidence` is not in (0, 1).
+pub fn two_sided_probability(confidence: f64) -> Result<f64, StatsError> {
+    if confidence > 0.0 && confidence < 1.0 {
+        Ok(0.5 + 0.5 * confidence)
+    } else {
+        Err(StatsError::InvalidArgument(format!(
+            "confidence must lie strictly between 0 and 1, got {confidence}"
+        )))
+    }
+}
+
+/// The two-sided critical value of Student t at `confidence` on `dof` degrees of freedom,
+/// `t_{(1 + C)/2, dof}`: the half-width of a confidence or prediction interval in standard
+/// errors.
+///
+/// ```
+/// let t = laserprof_stats::dist::t_two_sided_critical(0.95, 10.0).unwrap();
+/// assert!((t - 2.228_138_851_986_274).abs() < 1e-12); // scipy.stats.t.ppf(0.975, 10)
+/// ```
+///
+/// # Errors
+/// [`StatsError::InvalidArgument`] when `confidence` is not in (0, 1) or `dof <= 0`.
+pub fn t_two_sided_critical(confidence: f64, dof: f64) -> Result<f64, StatsError> {
+    t_quantile(two_sided_probability(confidence)?, dof)
+}
+
 /// The Student t quantile: `t` with `P(T <= t) = p` (`dof = inf` is the normal).
 ///
 /// # Errors

@@ -758,7 +758,7 @@ fn propagate_impl(
             })
             .collect();
         let dof_eff = effective_dof(inputs, &used, &d.gradient, u);
-        let k = dist::t_quantile(0.5 + 0.5 * options.coverage, dof_eff)?;
+        let k = dist::t_two_sided_critical(options.coverage, dof_eff)?;
         outputs.push(OutputEstimate {
             name: model.outputs[o].0.clone(),
             value: d.value,

@@ -108,7 +108,11 @@ impl Summary {
     /// # Errors
     /// [`StatsError::InvalidArgument`] when `confidence` is not in (0, 1).
     pub fn mean_ci_z(&self, confidence: f64) -> Result<Interval, StatsError> {
-        Ok(self.interval(dist::normal_quantile(two_sided(confidence)?)?))
+        Ok(
+            self.interval(dist::normal_quantile(dist::two_sided_probability(
+                confidence,
+            )?)?),
+        )
     }
 
     /// Confidence interval of the mean by Student t on `n - 1` dof (right for small n).
@@ -116,27 +120,13 @@ impl Summary {
     /// # Errors
     /// [`StatsError::InvalidArgument`] when `confidence` is not in (0, 1).
     pub fn mean_ci_t(&self, confidence: f64) -> Result<Interval, StatsError> {
-        Ok(self.interval(dist::t_quantile(
-            two_sided(confidence)?,
-            (self.n - 1) as f64,
-        )?))
+        Ok(self.interval(dist::t_two_sided_critical(confidence, (self.n - 1) as f64)?))
     }
 
     /// The interval `mean +/- critical sd / sqrt(n)` for a given critical value (the dissertation's
     /// rounded 1.96, say).
     pub fn mean_ci_with(&self, critical: f64) -> Interval {
         self.interval(critical)
-    }
-}
-
-/// The upper-tail probability of a two-sided interval at `confidence`.
-fn two_sided(confidence: f64) -> Result<f64, StatsError> {
-    if confidence > 0.0 && confidence < 1.0 {
-        Ok(0.5 + 0.5 * confidence)
-    } else {
-        Err(StatsError::InvalidArgument(format!(
-            "confidence must lie strictly between 0 and 1, got {confidence}"
-        )))
     }
 }
 

@@ -173,24 +173,13 @@ pub struct RegressionTable {
     pub predictions: Vec<Prediction>,
 }
 
-fn check_confidence(confidence: f64) -> Result<(), StatsError> {
-    if confidence > 0.0 && confidence < 1.0 {
-        Ok(())
-    } else {
-        Err(StatsError::InvalidArgument(format!(
-            "confidence must lie strictly between 0 and 1, got {confidence}"
-        )))
-    }
-}
-
 impl LinearFit {
     /// The two-sided critical t at `confidence` on the residual degrees of freedom.
     ///
     /// # Errors
     /// [`StatsError::InvalidArgument`] when `confidence` is not in (0, 1).
     pub fn t_crit(&self, confidence: f64) -> Result<f64, StatsError> {
-        check_confidence(confidence)?;
-        dist::t_quantile(0.5 + 0.5 * confidence, self.df_residual() as f64)
+        dist::t_two_sided_critical(confidence, self.df_residual() as f64)
     }
 
     /// The regression F statistic `(SS_reg / df_model) / (SS_res / df_residual)`.
