@@ -146,17 +146,10 @@ mod tests {
         for frame in [Frame::Uncorrected, Frame::Corrected] {
             let (nominal, range) = colour_scale(&series, frame);
             let text = ply::point_cloud_ply(&series, frame, nominal, range);
-            let (header, body) = text.split_once("end_header\n").unwrap();
-            let declared: usize = header
-                .lines()
-                .find_map(|l| l.strip_prefix("element vertex "))
-                .unwrap()
-                .parse()
-                .unwrap();
-            let rows: Vec<&str> = body.lines().collect();
-            assert_eq!(rows.len(), declared);
-            let properties = header.lines().filter(|l| l.starts_with("property")).count();
-            assert!(rows.iter().all(|r| r.split(' ').count() == properties));
+            // The reader checks the declared count and each row's length.
+            let cloud = ply::read_ascii_cloud(&text, std::path::Path::new("cloud.ply")).unwrap();
+            let declared = cloud.vertices.len();
+            assert_eq!(cloud.properties.len(), 11);
             // Stop 4's rear ring is all zeros: uncorrected drops its 36 points; corrected also
             // the front ring of that stop (no pose).
             let expected = if frame == Frame::Uncorrected {
@@ -165,7 +158,7 @@ mod tests {
                 3 * 72
             };
             assert_eq!(declared, expected, "{frame:?}");
-            assert!(header.contains(&format!("comment omitted {} points", 4 * 72 - expected)));
+            assert!(text.contains(&format!("comment omitted {} points", 4 * 72 - expected)));
         }
     }
 

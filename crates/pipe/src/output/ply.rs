@@ -9,10 +9,12 @@
 //! the corrected cloud, are not vertices; the header says how many in a `comment omitted` line.
 
 use std::fmt::Write;
+use std::path::Path;
 
 use nalgebra::Point3;
 
 use super::{Frame, deviation_colour};
+use crate::error::Error;
 use crate::repair::PointStatus;
 use crate::ring::Head;
 use crate::scan::SeriesResult;
@@ -160,4 +162,159 @@ pub fn cloud_ply(header: &CloudHeader<'_>, points: &[CloudPoint]) -> String {
     );
     out.push_str(&body);
     out
+}
+
+/// An ASCII PLY cloud read back: its vertex properties in order and one row of numbers per
+/// vertex.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AsciiCloud {
+    /// The vertex element's property names (`x`, `y`, `z`, `radius`, ...).
+    pub properties: Vec<String>,
+    /// One row per vertex, a number per property.
+    pub vertices: Vec<Vec<f64>>,
+}
+
+/// Reads an ASCII PLY cloud of one vertex element, as [`cloud_ply`] writes it, from `text`
+/// (the contents of `path`, which names it in errors), checking that the header declares as
+/// many vertices, and each vertex as many numbers, as there are.
+///
+/// ```
+/// use laserprof_pipe::output::ply::read_ascii_cloud;
+/// let text = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n\
+///             end_header\n1 2\n3.5 -4\n";
+/// let cloud = read_ascii_cloud(text, "a.ply".as_ref()).unwrap();
+/// assert_eq!(cloud.properties, ["x", "y"]);
+/// assert_eq!(cloud.vertices, [vec![1.0, 2.0], vec![3.5, -4.0]]);
+/// ```
+///
+/// # Errors
+/// [`Error::ScanFile`] naming the line: not an ASCII PLY, no `element vertex` count or
+/// `end_header`, a vertex with too few or too many values or one that is not a number, fewer or
+/// more vertices than declared.
+pub fn read_ascii_cloud(text: &str, path: &Path) -> Result<AsciiCloud, Error> {
+    let error = |line: usize, message: String| Error::ScanFile {
+        file: path.to_path_buf(),
+        line,
+        message,
+    };
+    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
+    if lines.next().map(|(_, l)| l) != Some("ply") {
+        return Err(error(1, "not a PLY file (no 'ply' line first)".into()));
+    }
+    let (mut declared, mut properties, mut ascii) = (None, Vec::new(), false);
+    let body_start = loop {
+        let Some((n, line)) = lines.next() else {
+            return Err(error(0, "the header has no 'end_header' line".into()));
+        };
+        let words: Vec<&str> = line.split_whitespace().collect();
+        match words.as_slice() {
+            ["end_header"] => break n + 1,
+            ["format", "ascii", _] => ascii = true,
+            ["format", other, _] => {
+                return Err(error(n, format!("format {other}: only ascii is read")));
+            }
+            ["element", "vertex", count] => {
+                declared = Some(
+                    count
+                        .parse::<usize>()
+                        .map_err(|_| error(n, format!("'{count}' is not a vertex count")))?,
+                );
+            }
+            ["element", other, ..] => {
+                return Err(error(
+                    n,
+                    format!("element {other}: only a vertex element is read"),
+                ));
+            }
+            ["property", .., name] if declared.is_some() => properties.push((*name).to_string()),
+            _ => {}
+        }
+    };
+    if !ascii {
+        return Err(error(0, "the header has no 'format ascii 1.0' line".into()));
+    }
+    let Some(declared) = declared else {
+        return Err(error(0, "the header has no 'element vertex N' line".into()));
+    };
+    let mut vertices = Vec::with_capacity(declared);
+    for (n, line) in lines {
+        let row = line
+            .split_whitespace()
+            .map(|v| {
+                v.parse::<f64>()
+                    .map_err(|_| error(n, format!("'{v}' is not a number")))
+            })
+            .collect::<Result<Vec<f64>, Error>>()?;
+        if row.len() != properties.len() {
+            return Err(error(
+                n,
+                format!("{} values for {} properties", row.len(), properties.len()),
+            ));
+        }
+        vertices.push(row);
+    }
+    if vertices.len() != declared {
+        return Err(error(
+            body_start + vertices.len(),
+            format!(
+                "{} vertices, the header declares {declared}",
+                vertices.len()
+            ),
+        ));
+    }
+    Ok(AsciiCloud {
+        properties,
+        vertices,
+    })
+}
+
+#[cfg(test)]
+mod read_back {
+    use super::*;
+
+    #[test]
+    fn bad_clouds_are_errors_that_name_the_line() {
+        let header = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n";
+        let read =
+            |text: &str| read_ascii_cloud(text, Path::new("c.ply")).map_err(|e| e.to_string());
+        assert_eq!(read(&format!("{header}1\n2\n")).unwrap().vertices.len(), 2);
+        for (text, says) in [
+            ("", "c.ply:1: not a PLY file"),
+            (
+                "ply\nformat ascii 1.0\nelement vertex 1\n",
+                "no 'end_header'",
+            ),
+            (
+                "ply\nformat binary_little_endian 1.0\nend_header\n",
+                "c.ply:2: format binary",
+            ),
+            (
+                "ply\nformat ascii 1.0\nend_header\n",
+                "no 'element vertex N'",
+            ),
+            (
+                "ply\nformat ascii 1.0\nelement vertex two\n",
+                "c.ply:3: 'two' is not a vertex count",
+            ),
+            (
+                &format!("{header}1\n"),
+                "c.ply:7: 1 vertices, the header declares 2",
+            ),
+            (
+                &format!("{header}1\n2\n3\n"),
+                "3 vertices, the header declares 2",
+            ),
+            (
+                &format!("{header}1\nNaNx\n"),
+                "c.ply:7: 'NaNx' is not a number",
+            ),
+            (
+                &format!("{header}1\n2 3\n"),
+                "c.ply:7: 2 values for 1 properties",
+            ),
+        ] {
+            let err = read(text).unwrap_err();
+            assert!(err.contains(says), "{text:?}: {err}");
+        }
+    }
 }

@@ -9,11 +9,13 @@
 
 use std::f64::consts::TAU;
 use std::fmt::Write as _;
+use std::path::Path;
 
 use laserprof_camera::ring_records::parse_ring_records;
 use laserprof_camera::{LaserSurface, LensModel, PinholeCamera, RingHead};
 use laserprof_pipe::SectionGeometry;
 use laserprof_pipe::SectionPoint;
+use laserprof_pipe::output::ply::read_ascii_cloud;
 use laserprof_scan::ring_scan::{RingScanOptions, parse_frames, process_ring_scan};
 use nalgebra::Vector3;
 use rand::SeedableRng;
@@ -291,22 +293,12 @@ fn scan(head: &RingHead, seed: u64) -> laserprof_scan::ring_scan::RingScanResult
     .unwrap()
 }
 
-/// The PLY's vertices as rows of numbers, after checking the header declares their count.
+/// The PLY's vertices as rows of numbers (the reader checks the header's count and each row's
+/// length).
 fn ply_vertices(text: &str) -> Vec<Vec<f64>> {
-    let (header, body) = text.split_once("end_header\n").unwrap();
-    let declared: usize = header
-        .lines()
-        .find_map(|l| l.strip_prefix("element vertex "))
-        .unwrap()
-        .parse()
-        .unwrap();
-    let rows: Vec<Vec<f64>> = body
-        .lines()
-        .map(|l| l.split(' ').map(|v| v.parse().unwrap()).collect())
-        .collect();
-    assert_eq!(rows.len(), declared);
-    assert!(rows.iter().all(|r| r.len() == 11));
-    rows
+    let cloud = read_ascii_cloud(text, Path::new("cloud.ply")).unwrap();
+    assert_eq!(cloud.properties.len(), 11);
+    cloud.vertices
 }
 
 /// How far (mm, along the radius) a cross-section point lies off the pipe's oval wall.

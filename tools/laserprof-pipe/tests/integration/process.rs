@@ -9,6 +9,8 @@
 use std::path::Path;
 use std::process::Command;
 
+use laserprof_pipe::output::ply::read_ascii_cloud;
+
 use crate::scan_gen;
 use scan_gen::{GenSpec, TACTILE_ZERO_IN, copy_with_two_bad_images, generate};
 
@@ -138,13 +140,10 @@ fn a_simulated_scan_goes_from_images_to_a_report() {
         "laser_corrected.ply",
         "tactile_corrected.ply",
     ] {
-        let text = std::fs::read_to_string(out.join(name)).unwrap();
-        let (header, body) = text.split_once("end_header\n").unwrap();
-        assert!(
-            header.contains(&format!("element vertex {}", 3 * 2 * n)),
-            "{name}"
-        );
-        assert_eq!(body.lines().count(), 3 * 2 * n);
+        let path = out.join(name);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let cloud = read_ascii_cloud(&text, &path).unwrap();
+        assert_eq!(cloud.vertices.len(), 3 * 2 * n, "{name}");
     }
     let png = image::open(out.join("laser_radius_map.png")).unwrap();
     assert_eq!((png.width(), png.height()), ((2 * n as u32 + 2) * 3, 3 * 3));
