@@ -688,3 +688,43 @@ fn a_centre_outside_the_ring_keeps_the_nearer_crossing_and_names_the_other() {
         );
     }
 }
+
+/// Frames as many in-pipe cameras store them: baseline JPEG (the image crate's encoder,
+/// colour subsampled), which the renderer's model does not include: blocking and ringing
+/// around the thin ring, colour smeared across it. The clean frame, the hard frame with
+/// reflections and cables, and the faint ring on a lit wall read by `r-(g+b)/2`.
+#[test]
+fn jpeg_frames_keep_the_ring_and_put_no_point_off_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut lit = stripe_noise_scene(1.5);
+    lit.look.peak = 0.35;
+    lit.look.brightness_ratio = 2.0;
+    lit.look.wall_light = 0.8;
+    let cases = [
+        ("clean", stripe_noise_scene(1.5), RingOptions::default()),
+        (
+            "reflections and cables",
+            hard_scene(false),
+            hard_options(false),
+        ),
+        ("faint ring on a lit wall", lit, hard_options(true)),
+    ];
+    for quality in [90, 75] {
+        for (name, scene, options) in &cases {
+            let frame = render_ring(scene, 7).unwrap();
+            let path = dir.path().join("frame.jpg");
+            let jpeg = encode_raster(&frame.image, ImageFormat::Jpeg { quality }).unwrap();
+            std::fs::write(&path, jpeg).unwrap();
+            let records = extract_rings_file(&path, options);
+            assert_one_record_per_ray(&records, 1080);
+            let s = score(&records, &frame.truth);
+            println!("JPEG quality {quality}, {name}: {s:?}");
+            assert!(s.found * 100 >= s.visible * 95, "{quality} {name}: {s:?}");
+            assert!(s.worst_off_ring <= 2.0, "{quality} {name}: {s:?}");
+            if *name == "clean" {
+                // The accuracy goal at the stripe tests' noise holds through the compression.
+                assert!(s.rms <= 0.05, "{quality}: {s:?}");
+            }
+        }
+    }
+}
