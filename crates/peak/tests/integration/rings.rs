@@ -37,6 +37,16 @@ fn stripe_noise_scene(sigma_px: f64) -> RingScene {
     scene
 }
 
+/// A faint red ring (0.35 of full scale, 2-fold) on a bright yellowish wall (0.8 at the
+/// corners): the robot's lights on.
+fn lit_wall_scene() -> RingScene {
+    let mut scene = stripe_noise_scene(1.5);
+    scene.look.peak = 0.35;
+    scene.look.brightness_ratio = 2.0;
+    scene.look.wall_light = 0.8;
+    scene
+}
+
 /// Renders `scene`, writes it into `dir` as `name` and extracts its ring.
 fn extract(
     dir: &Path,
@@ -355,10 +365,7 @@ fn hard_frames_uneven_ring_bright_edge_columns_and_a_faint_ring_on_a_lit_wall() 
     assert!(s.rms <= 0.1, "{s:?}");
     // A faint red ring on a bright yellowish wall (the robot's lights on): red alone is
     // outshone near the edge; the colour difference cancels the wall.
-    let mut lit = stripe_noise_scene(1.5);
-    lit.look.peak = 0.35;
-    lit.look.brightness_ratio = 2.0;
-    lit.look.wall_light = 0.8;
+    let lit = lit_wall_scene();
     let difference = RingOptions {
         channel: "r-(g+b)/2".parse().unwrap(),
         ..RingOptions::default()
@@ -436,22 +443,21 @@ fn the_parallel_batch_gives_the_sequential_records_in_input_order() {
 /// mount hiding 250-290 degrees; `lit`: a faint ring on a bright yellowish wall (the robot's
 /// lights on), else a six-fold uneven ring with highlights and bright edge columns.
 fn hard_scene(lit: bool) -> RingScene {
-    let mut scene = stripe_noise_scene(1.5);
-    if lit {
-        scene.look.peak = 0.35;
-        scene.look.brightness_ratio = 2.0;
-        scene.look.wall_light = 0.8;
+    let mut scene = if lit {
+        lit_wall_scene()
     } else {
-        scene.look.peak = 0.9;
-        scene.look.brightness_ratio = 6.0;
-        scene.look.highlights = vec![Highlight {
+        let mut uneven = stripe_noise_scene(1.5);
+        uneven.look.peak = 0.9;
+        uneven.look.brightness_ratio = 6.0;
+        uneven.look.highlights = vec![Highlight {
             azimuth_deg: 60.0,
             sigma_deg: 3.0,
             gain: 3.0,
         }];
-        scene.look.edge_columns = 3;
-        scene.look.edge_column_level = 0.7;
-    }
+        uneven.look.edge_columns = 3;
+        uneven.look.edge_column_level = 0.7;
+        uneven
+    };
     scene.occlusions = vec![Sector {
         start_deg: 250.0,
         end_deg: 290.0,
@@ -696,10 +702,7 @@ fn a_centre_outside_the_ring_keeps_the_nearer_crossing_and_names_the_other() {
 #[test]
 fn jpeg_frames_keep_the_ring_and_put_no_point_off_it() {
     let dir = tempfile::tempdir().unwrap();
-    let mut lit = stripe_noise_scene(1.5);
-    lit.look.peak = 0.35;
-    lit.look.brightness_ratio = 2.0;
-    lit.look.wall_light = 0.8;
+    let lit = lit_wall_scene();
     let cases = [
         ("clean", stripe_noise_scene(1.5), RingOptions::default()),
         (
