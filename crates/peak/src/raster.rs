@@ -439,8 +439,14 @@ impl BandAccumulator {
             // One 8-bit channel (the common case): a strided copy, the same values as the
             // general sum below (which adds one product to -0.0).
             let (c, w) = (*c, *w);
-            let pixels = bytes.chunks_exact(layout.channels).take(width);
-            values.extend(pixels.map(|pixel| w * f64::from(pixel[c])));
+            match layout.channels {
+                3 => strided_channel::<3>(bytes, c, w, width, values),
+                4 => strided_channel::<4>(bytes, c, w, width, values),
+                channels => {
+                    let pixels = bytes.chunks_exact(channels).take(width);
+                    values.extend(pixels.map(|pixel| w * f64::from(pixel[c])));
+                }
+            }
         } else {
             values.extend((0..width).map(|x| {
                 weights
@@ -1057,4 +1063,25 @@ fn read_exr(
     }
     acc.finish(path, visitor);
     Ok(())
+}
+/// Appends `w * pixel[c]` of the first `width` pixels of `N` 8-bit channels in `bytes`: with the
+/// stride a constant the compiler vectorises the copy (with `chunks_exact(channels)` it could
+/// not).
+fn strided_channel<const N: usize>(
+    bytes: &[u8],
+    c: usize,
+    w: f64,
+    width: usize,
+    values: &mut Vec<f64>,
+) {
+    debug_assert!(c < N, "channel {c} of {N}");
+    let (pixels, _) = bytes.as_chunks::<N>();
+    // Never changes `c` (a channel of the layout): it lets the compiler drop the bounds check.
+    let c = c.min(N - 1);
+    values.extend(
+        pixels
+            .iter()
+            .take(width)
+            .map(|pixel| w * f64::from(pixel[c])),
+    );
 }
