@@ -18,8 +18,9 @@ use crate::detect::{Format, collect_paths, exit_code, finish_output, open_output
 /// centre at angle_deg = 360 k / N, counter-clockwise as seen (0 = +u, 90 = up): its point at
 /// distance r is centre + r (cos a, -sin a), pixel (0,0) the centre of the top-left pixel. The
 /// profile along each ray is sampled bilinearly every --step px; every peak the detector finds
-/// is a candidate, and the ring is the smooth closed curve most rays agree on: each ray keeps
-/// the candidate within --gate px of it. Columns:
+/// is a candidate (gauss-fit: the local maxima that stand 5 noise SDs above their flanks, fitted
+/// only where the ring's curve comes near), and the ring is the smooth closed curve most rays
+/// agree on: each ray keeps the candidate within --gate px of it. Columns:
 /// path,ray,angle_deg,status,u,v,radius_px,amplitude,width_used,message
 /// with status ok, no_peak (nothing on the ray: hidden, or beyond the image), off_ring (peaks,
 /// none on the ring's curve), no_ring (the image has no ring) or error. Ray 0's message names
