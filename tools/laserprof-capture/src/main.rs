@@ -26,11 +26,12 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    // A variant whose `Args` struct carries a long description has no doc comment here: a
+    // variant's would replace the struct's, which `--help` shows.
     /// The cameras of the built backends and their formats.
     List,
     /// One frame, or the mean of N frames, as a 16-bit PNG with a JSON sidecar.
     Grab(grab::Args),
-    /// A guided jig session: one checked, averaged frame per planned distance.
     Jig(jig::Args),
 }
 

@@ -34,14 +34,13 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    // A variant whose `Args` struct carries a long description has no doc comment here: a
+    // variant's would replace the struct's, which `--help` shows.
     /// Fit a head model to jig images at known distances, certify it, write the model file.
     // Boxed: its flags (the shared peak flags among them) make it far larger than the rest.
     Calibrate(Box<calibrate::Args>),
-    /// Map pixels to distances through a model file.
     Apply(apply::Args),
-    /// Re-run the certification verdict of a model file for another tolerance.
     Certify(certify::Args),
-    /// Drift of one head between two calibrations.
     Compare(compare::Args),
     /// Find chessboard corners to sub-pixel accuracy.
     Corners(corners::Args),
@@ -51,7 +50,6 @@ enum Command {
     LaserPlane(laser_plane::Args),
     /// Export a camera model to OpenCV, ROS or mrcal.
     Export(export::Args),
-    /// Calibrate and certify a ring head (camera + laser plane or cone) from its ring on boards.
     RingHead(ring_head::Args),
 }
 

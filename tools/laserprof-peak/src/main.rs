@@ -27,13 +27,11 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// The laser's position along rows of image files: one record per (image, row).
+    // No doc comments here: a variant's would replace its `Args` struct's, whose long
+    // description (columns, statuses, exit codes) `--help` shows.
     Detect(detect::Args),
-    /// Merge the shard files of a `detect --shard` run into the unsharded run's table.
     Merge(merge::Args),
-    /// The ring laser's point on each of N rays of ring images: one record per (image, ray).
     Rings(rings::Args),
-    /// Every peak of a 1-D series (one number per line, or a column of a CSV).
     Series(series::Args),
 }
 

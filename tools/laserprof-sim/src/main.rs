@@ -28,9 +28,10 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    // A variant whose `Args` struct carries a long description has no doc comment here: a
+    // variant's would replace the struct's, which `--help` shows.
     /// Stripe images with a known centre per row, and truth.csv.
     Stripes(stripes::Args),
-    /// A jig image set for one or two heads from a known camera-laser geometry.
     Jig(jig::Args),
     /// Chessboard images through a known camera, with the laser line on the board.
     Chessboard(chessboard::Args),

@@ -30,11 +30,12 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    // A variant whose `Args` struct carries a long description has no doc comment here: a
+    // variant's would replace the struct's, which `--help` shows.
     /// Least-squares fit (polynomial in one column, or linear in several) with the full table.
     Fit(fit::Args),
     /// Propagate uncertainties through expressions (GUM first/second order, Monte Carlo).
     Propagate(propagate::Args),
-    /// n, mean, SD and the confidence interval of the mean (z and t) of one column.
     Summary(summary::Args),
     /// Model-selection table across polynomial degrees: LOO (PRESS) RMSE, AIC, BIC.
     Degree(degree::Args),
