@@ -1064,6 +1064,7 @@ fn read_exr(
     acc.finish(path, visitor);
     Ok(())
 }
+
 /// Appends `w * pixel[c]` of the first `width` pixels of `N` 8-bit channels in `bytes`: with the
 /// stride a constant the compiler vectorises the copy (with `chunks_exact(channels)` it could
 /// not).

@@ -32,8 +32,9 @@
 //! # Choosing the ring's peak on each ray
 //!
 //! Every peak the detector finds on a ray is a candidate. With `gauss-fit` the candidates are
-//! first screened: every local maximum at or above the ray's threshold, located by its 3-point
-//! parabola (no cap on their number); the ring is chosen among them as below, then the fit runs
+//! first screened: every local maximum at or above the ray's threshold that also stands 5 noise
+//! SDs above the higher of its two flanks' lowest samples within 10 samples, located by its
+//! 3-point parabola (no cap on their number); the ring is chosen among them as below, then the fit runs
 //! on the screened candidates within 4 gates of the ring's curve (and of a second curve's),
 //! those whose fit fails are dropped, and the choice is made again on the fitted peaks, until
 //! every candidate it rests on is fitted. The points given are the fit's; the fits of the
@@ -70,7 +71,7 @@ use crate::noise::NoiseScratch;
 use crate::profile::{Screened, detect_reusing, refine_screened, screen_reusing};
 use crate::raster::RowSpec;
 use crate::{
-    Background, Channel, DetectorOptions, Method, PeakError, PeakOptions, Polarity, Selection,
+    Background, Channel, DetectorOptions, Method, Peak, PeakError, PeakOptions, Polarity, Selection,
 };
 
 mod crossing;
@@ -281,6 +282,17 @@ struct Candidate {
     screened: Option<Screened>,
 }
 
+impl Candidate {
+    /// The candidate of a peak at sample location `peak.location` of a profile with `span`.
+    fn on(span: &RaySpan, step: f64, peak: &Peak, screened: Option<Screened>) -> Self {
+        Self {
+            radius: span.first + peak.location * step,
+            amplitude: peak.amplitude,
+            screened,
+        }
+    }
+}
+
 /// One ray's profile as searched.
 struct RayScan {
     angle: f64,
@@ -366,11 +378,6 @@ fn scan_rays(
         let start = candidates.len();
         let (mut width_used, mut error, mut threshold) = (None, None, f64::NAN);
         detector.saturation = span.clip_level;
-        let to_candidate = |location: f64, amplitude: f64, screened: Option<Screened>| Candidate {
-            radius: span.first + location * options.step,
-            amplitude,
-            screened,
-        };
         if profile.is_empty() {
             // The ray misses the image: no samples, no candidates.
         } else if screen {
@@ -386,7 +393,7 @@ fn scan_rays(
                         scratch
                             .screened
                             .iter()
-                            .map(|c| to_candidate(c.peak.location, c.peak.amplitude, Some(*c))),
+                            .map(|c| Candidate::on(span, options.step, &c.peak, Some(*c))),
                     );
                 }
                 Err(err) => error = Some(err),
@@ -400,7 +407,7 @@ fn scan_rays(
                         found
                             .peaks
                             .iter()
-                            .map(|p| to_candidate(p.location, p.amplitude, None)),
+                            .map(|p| Candidate::on(span, options.step, p, None)),
                     );
                 }
                 Err(err) => error = Some(err),
@@ -453,10 +460,11 @@ fn settle(
             .collect();
         let mut wanted = vec![false; pass.candidates.len()];
         for (k, scan) in pass.rays.iter().enumerate() {
-            let radii: Vec<f64> = curves.iter().map(|c| c.radius(scan.angle)).collect();
             for (i, c) in pass.candidates(k).iter().enumerate() {
-                wanted[scan.candidates.start + i] =
-                    c.screened.is_some() && radii.iter().any(|r| (c.radius - r).abs() <= loose);
+                wanted[scan.candidates.start + i] = c.screened.is_some()
+                    && curves
+                        .iter()
+                        .any(|curve| (c.radius - curve.radius(scan.angle)).abs() <= loose);
             }
         }
         if let Some(crossings) = &decision.crossings {
@@ -485,11 +493,8 @@ fn refine(pass: &mut Pass, profiles: &[f64], options: &RingOptions, wanted: &[bo
                 Some(screened) if wanted[at] => {
                     let fitted =
                         refine_screened(profile, &screened, scan.threshold, scan.span.clip_level);
-                    candidates.extend(fitted.map(|p| Candidate {
-                        radius: scan.span.first + p.location * options.step,
-                        amplitude: p.amplitude,
-                        screened: None,
-                    }));
+                    candidates
+                        .extend(fitted.map(|p| Candidate::on(&scan.span, options.step, &p, None)));
                 }
                 _ => candidates.push(c),
             }
@@ -721,11 +726,8 @@ fn estimate_centre(
     };
     let (first, mean) = coarse_ellipse(plane, image_centre, options, scratch);
     let first = first.filter(near_the_image);
-    if first.is_some_and(|e| e.contains(image_centre)) {
-        return (
-            first.map_or(image_centre, |e| e.centre),
-            CentreSource::Estimated,
-        );
+    if let Some(e) = first.filter(|e| e.contains(image_centre)) {
+        return (e.centre, CentreSource::Estimated);
     }
     let inside = mean
         .and_then(|start| {

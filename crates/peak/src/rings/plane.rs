@@ -138,8 +138,6 @@ impl ChannelPlane {
         spans: &mut Vec<(RaySpan, Range<usize>)>,
     ) {
         spans.clear();
-        // Per ray: its direction and the index of its first sample.
-        let mut walks = Vec::with_capacity(angles.len());
         for &angle in angles {
             let (sin, cos) = angle.sin_cos();
             let direction = (cos, -sin);
@@ -151,7 +149,6 @@ impl ChannelPlane {
                     clip_level: None,
                 };
                 spans.push((span, start..start));
-                walks.push((direction, 0.0));
                 continue;
             };
             // A hair of slack so that a sample on the last pixel centre is kept despite
@@ -159,25 +156,22 @@ impl ChannelPlane {
             let first_index = (lo / step - 1e-9).ceil();
             let last_index = (hi / step + 1e-9).floor();
             let count = (last_index - first_index + 1.0).max(0.0) as usize;
-            let span = RaySpan {
+            let mut span = RaySpan {
                 first: first_index * step,
                 exit: Some(hi),
                 clip_level: None,
             };
-            spans.push((span, start..start + count));
-            walks.push((direction, span.first));
-            profiles.resize(start + count, 0.0);
-        }
-        for ((span, range), &(direction, first)) in spans.iter_mut().zip(&walks) {
-            for (j, out) in profiles[range.clone()].iter_mut().enumerate() {
-                let r = first + j as f64 * step;
+            profiles.reserve(count);
+            for j in 0..count {
+                let r = span.first + j as f64 * step;
                 let (value, clipped) =
                     self.sample(centre.0 + r * direction.0, centre.1 + r * direction.1);
                 if clipped {
                     span.clip_level = Some(span.clip_level.map_or(value, |l| l.min(value)));
                 }
-                *out = value;
+                profiles.push(value);
             }
+            spans.push((span, start..start + count));
         }
     }
 
@@ -261,11 +255,6 @@ mod tests {
         assert_eq!(profile, vec![22.0, 32.0, 42.0, 52.0]);
         assert_eq!(edge.first, 1.0);
     }
-}
-
-#[cfg(test)]
-mod many_rays {
-    use super::*;
 
     #[test]
     fn rays_sampled_together_are_the_rays_sampled_one_by_one() {
@@ -290,10 +279,7 @@ mod many_rays {
             let mut one = Vec::new();
             let mut clipped_rays = 0;
             for (&angle, (span, range)) in angles.iter().zip(&spans) {
-                let mut single = Vec::new();
-                one.clear();
-                plane.sample_rays(centre, &[angle], 0.7, &mut one, &mut single);
-                assert_eq!(single[0].0, *span);
+                assert_eq!(sample_ray(&plane, centre, angle, 0.7, &mut one), *span);
                 assert_eq!(one[..], together[range.clone()]);
                 clipped_rays += usize::from(span.clip_level.is_some());
             }
