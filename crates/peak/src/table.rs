@@ -124,29 +124,84 @@ pub(crate) fn write_error(err: csv::Error) -> TableError {
     })
 }
 
-/// The CSV cells of a record, as [`COLUMNS`] orders them.
-fn csv_cells(record: &RowRecord) -> [String; 10] {
-    let number = |v: Option<usize>| v.map(|v| v.to_string()).unwrap_or_default();
-    let joined = |value: fn(&Peak) -> f64| {
-        record
-            .peaks
-            .iter()
-            .map(|p| value(p).to_string())
-            .collect::<Vec<_>>()
-            .join(";")
-    };
-    [
-        path_text(&record.path).into_owned(),
-        number(record.row),
-        record.status.as_str().to_string(),
-        record.peaks_found.to_string(),
-        joined(|p| p.location),
-        joined(|p| p.amplitude),
-        joined(|p| p.second_derivative),
-        number(record.width_used),
-        record.message.clone(),
-        record.threshold.map(|t| t.to_string()).unwrap_or_default(),
-    ]
+/// The cells of one record, written into one buffer that is reused from record to record: a
+/// table of millions of records would otherwise allocate a string per cell (a tenth of the
+/// CPU of `detect --all-rows`).
+#[derive(Default)]
+pub(crate) struct Cells {
+    text: String,
+    /// Where each cell ends in `text`.
+    ends: Vec<usize>,
+}
+
+impl Cells {
+    /// Starts the next record.
+    pub(crate) fn clear(&mut self) {
+        self.text.clear();
+        self.ends.clear();
+    }
+
+    fn close(&mut self) -> &mut Self {
+        self.ends.push(self.text.len());
+        self
+    }
+
+    /// A cell of `value` as `Display` writes it (`to_string`'s text).
+    pub(crate) fn value(&mut self, value: impl std::fmt::Display) -> &mut Self {
+        // Writing into a String cannot fail.
+        let _ = write!(self.text, "{value}");
+        self.close()
+    }
+
+    /// A cell of `value`, empty for `None`.
+    pub(crate) fn optional(&mut self, value: Option<impl std::fmt::Display>) -> &mut Self {
+        match value {
+            Some(v) => self.value(v),
+            None => self.close(),
+        }
+    }
+
+    /// A cell of text.
+    pub(crate) fn text(&mut self, text: &str) -> &mut Self {
+        self.text.push_str(text);
+        self.close()
+    }
+
+    /// A cell of `values` joined by `;`.
+    fn joined(&mut self, values: impl Iterator<Item = f64>) -> &mut Self {
+        for (k, v) in values.enumerate() {
+            if k > 0 {
+                self.text.push(';');
+            }
+            let _ = write!(self.text, "{v}");
+        }
+        self.close()
+    }
+
+    /// The record's `N` cells.
+    pub(crate) fn cells<const N: usize>(&self) -> [&str; N] {
+        std::array::from_fn(|k| {
+            let start = if k == 0 { 0 } else { self.ends[k - 1] };
+            &self.text[start..self.ends[k]]
+        })
+    }
+}
+
+/// Writes the CSV cells of a record into `cells`, as [`COLUMNS`] orders them.
+fn csv_cells<'a>(record: &RowRecord, cells: &'a mut Cells) -> [&'a str; 10] {
+    cells.clear();
+    cells
+        .text(&path_text(&record.path))
+        .optional(record.row)
+        .text(record.status.as_str())
+        .value(record.peaks_found)
+        .joined(record.peaks.iter().map(|p| p.location))
+        .joined(record.peaks.iter().map(|p| p.amplitude))
+        .joined(record.peaks.iter().map(|p| p.second_derivative))
+        .optional(record.width_used)
+        .text(&record.message)
+        .optional(record.threshold);
+    cells.cells()
 }
 
 /// A peak field of a JSON line: a number (or null), or an array when every peak is kept.
@@ -207,6 +262,7 @@ enum Sink<W: Write + Send> {
 pub struct TableWriter<W: Write + Send> {
     sink: Sink<W>,
     all_peaks: bool,
+    cells: Cells,
     records: u64,
     not_ok: u64,
 }
@@ -246,6 +302,7 @@ impl<W: Write + Send> TableWriter<W> {
         Self {
             sink,
             all_peaks,
+            cells: Cells::default(),
             records: 0,
             not_ok: 0,
         }
@@ -272,12 +329,14 @@ impl<W: Write + Send> TableWriter<W> {
         self.records += 1;
         self.not_ok += u64::from(record.status != RowStatus::Ok);
         match &mut self.sink {
-            Sink::Csv(w) => w.write_record(csv_cells(record)).map_err(write_error),
+            Sink::Csv(w) => w
+                .write_record(csv_cells(record, &mut self.cells))
+                .map_err(write_error),
             Sink::Jsonl(w) => w
                 .write_all(&json_line(record, self.all_peaks)?)
                 .map_err(TableError::Write),
             #[cfg(feature = "parquet")]
-            Sink::Parquet(table) => table.push(&csv_cells(record)),
+            Sink::Parquet(table) => table.push(&csv_cells(record, &mut self.cells)),
         }
     }
 

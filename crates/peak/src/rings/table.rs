@@ -12,7 +12,7 @@ use laserprof_cli::path_text;
 use serde::Serialize;
 
 use super::{RayRecord, RayStatus, RingOptions, extract_rings_batch};
-use crate::table::{TableError, TableFormat, TableSummary, write_error};
+use crate::table::{Cells, TableError, TableFormat, TableSummary, write_error};
 
 /// The column names of the ring table, in order.
 pub use super::RING_COLUMNS as COLUMNS;
@@ -31,21 +31,21 @@ struct JsonRecord<'a> {
     message: &'a str,
 }
 
-fn csv_cells(record: &RayRecord) -> [String; 10] {
-    let number = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
+fn csv_cells<'a>(record: &RayRecord, cells: &'a mut Cells) -> [&'a str; 10] {
     let p = record.point;
-    [
-        path_text(&record.path).into_owned(),
-        record.ray.to_string(),
-        record.angle_deg.to_string(),
-        record.status.as_str().to_string(),
-        number(p.map(|p| p.u)),
-        number(p.map(|p| p.v)),
-        number(p.map(|p| p.radius)),
-        number(p.map(|p| p.amplitude)),
-        record.width_used.map(|w| w.to_string()).unwrap_or_default(),
-        record.message.clone(),
-    ]
+    cells.clear();
+    cells
+        .text(&path_text(&record.path))
+        .value(record.ray)
+        .value(record.angle_deg)
+        .text(record.status.as_str())
+        .optional(p.map(|p| p.u))
+        .optional(p.map(|p| p.v))
+        .optional(p.map(|p| p.radius))
+        .optional(p.map(|p| p.amplitude))
+        .optional(record.width_used)
+        .text(&record.message);
+    cells.cells()
 }
 
 fn json_line(record: &RayRecord) -> Result<Vec<u8>, TableError> {
@@ -95,10 +95,12 @@ where
         TableFormat::Csv => {
             let mut w = csv::Writer::from_writer(out);
             w.write_record(COLUMNS).map_err(write_error)?;
+            let mut cells = Cells::default();
             extract_rings_batch(paths, options, jobs, |_, records| {
                 count(&records);
                 for r in &records {
-                    w.write_record(csv_cells(r)).map_err(write_error)?;
+                    w.write_record(csv_cells(r, &mut cells))
+                        .map_err(write_error)?;
                 }
                 on_image();
                 Ok::<(), TableError>(())
