@@ -749,6 +749,31 @@ impl<'a> WindowSums<'a> {
     }
 }
 
+/// The least and greatest of `samples`, `None` when one is not finite or there are none.
+/// Four running extremes, compared with `<`: the compiler makes them vector min and max
+/// instructions, where a fold of `f64::min` (with its NaN rule) stays one sample at a time.
+fn finite_range(samples: &[f64]) -> Option<(f64, f64)> {
+    let mut low = [f64::INFINITY; 4];
+    let mut high = [f64::NEG_INFINITY; 4];
+    let mut finite = true;
+    let (quads, rest) = samples.as_chunks::<4>();
+    for quad in quads {
+        for k in 0..4 {
+            low[k] = if quad[k] < low[k] { quad[k] } else { low[k] };
+            high[k] = if quad[k] > high[k] { quad[k] } else { high[k] };
+            finite &= quad[k].is_finite();
+        }
+    }
+    for (k, &v) in rest.iter().enumerate() {
+        low[k] = if v < low[k] { v } else { low[k] };
+        high[k] = if v > high[k] { v } else { high[k] };
+        finite &= v.is_finite();
+    }
+    let low = low.into_iter().fold(f64::INFINITY, f64::min);
+    let high = high.into_iter().fold(f64::NEG_INFINITY, f64::max);
+    (finite && low <= high).then_some((low, high))
+}
+
 /// The least-squares quadratic of every window of `width` consecutive samples, in one pass.
 #[cfg(test)]
 fn window_fits(y: &[f64], width: usize) -> Vec<WindowFit> {
@@ -872,15 +897,15 @@ pub fn ni_peaks(y: &[f64], width: usize, threshold: f64) -> Vec<Peak> {
     let blocks = windows.div_ceil(block);
     let block_windows = |b: usize| b * block..((b + 1) * block).min(windows);
     // Skipping needs finite samples and threshold (the bound says nothing about NaN).
-    let may_skip = threshold.is_finite() && y.iter().all(|v| v.is_finite());
+    // (A fold, not `all`: without the early exit the check is vectorised.)
+    let may_skip = threshold.is_finite() && y.iter().fold(true, |f, v| f & v.is_finite());
     let overshoot = sums.overshoot();
     let cold = |b: usize| {
+        // Every block has samples, all finite when skipping.
         let covered = &y[b * block..((b + 1) * block + width - 1).min(y.len())];
-        let (low, high) = covered
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
-                (l.min(v), h.max(v))
-            });
+        let Some((low, high)) = finite_range(covered) else {
+            return false;
+        };
         // The margin covers the rounding of the fits (far below 1e-6 of the samples).
         let bound = low + (high - low) * overshoot + 1e-6 * (low.abs() + high.abs());
         bound < threshold
@@ -1028,6 +1053,27 @@ mod tests {
             accept(&fits);
         }
         out
+    }
+
+    #[test]
+    fn finite_range_is_the_fold_of_min_and_max_or_none() {
+        let y: Vec<f64> = (0..23).map(|i| f64::from((i * 37) % 11) - 4.5).collect();
+        for len in 0..y.len() {
+            let part = &y[..len];
+            let folded = part
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+                    (l.min(v), h.max(v))
+                });
+            assert_eq!(finite_range(part), (len > 0).then_some(folded), "len {len}");
+        }
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for at in [0, 5, 21] {
+                let mut z = y.clone();
+                z[at] = bad;
+                assert_eq!(finite_range(&z), None, "{bad} at {at}");
+            }
+        }
     }
 
     /// The candidate search as first written: every sample visited.
