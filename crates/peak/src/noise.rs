@@ -170,14 +170,14 @@ pub fn noise_threshold(samples: &[f64]) -> f64 {
 /// `(min, max)` of `y` when every sample is an integer (and none is -0.0, which selection
 /// orders apart from 0.0); `None` otherwise or when empty.
 fn integer_span(y: &[f64]) -> Option<(f64, f64)> {
-    let (mut low, mut high) = (f64::INFINITY, f64::NEG_INFINITY);
-    let mut integral = true;
-    for &v in y {
-        low = low.min(v);
-        high = high.max(v);
-        integral &= v.fract() == 0.0 && !(v == 0.0 && v.is_sign_negative());
+    // A round trip through i64, not `fract`, which is a call per sample on x86-64 without
+    // SSE4.1; NaN, infinities and values beyond i64 fail it (the last go to the selection,
+    // which gives the same result). A ray's bilinear profile fails at its first samples.
+    let integral = |v: f64| (v as i64) as f64 == v && !(v == 0.0 && v.is_sign_negative());
+    if !y.iter().all(|&v| integral(v)) {
+        return None;
     }
-    (integral && low <= high).then_some((low, high))
+    finite_range(y)
 }
 
 /// The element of rank `len / 2` (the upper middle, as [`median_in_place`]) of `len` values
@@ -204,9 +204,55 @@ pub(crate) fn median_in_place(values: &mut [f64]) -> Option<f64> {
     Some(*values.select_nth_unstable_by(middle, f64::total_cmp).1)
 }
 
+/// The least and greatest of `samples`, `None` when one is not finite or there are none.
+/// Four running extremes, compared with `<`: the compiler makes them vector min and max
+/// instructions, where a fold of `f64::min` (with its NaN rule) stays one sample at a time.
+pub(crate) fn finite_range(samples: &[f64]) -> Option<(f64, f64)> {
+    let mut low = [f64::INFINITY; 4];
+    let mut high = [f64::NEG_INFINITY; 4];
+    let mut finite = true;
+    let (quads, rest) = samples.as_chunks::<4>();
+    for quad in quads {
+        for k in 0..4 {
+            low[k] = if quad[k] < low[k] { quad[k] } else { low[k] };
+            high[k] = if quad[k] > high[k] { quad[k] } else { high[k] };
+            finite &= quad[k].is_finite();
+        }
+    }
+    for (k, &v) in rest.iter().enumerate() {
+        low[k] = if v < low[k] { v } else { low[k] };
+        high[k] = if v > high[k] { v } else { high[k] };
+        finite &= v.is_finite();
+    }
+    let low = low.into_iter().fold(f64::INFINITY, f64::min);
+    let high = high.into_iter().fold(f64::NEG_INFINITY, f64::max);
+    (finite && low <= high).then_some((low, high))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn finite_range_is_the_fold_of_min_and_max_or_none() {
+        let y: Vec<f64> = (0..23).map(|i| f64::from((i * 37) % 11) - 4.5).collect();
+        for len in 0..y.len() {
+            let part = &y[..len];
+            let folded = part
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+                    (l.min(v), h.max(v))
+                });
+            assert_eq!(finite_range(part), (len > 0).then_some(folded), "len {len}");
+        }
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for at in [0, 5, 21] {
+                let mut z = y.clone();
+                z[at] = bad;
+                assert_eq!(finite_range(&z), None, "{bad} at {at}");
+            }
+        }
+    }
 
     #[test]
     fn median_is_the_middle_element() {

@@ -9,7 +9,7 @@ use std::str::FromStr;
 
 use crate::PeakError;
 use crate::fit;
-use crate::noise::{NoiseScratch, RowNoise, median_in_place};
+use crate::noise::{NoiseScratch, RowNoise, finite_range, median_in_place};
 
 /// The most candidates [`Method::GaussFit`] fits in one profile: the local maxima with the
 /// highest samples. A fit costs about 0.1 ms, so a row of noise with a threshold at or below
@@ -749,31 +749,6 @@ impl<'a> WindowSums<'a> {
     }
 }
 
-/// The least and greatest of `samples`, `None` when one is not finite or there are none.
-/// Four running extremes, compared with `<`: the compiler makes them vector min and max
-/// instructions, where a fold of `f64::min` (with its NaN rule) stays one sample at a time.
-fn finite_range(samples: &[f64]) -> Option<(f64, f64)> {
-    let mut low = [f64::INFINITY; 4];
-    let mut high = [f64::NEG_INFINITY; 4];
-    let mut finite = true;
-    let (quads, rest) = samples.as_chunks::<4>();
-    for quad in quads {
-        for k in 0..4 {
-            low[k] = if quad[k] < low[k] { quad[k] } else { low[k] };
-            high[k] = if quad[k] > high[k] { quad[k] } else { high[k] };
-            finite &= quad[k].is_finite();
-        }
-    }
-    for (k, &v) in rest.iter().enumerate() {
-        low[k] = if v < low[k] { v } else { low[k] };
-        high[k] = if v > high[k] { v } else { high[k] };
-        finite &= v.is_finite();
-    }
-    let low = low.into_iter().fold(f64::INFINITY, f64::min);
-    let high = high.into_iter().fold(f64::NEG_INFINITY, f64::max);
-    (finite && low <= high).then_some((low, high))
-}
-
 /// The least-squares quadratic of every window of `width` consecutive samples, in one pass.
 #[cfg(test)]
 fn window_fits(y: &[f64], width: usize) -> Vec<WindowFit> {
@@ -1053,27 +1028,6 @@ mod tests {
             accept(&fits);
         }
         out
-    }
-
-    #[test]
-    fn finite_range_is_the_fold_of_min_and_max_or_none() {
-        let y: Vec<f64> = (0..23).map(|i| f64::from((i * 37) % 11) - 4.5).collect();
-        for len in 0..y.len() {
-            let part = &y[..len];
-            let folded = part
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
-                    (l.min(v), h.max(v))
-                });
-            assert_eq!(finite_range(part), (len > 0).then_some(folded), "len {len}");
-        }
-        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-            for at in [0, 5, 21] {
-                let mut z = y.clone();
-                z[at] = bad;
-                assert_eq!(finite_range(&z), None, "{bad} at {at}");
-            }
-        }
     }
 
     /// The candidate search as first written: every sample visited.
