@@ -17,9 +17,10 @@ pub(crate) struct ChannelPlane {
     /// any image's noise. Half the memory of `f64`, so the rays read half as many cache lines
     /// (the sampling waits on them) and a frame maps half as many fresh pages.
     values: Vec<f32>,
-    /// Per row, the level at or above which a sample is clipped (`None`: none is), as the row
-    /// reader gives it ([`BackgroundFrames::read_laser_rows`]); empty when no sample is.
-    clip_levels: Vec<Option<f64>>,
+    /// Per cell (the four pixels from `(x, y)` to `(x + 1, y + 1)`, at `y * width + x`): one of
+    /// its pixels is clipped; empty when no sample is. Made once per image, so that a sample
+    /// looks up one flag, not four pixels against their rows' levels.
+    clipped_cells: Vec<bool>,
 }
 
 /// Where a ray's samples lie: sample `j` of the profile is at distance `first + j * step` from
@@ -73,19 +74,36 @@ impl ChannelPlane {
                 ),
             });
         }
-        let any_clipped = levels.iter().enumerate().any(|(r, level)| {
-            level.is_some_and(|l| {
-                values[r * width..(r + 1) * width]
-                    .iter()
-                    .any(|&v| f64::from(v) >= l)
+        Ok(Self::with_levels(width, height, values, &levels))
+    }
+
+    /// The plane of `values` (`width x height`, at least 2 x 2) whose row `y` is clipped at or
+    /// above `levels[y]` (the row reader's level, [`BackgroundFrames::read_laser_rows`]).
+    fn with_levels(width: usize, height: usize, values: Vec<f32>, levels: &[Option<f64>]) -> Self {
+        let pixels: Vec<bool> = values
+            .chunks_exact(width)
+            .zip(levels)
+            .flat_map(|(row, level)| {
+                row.iter()
+                    .map(move |&v| level.is_some_and(|l| f64::from(v) >= l))
             })
-        });
-        Ok(Self {
+            .collect();
+        let mut clipped_cells = Vec::new();
+        if pixels.contains(&true) {
+            clipped_cells.resize(width * height, false);
+            for y in 0..height - 1 {
+                let (row, next) = pixels[y * width..(y + 2) * width].split_at(width);
+                for x in 0..width - 1 {
+                    clipped_cells[y * width + x] = row[x] | row[x + 1] | next[x] | next[x + 1];
+                }
+            }
+        }
+        Self {
             width,
             height,
             values,
-            clip_levels: if any_clipped { levels } else { Vec::new() },
-        })
+            clipped_cells,
+        }
     }
 
     /// A plane of `values` (row-major, `width x height`, at least 2 x 2), nothing clipped.
@@ -96,12 +114,8 @@ impl ChannelPlane {
             width,
             height,
             values: values.into_iter().map(|v| v as f32).collect(),
-            clip_levels: Vec::new(),
+            clipped_cells: Vec::new(),
         }
-    }
-
-    fn clipped(&self, x: usize, y: usize) -> bool {
-        self.clip_levels[y].is_some_and(|l| f64::from(self.values[y * self.width + x]) >= l)
     }
 
     /// The distances along the ray from `centre` in direction `(du, dv)` (a unit vector)
@@ -184,17 +198,14 @@ impl ChannelPlane {
         let x = (u as usize).min(self.width - 2);
         let y = (v as usize).min(self.height - 2);
         let (fx, fy) = (u - x as f64, v - y as f64);
-        let at = y * self.width + x;
-        let value = |i: usize| f64::from(self.values[i]);
-        let top = value(at) + fx * (value(at + 1) - value(at));
-        let below =
-            value(at + self.width) + fx * (value(at + self.width + 1) - value(at + self.width));
+        let (at, w) = (y * self.width + x, self.width);
+        // The cell's four pixels in one slice: one bounds check, not four.
+        let cell = &self.values[at..at + w + 2];
+        let value = |i: usize| f64::from(cell[i]);
+        let top = value(0) + fx * (value(1) - value(0));
+        let below = value(w) + fx * (value(w + 1) - value(w));
         let value = top + fy * (below - top);
-        let clipped = !self.clip_levels.is_empty()
-            && (self.clipped(x, y)
-                || self.clipped(x + 1, y)
-                || self.clipped(x, y + 1)
-                || self.clipped(x + 1, y + 1));
+        let clipped = self.clipped_cells.get(at).copied().unwrap_or(false);
         (value, clipped)
     }
 }
@@ -264,13 +275,31 @@ mod tests {
         let values: Vec<f32> = (0..w * h)
             .map(|i| ((i * 37 % 101) as f32) * 2.5 + (i / w) as f32)
             .collect();
-        let levels = vec![Some(240.0); h];
-        let plane = ChannelPlane {
-            width: w,
-            height: h,
-            values,
-            clip_levels: levels,
-        };
+        // Row 3 is never clipped (its level is None), the others at 240.
+        let levels: Vec<Option<f64>> = (0..h).map(|y| (y != 3).then_some(240.0)).collect();
+        let clipped_pixel =
+            |x: usize, y: usize| levels[y].is_some_and(|l| f64::from(values[y * w + x]) >= l);
+        // Each sample's clipping by its four pixels, as the clip level of its ray is defined.
+        let expected_clip_level =
+            |centre: (f64, f64), angle: f64, span: &RaySpan, profile: &[f64]| {
+                let (sin, cos) = f64::sin_cos(angle);
+                profile
+                    .iter()
+                    .enumerate()
+                    .filter(|&(j, _)| {
+                        let r = span.first + j as f64 * 0.7;
+                        let u = (centre.0 + r * cos).clamp(0.0, (w - 1) as f64);
+                        let v = (centre.1 - r * sin).clamp(0.0, (h - 1) as f64);
+                        let (x, y) = ((u as usize).min(w - 2), (v as usize).min(h - 2));
+                        clipped_pixel(x, y)
+                            || clipped_pixel(x + 1, y)
+                            || clipped_pixel(x, y + 1)
+                            || clipped_pixel(x + 1, y + 1)
+                    })
+                    .map(|(_, &value)| value)
+                    .reduce(f64::min)
+            };
+        let plane = ChannelPlane::with_levels(w, h, values.clone(), &levels);
         for centre in [(11.3, 8.6), (-4.0, 3.0)] {
             let angles: Vec<f64> = (0..40).map(|k| f64::from(k) * 0.157).collect();
             let (mut together, mut spans) = (Vec::new(), Vec::new());
@@ -281,6 +310,11 @@ mod tests {
             for (&angle, (span, range)) in angles.iter().zip(&spans) {
                 assert_eq!(sample_ray(&plane, centre, angle, 0.7, &mut one), *span);
                 assert_eq!(one[..], together[range.clone()]);
+                assert_eq!(
+                    span.clip_level,
+                    expected_clip_level(centre, angle, span, &one),
+                    "angle {angle}"
+                );
                 clipped_rays += usize::from(span.clip_level.is_some());
             }
             assert!(clipped_rays > 0, "the test should cross clipped pixels");
