@@ -47,7 +47,8 @@
 //! colour; the sensor adds bright edge columns and Gaussian read noise; samples are clipped to
 //! full scale and quantised. A [`Reflection`] adds a dimmer, blurred copy of the ring's curve
 //! drawn the same way; a [`Cable`] is painted over the scene (ring, far pipe, wall), under the
-//! sensor's edge columns and noise.
+//! sensor's edge columns and noise; one that crosses the laser's plane shows the ring on its
+//! sheath, displaced toward the principal point ([`Cable::laser_offset_px`]).
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use rand::SeedableRng;
@@ -335,6 +336,11 @@ pub struct Cable {
     /// Its level on the centre line, fraction of full scale (0: a black cable; a bright sheath
     /// near 1), falling to 0.6 of it at the band's sides (a round cable lit from the camera).
     pub level: f64,
+    /// `Some(d)`: the cable crosses the laser's plane, so the ring shows on its sheath too, as
+    /// bright as on the wall but displaced by `d` px toward the principal point (the parallax
+    /// of a cable in front of the wall; negative: away from it). `None`: the laser passes it.
+    #[serde(default)]
+    pub laser_offset_px: Option<f64>,
 }
 
 /// Segments of the polyline that stands for a cable's centre line.
@@ -376,6 +382,9 @@ impl Cable {
             check("cable path v", p[1], -1e6, 1e6)?;
         }
         check("cable width_px", self.width_px, 0.5, 1e4)?;
+        if let Some(d) = self.laser_offset_px {
+            check("cable laser_offset_px", d, -1e4, 1e4)?;
+        }
         check("cable level", self.level, 0.0, 1.0)
     }
 }
@@ -1223,7 +1232,41 @@ pub fn render_ring(scene: &RingScene, seed: u64) -> Result<RingFrame, SimError> 
         let light = draw_curve(&scene.camera, &scene.look, reflection.sigma_px, &copy);
         laser.iter_mut().zip(light).for_each(|(l, r)| *l += r);
     }
-    let image = finish(scene, Some(&laser), seed)?;
+    // The ring on the cables that cross the laser's plane: the ring's curve displaced toward
+    // the principal point, lit only where that copy lies on the cable (the wall's own ring
+    // there is hidden, `Visibility::Covered`); shown through the cable's cover in `finish`.
+    let mut on_cables = vec![0f32; laser.len()];
+    for cable in &scene.cables {
+        let Some(offset) = cable.laser_offset_px else {
+            continue;
+        };
+        let line = cable.polyline();
+        let half = 0.5 * cable.width_px;
+        let copy = Curve::new(
+            |a| {
+                let mut p = geometry.point(a);
+                p.uv = p.uv.map(|[u, v]| {
+                    let (du, dv) = (u - principal[0], v - principal[1]);
+                    let norm = du.hypot(dv).max(1e-9);
+                    [u - offset * du / norm, v - offset * dv / norm]
+                });
+                let lit = p.visibility != Visibility::Occluded
+                    && p.uv.is_some_and(|[u, v]| {
+                        geometry.in_image(u, v) && Cable::distance(&line, u, v) <= half
+                    });
+                p.visibility = if lit {
+                    Visibility::Visible
+                } else {
+                    Visibility::OffImage
+                };
+                p
+            },
+            |p| scene.look.amplitude(p.azimuth_deg),
+        );
+        let light = draw_curve(&scene.camera, &scene.look, scene.look.sigma_px, &copy);
+        on_cables.iter_mut().zip(light).for_each(|(l, r)| *l += r);
+    }
+    let image = finish(scene, Some((&laser, &on_cables)), seed)?;
     Ok(RingFrame { image, truth })
 }
 
@@ -1380,9 +1423,14 @@ fn cable_cover(scene: &RingScene) -> Vec<(f32, f32)> {
 ///
 /// The background is `background` everywhere, plus the lit wall `wall_light * wall_colour *
 /// min(r^2, 1.5)` (`r` the distance from the principal point over the half-diagonal); a cable
-/// replaces the background and the laser light by its own grey level where it covers the
-/// pixel; the edge columns add `edge_column_level` over everything.
-fn finish(scene: &RingScene, laser: Option<&[f32]>, seed: u64) -> Result<RgbRaster, SimError> {
+/// replaces the background and the laser light by its own grey level (plus the ring's light
+/// on it, `laser.1`, where it crosses the laser's plane) where it covers the pixel; the edge
+/// columns add `edge_column_level` over everything.
+fn finish(
+    scene: &RingScene,
+    laser: Option<(&[f32], &[f32])>,
+    seed: u64,
+) -> Result<RgbRaster, SimError> {
     let look = &scene.look;
     let k = &scene.camera;
     let (w, h) = (k.width as usize, k.height as usize);
@@ -1414,7 +1462,9 @@ fn finish(scene: &RingScene, laser: Option<&[f32]>, seed: u64) -> Result<RgbRast
             } else {
                 0.0
             };
-            let ring = laser.map_or(0.0, |l| f64::from(l[pixel]));
+            let (ring, on_cable) = laser.map_or((0.0, 0.0), |(l, c)| {
+                (f64::from(l[pixel]), f64::from(c[pixel]))
+            });
             let out = &mut data[pixel * 3..pixel * 3 + 3];
             for c in 0..channels {
                 let noise = if look.read_noise > 0.0 {
@@ -1425,6 +1475,7 @@ fn finish(scene: &RingScene, laser: Option<&[f32]>, seed: u64) -> Result<RgbRast
                 };
                 let (alpha, cable) = (f64::from(cover[pixel].0), f64::from(cover[pixel].1));
                 let scene_light = look.background + wall[c] * r2 + ring * filter[c];
+                let cable = cable + on_cable * filter[c];
                 let light = scene_light * (1.0 - alpha) + cable * alpha + edge + noise;
                 out[c] = (light * full).round().clamp(0.0, full);
             }

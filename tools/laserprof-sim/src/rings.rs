@@ -73,9 +73,11 @@ pub struct Args {
     /// most 1), of cross-section SIGMA_PX, over the laser azimuths START..END (all by default).
     #[arg(long, allow_hyphen_values = true)]
     pub reflection: Vec<String>,
-    /// A cable in view U0:V0:UC:VC:U1:V1:WIDTH_PX:LEVEL (repeatable): a band from (U0, V0)
-    /// bent toward (UC, VC) to (U1, V1), image px, at LEVEL of full scale (0 black); it hides
-    /// the ring where it crosses it (visible 0 in truth.csv).
+    /// A cable in view U0:V0:UC:VC:U1:V1:WIDTH_PX:LEVEL[:OFFSET_PX] (repeatable): a band from
+    /// (U0, V0) bent toward (UC, VC) to (U1, V1), image px, at LEVEL of full scale (0 black); it
+    /// hides the ring where it crosses it (visible 0 in truth.csv). With OFFSET_PX the cable
+    /// crosses the laser's plane: the ring shows on it too, OFFSET_PX toward the image's
+    /// principal point (negative: away).
     #[arg(long, allow_hyphen_values = true)]
     pub cable: Vec<String>,
     /// A specular highlight AZIMUTH_DEG:SIGMA_DEG:GAIN (repeatable).
@@ -246,12 +248,19 @@ impl Args {
             .cable
             .iter()
             .map(|t| {
-                let [u0, v0, uc, vc, u1, v1, width_px, level] =
-                    numbers("cable", t, ':', "U0:V0:UC:VC:U1:V1:WIDTH_PX:LEVEL")?;
+                let form = "U0:V0:UC:VC:U1:V1:WIDTH_PX:LEVEL or U0:V0:UC:VC:U1:V1:WIDTH_PX:LEVEL:OFFSET_PX";
+                let (values, laser_offset_px) = match numbers::<9>("cable", t, ':', form) {
+                    Ok([u0, v0, uc, vc, u1, v1, width_px, level, offset]) => {
+                        ([u0, v0, uc, vc, u1, v1, width_px, level], Some(offset))
+                    }
+                    Err(_) => (numbers::<8>("cable", t, ':', form)?, None),
+                };
+                let [u0, v0, uc, vc, u1, v1, width_px, level] = values;
                 Ok(Cable {
                     path: [[u0, v0], [uc, vc], [u1, v1]],
                     width_px,
                     level,
+                    laser_offset_px,
                 })
             })
             .collect::<anyhow::Result<_>>()?;

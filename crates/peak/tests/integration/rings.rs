@@ -484,11 +484,13 @@ fn hard_scene(lit: bool) -> RingScene {
             path: [[560.0, 40.0], [700.0, 250.0], [820.0, 560.0]],
             width_px: 14.0,
             level: 0.0,
+            laser_offset_px: None,
         },
         Cable {
             path: [[130.0, 150.0], [240.0, 215.0], [400.0, 300.0]],
             width_px: 10.0,
             level: 0.8,
+            laser_offset_px: None,
         },
     ];
     scene
@@ -551,6 +553,51 @@ fn reflections_and_cables_give_no_point_off_the_ring() {
     println!("a bright cable along the ring: {s:?}");
     assert!(s.found * 100 >= s.visible * 85, "{s:?}");
     assert!(s.worst_off_ring <= 2.0, "{s:?}");
+}
+
+/// Cables that cross the laser's plane show the ring on their sheath, displaced from the
+/// wall's ring (the parallax of a cable in front of the wall): a bright arc across the cable,
+/// on rays where the wall's own ring is hidden. Those rays give `off_ring` or `no_peak`, never
+/// a point more than 2 px off the wall's ring.
+#[test]
+fn cables_in_the_laser_plane_give_no_point_off_the_wall() {
+    let dir = tempfile::tempdir().unwrap();
+    for lit in [false, true] {
+        let plain = hard_scene(lit);
+        // Rays whose nearest peak lies about `offset` px off the ring's curve (as their
+        // message says): the arcs on the cables.
+        let arc_rays = |records: &[RayRecord], offset: f64| {
+            records
+                .iter()
+                .filter(|r| r.status == RayStatus::OffRing)
+                .filter_map(|r| {
+                    let after = r.message.split("the nearest ").nth(1)?;
+                    after.split(' ').next()?.parse::<f64>().ok()
+                })
+                .filter(|off| (off - offset.abs()).abs() <= 1.5)
+                .count()
+        };
+        let (records, _) = extract(dir.path(), "plain.png", &plain, &hard_options(lit));
+        for offset in [6.0, -8.0] {
+            let arcs_plain = arc_rays(&records, offset);
+            let mut scene = plain.clone();
+            for cable in &mut scene.cables {
+                cable.laser_offset_px = Some(offset);
+            }
+            let (lit_records, truth) = extract(dir.path(), "lit.png", &scene, &hard_options(lit));
+            assert_one_record_per_ray(&lit_records, 1080);
+            let s = score(&lit_records, &truth);
+            let arcs = arc_rays(&lit_records, offset);
+            println!(
+                "cables in the laser plane, {offset} px{}: {s:?}; off_ring about {offset} px \
+                 off on {arcs} rays (without the light on the cables {arcs_plain})",
+                if lit { ", lit wall" } else { "" }
+            );
+            // The arcs on the cables are seen, as peaks off the ring's curve.
+            assert!(arcs >= arcs_plain + 10, "{arcs} {arcs_plain}");
+            assert_ring_kept_and_second_named(&lit_records, &s);
+        }
+    }
 }
 
 /// The simple ray centre-of-mass extractor of open in-pipe ring scanners, as a baseline: on

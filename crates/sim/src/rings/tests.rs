@@ -480,11 +480,13 @@ fn a_cable_over_the_ring_hides_it_in_the_truth_and_in_the_image() {
         path: [[560.0, 40.0], [700.0, 250.0], [820.0, 560.0]],
         width_px: 14.0,
         level: 0.0,
+        laser_offset_px: None,
     };
     let bright = Cable {
         path: [[100.0, 400.0], [260.0, 200.0], [450.0, 30.0]],
         width_px: 10.0,
         level: 0.7,
+        laser_offset_px: None,
     };
     scene.cables = vec![dark, bright];
     let frame = render_ring(&scene, 4).unwrap();
@@ -532,6 +534,36 @@ fn a_cable_over_the_ring_hides_it_in_the_truth_and_in_the_image() {
     for count in covered {
         assert!((12..=60).contains(&count), "{covered:?}");
     }
+    // The dark cable in the laser's plane: the ring shows on it 6 px toward the principal
+    // point; the truth (the wall's ring) is unchanged.
+    let mut in_plane = scene.clone();
+    in_plane.cables[0].laser_offset_px = Some(6.0);
+    let lit = render_ring(&in_plane, 4).unwrap();
+    assert_eq!(lit.truth.points(), truth.points());
+    let line = dark.polyline();
+    let mut arc = 0;
+    for p in truth.points() {
+        let [u, v] = p.uv.unwrap();
+        let (du, dv) = (u - centre.0, v - centre.1);
+        let norm = du.hypot(dv);
+        let (qu, qv) = (u - 6.0 * du / norm, v - 6.0 * dv / norm);
+        // Well inside the band, and beyond the bright cable.
+        if Cable::distance(&line, qu, qv) > 4.0 || bright.covers(qu, qv) {
+            continue;
+        }
+        arc += 1;
+        let on_cable = bilinear(&lit.image, qu, qv) / scene.look.full_scale();
+        let amplitude = scene.look.amplitude(p.azimuth_deg);
+        assert!(
+            on_cable > 0.5 * amplitude,
+            "{p:?}: {on_cable} of {amplitude}"
+        );
+        assert_eq!(bilinear(&frame.image, qu, qv), 0.0, "{p:?}");
+    }
+    assert!(
+        arc >= 8,
+        "{arc} ring points fall well inside the cable when displaced"
+    );
     let bad = RingScene {
         cables: vec![Cable {
             width_px: 0.0,
