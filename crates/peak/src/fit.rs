@@ -149,7 +149,8 @@ impl Triangle {
     /// Jacobian's, then the residuals), column `j` in `columns[j * stride..][..rows]`, and is
     /// overwritten by the Householder reflections. A zero column leaves a zero on the diagonal
     /// (a singular `R`).
-    fn from_columns(columns: &mut [f64], stride: usize, rows: usize, params: usize) -> Self {
+    fn from_columns<const P: usize>(columns: &mut [f64], stride: usize, rows: usize) -> Self {
+        let params = P;
         let mut triangle = Self::new(params);
         for k in 0..params.min(rows) {
             let (done, after) = columns.split_at_mut((k + 1) * stride);
@@ -287,6 +288,23 @@ impl Window<'_> {
         censoring: Censoring,
         columns: &mut [f64],
     ) -> Option<Evaluation> {
+        // The count of parameters a constant, so that the loops over them unroll (a fifth of
+        // the evaluation went to stepping iterators over at most six entries).
+        match self.params {
+            4 => self.evaluate_with::<4>(p, censoring, columns),
+            5 => self.evaluate_with::<5>(p, censoring, columns),
+            _ => self.evaluate_with::<6>(p, censoring, columns),
+        }
+    }
+
+    /// [`Window::evaluate`] for `P == self.params` parameters.
+    fn evaluate_with<const P: usize>(
+        &self,
+        p: &[f64; MAX_PARAMS],
+        censoring: Censoring,
+        columns: &mut [f64],
+    ) -> Option<Evaluation> {
+        debug_assert_eq!(P, self.params);
         let (x0, s, h) = (p[0], p[1], p[2]);
         let stride = self.end - self.start + 1;
         let mut rows = 0;
@@ -318,16 +336,16 @@ impl Window<'_> {
                 unclipped_cost += r * r;
                 r
             };
-            for (j, (sq, a)) in column_sq.iter_mut().zip(&row).take(self.params).enumerate() {
-                *sq += a * a;
-                columns[j * stride + rows] = *a;
+            for j in 0..P {
+                column_sq[j] += row[j] * row[j];
+                columns[j * stride + rows] = row[j];
             }
-            columns[self.params * stride + rows] = residual;
+            columns[P * stride + rows] = residual;
             rows += 1;
         }
         cost.is_finite().then(|| Evaluation {
             cost,
-            triangle: Triangle::from_columns(columns, stride, rows, self.params),
+            triangle: Triangle::from_columns::<P>(columns, stride, rows),
             column_norms: column_sq.map(f64::sqrt),
             unclipped_cost,
         })
@@ -608,7 +626,7 @@ mod tests {
             columns[params * stride + i] = residual;
             givens.add_row(row, residual);
         }
-        let householder = Triangle::from_columns(&mut columns, stride, rows, params);
+        let householder = Triangle::from_columns::<5>(&mut columns, stride, rows);
         for k in 0..params {
             assert!(givens.r[k][k] > 0.0);
             for j in k..params {
