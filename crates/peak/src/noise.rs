@@ -177,7 +177,7 @@ fn integer_span(y: &[f64]) -> Option<(f64, f64)> {
     if !y.iter().all(|&v| integral(v)) {
         return None;
     }
-    finite_range(y)
+    value_range(y)
 }
 
 /// The element of rank `len / 2` (the upper middle, as [`median_in_place`]) of `len` values
@@ -204,29 +204,28 @@ pub(crate) fn median_in_place(values: &mut [f64]) -> Option<f64> {
     Some(*values.select_nth_unstable_by(middle, f64::total_cmp).1)
 }
 
-/// The least and greatest of `samples`, `None` when one is not finite or there are none.
-/// Four running extremes, compared with `<`: the compiler makes them vector min and max
-/// instructions, where a fold of `f64::min` (with its NaN rule) stays one sample at a time.
-pub(crate) fn finite_range(samples: &[f64]) -> Option<(f64, f64)> {
+/// The least and greatest of finite `samples`, `None` when there are none. Four running
+/// extremes, compared with `<`: the compiler makes them vector min and max instructions, where
+/// a fold of `f64::min` (with its NaN rule) stays one sample at a time. (A NaN would be passed
+/// over: the callers know their samples finite.)
+#[inline]
+pub(crate) fn value_range(samples: &[f64]) -> Option<(f64, f64)> {
     let mut low = [f64::INFINITY; 4];
     let mut high = [f64::NEG_INFINITY; 4];
-    let mut finite = true;
     let (quads, rest) = samples.as_chunks::<4>();
     for quad in quads {
         for k in 0..4 {
             low[k] = if quad[k] < low[k] { quad[k] } else { low[k] };
             high[k] = if quad[k] > high[k] { quad[k] } else { high[k] };
-            finite &= quad[k].is_finite();
         }
     }
     for (k, &v) in rest.iter().enumerate() {
         low[k] = if v < low[k] { v } else { low[k] };
         high[k] = if v > high[k] { v } else { high[k] };
-        finite &= v.is_finite();
     }
     let low = low.into_iter().fold(f64::INFINITY, f64::min);
     let high = high.into_iter().fold(f64::NEG_INFINITY, f64::max);
-    (finite && low <= high).then_some((low, high))
+    (!samples.is_empty()).then_some((low, high))
 }
 
 #[cfg(test)]
@@ -234,7 +233,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn finite_range_is_the_fold_of_min_and_max_or_none() {
+    fn value_range_is_the_fold_of_min_and_max() {
         let y: Vec<f64> = (0..23).map(|i| f64::from((i * 37) % 11) - 4.5).collect();
         for len in 0..y.len() {
             let part = &y[..len];
@@ -243,14 +242,7 @@ mod tests {
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
                     (l.min(v), h.max(v))
                 });
-            assert_eq!(finite_range(part), (len > 0).then_some(folded), "len {len}");
-        }
-        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-            for at in [0, 5, 21] {
-                let mut z = y.clone();
-                z[at] = bad;
-                assert_eq!(finite_range(&z), None, "{bad} at {at}");
-            }
+            assert_eq!(value_range(part), (len > 0).then_some(folded), "len {len}");
         }
     }
 

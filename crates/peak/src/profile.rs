@@ -9,7 +9,7 @@ use std::str::FromStr;
 
 use crate::PeakError;
 use crate::fit;
-use crate::noise::{NoiseScratch, RowNoise, finite_range, median_in_place};
+use crate::noise::{NoiseScratch, RowNoise, median_in_place, value_range};
 
 /// The most candidates [`Method::GaussFit`] fits in one profile: the local maxima with the
 /// highest samples. A fit costs about 0.1 ms, so a row of noise with a threshold at or below
@@ -878,7 +878,7 @@ pub fn ni_peaks(y: &[f64], width: usize, threshold: f64) -> Vec<Peak> {
     let cold = |b: usize| {
         // Every block has samples, all finite when skipping.
         let covered = &y[b * block..((b + 1) * block + width - 1).min(y.len())];
-        let Some((low, high)) = finite_range(covered) else {
+        let Some((low, high)) = value_range(covered) else {
             return false;
         };
         // The margin covers the rounding of the fits (far below 1e-6 of the samples).
