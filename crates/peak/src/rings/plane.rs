@@ -176,8 +176,12 @@ impl ChannelPlane {
                 clip_level: None,
             };
             profiles.reserve(count);
-            for j in 0..count {
-                let r = span.first + j as f64 * step;
+            // The index as a float counter: exact (below 2^53), and no integer conversion
+            // per sample.
+            let mut index = 0.0;
+            for _ in 0..count {
+                let r = span.first + index * step;
+                index += 1.0;
                 let (value, clipped) =
                     self.sample(centre.0 + r * direction.0, centre.1 + r * direction.1);
                 if clipped {
@@ -193,12 +197,24 @@ impl ChannelPlane {
     /// of its four pixels is clipped.
     fn sample(&self, u: f64, v: f64) -> (f64, bool) {
         let (max_u, max_v) = ((self.width - 1) as f64, (self.height - 1) as f64);
-        let (u, v) = (u.clamp(0.0, max_u), v.clamp(0.0, max_v));
+        // `clamp` without its check of the bounds' order on every sample.
+        let within = |x: f64, max: f64| {
+            if x < 0.0 {
+                0.0
+            } else if x > max {
+                max
+            } else {
+                x
+            }
+        };
+        let (u, v) = (within(u, max_u), within(v, max_v));
         // The cell's top-left pixel; the last cell of a row or column ends on its pixel.
-        let x = (u as usize).min(self.width - 2);
-        let y = (v as usize).min(self.height - 2);
+        // Through i64, whose conversions from and to f64 are single instructions (those of
+        // usize are not); the values are the same, in 0..size.
+        let x = (u as i64).min(self.width as i64 - 2);
+        let y = (v as i64).min(self.height as i64 - 2);
         let (fx, fy) = (u - x as f64, v - y as f64);
-        let (at, w) = (y * self.width + x, self.width);
+        let (at, w) = (y as usize * self.width + x as usize, self.width);
         // The cell's four pixels in one slice: one bounds check, not four.
         let cell = &self.values[at..at + w + 2];
         let value = |i: usize| f64::from(cell[i]);
