@@ -80,16 +80,25 @@ impl ChannelPlane {
     /// The plane of `values` (`width x height`, at least 2 x 2) whose row `y` is clipped at or
     /// above `levels[y]` (the row reader's level, [`BackgroundFrames::read_laser_rows`]).
     fn with_levels(width: usize, height: usize, values: Vec<f32>, levels: &[Option<f64>]) -> Self {
-        let pixels: Vec<bool> = values
-            .chunks_exact(width)
-            .zip(levels)
-            .flat_map(|(row, level)| {
-                row.iter()
-                    .map(move |&v| level.is_some_and(|l| f64::from(v) >= l))
-            })
-            .collect();
+        // Whether each pixel of a row is clipped; `None` for a row without a level.
+        fn clipped(row: &[f32], level: Option<f64>) -> Option<impl Iterator<Item = bool> + '_> {
+            level.map(|l| row.iter().map(move |&v| f64::from(v) >= l))
+        }
+        let rows = || values.chunks_exact(width).zip(levels.iter().copied());
+        // Most frames have no clipped sample: one pass that finds none (a fold, without the
+        // early exit, which the compiler vectorises), and no flags.
+        let any_clipped = rows().any(|(row, level)| {
+            clipped(row, level).is_some_and(|flags| flags.fold(false, |a, f| a | f))
+        });
         let mut clipped_cells = Vec::new();
-        if pixels.contains(&true) {
+        if any_clipped {
+            let mut pixels = Vec::with_capacity(width * height);
+            for (row, level) in rows() {
+                match clipped(row, level) {
+                    Some(flags) => pixels.extend(flags),
+                    None => pixels.resize(pixels.len() + width, false),
+                }
+            }
             clipped_cells.resize(width * height, false);
             for y in 0..height - 1 {
                 let (row, next) = pixels[y * width..(y + 2) * width].split_at(width);
