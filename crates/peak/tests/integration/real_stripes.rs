@@ -370,8 +370,8 @@ fn board_with_the_laser_off_frame() {
 }
 
 #[test]
-#[ignore = "goal missed: gauss-fit on red-line finds the line on 95.2 % of the board's rows, \
-            4.8 % of its points off it (scatter 0.30 px, 0.66 x the argmax's): where a dim line \
+#[ignore = "goal missed: gauss-fit on red-line finds the line on 96.4 % of the board's rows, \
+            3.6 % of its points off it (scatter 0.32 px, 0.69 x the argmax's): where a dim line \
             on black ink meets a white gap, the fit leaves the line"]
 fn board_without_a_laser_off_frame() {
     let [board, _] = scenes();
