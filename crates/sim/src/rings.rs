@@ -1214,23 +1214,14 @@ pub fn render_ring(scene: &RingScene, seed: u64) -> Result<RingFrame, SimError> 
     let principal = [scene.camera.cx, scene.camera.cy];
     for reflection in &scene.reflections {
         // The ring's curve scaled, seen wherever it falls in the image over its sector.
-        let copy = Curve::new(
-            |a| {
-                let mut p = geometry.point(a);
-                p.uv = p.uv.map(|uv| reflection.image_of(uv, principal));
-                let seen = reflection.sector.is_none_or(|s| s.contains(a))
-                    && p.uv.is_some_and(|[u, v]| geometry.in_image(u, v));
-                p.visibility = if seen {
-                    Visibility::Visible
-                } else {
-                    Visibility::OffImage
-                };
-                p
-            },
-            |p| reflection.gain * scene.look.amplitude(p.azimuth_deg),
+        add_copy(
+            &mut laser,
+            scene,
+            &geometry,
+            (reflection.sigma_px, reflection.gain),
+            |uv| reflection.image_of(uv, principal),
+            |p| reflection.sector.is_none_or(|s| s.contains(p.azimuth_deg)),
         );
-        let light = draw_curve(&scene.camera, &scene.look, reflection.sigma_px, &copy);
-        laser.iter_mut().zip(light).for_each(|(l, r)| *l += r);
     }
     // The ring on the cables that cross the laser's plane: the ring's curve displaced toward
     // the principal point, lit only where that copy lies on the cable (the wall's own ring
@@ -1242,32 +1233,54 @@ pub fn render_ring(scene: &RingScene, seed: u64) -> Result<RingFrame, SimError> 
         };
         let line = cable.polyline();
         let half = 0.5 * cable.width_px;
-        let copy = Curve::new(
-            |a| {
-                let mut p = geometry.point(a);
-                p.uv = p.uv.map(|[u, v]| {
-                    let (du, dv) = (u - principal[0], v - principal[1]);
-                    let norm = du.hypot(dv).max(1e-9);
-                    [u - offset * du / norm, v - offset * dv / norm]
-                });
-                let lit = p.visibility != Visibility::Occluded
-                    && p.uv.is_some_and(|[u, v]| {
-                        geometry.in_image(u, v) && Cable::distance(&line, u, v) <= half
-                    });
-                p.visibility = if lit {
-                    Visibility::Visible
-                } else {
-                    Visibility::OffImage
-                };
-                p
+        add_copy(
+            &mut on_cables,
+            scene,
+            &geometry,
+            (scene.look.sigma_px, 1.0),
+            |[u, v]| {
+                let (du, dv) = (u - principal[0], v - principal[1]);
+                let norm = du.hypot(dv).max(1e-9);
+                [u - offset * du / norm, v - offset * dv / norm]
             },
-            |p| scene.look.amplitude(p.azimuth_deg),
+            |p| {
+                p.visibility != Visibility::Occluded
+                    && p.uv
+                        .is_some_and(|[u, v]| Cable::distance(&line, u, v) <= half)
+            },
         );
-        let light = draw_curve(&scene.camera, &scene.look, scene.look.sigma_px, &copy);
-        on_cables.iter_mut().zip(light).for_each(|(l, r)| *l += r);
     }
     let image = finish(scene, Some((&laser, &on_cables)), seed)?;
     Ok(RingFrame { image, truth })
+}
+
+/// Adds to `light` a copy of the ring's curve moved to `moved(uv)`, of cross-section and gain
+/// `(sigma_px, gain)` (times the ring's amplitude), drawn where the moved point lies in the
+/// image and `seen` holds of it (the point with its moved `uv` and the ring's visibility).
+fn add_copy(
+    light: &mut [f32],
+    scene: &RingScene,
+    geometry: &Geometry,
+    (sigma_px, gain): (f64, f64),
+    moved: impl Fn([f64; 2]) -> [f64; 2],
+    seen: impl Fn(&RingPoint) -> bool,
+) {
+    let copy = Curve::new(
+        |a| {
+            let mut p = geometry.point(a);
+            p.uv = p.uv.map(&moved);
+            let drawn = p.uv.is_some_and(|[u, v]| geometry.in_image(u, v)) && seen(&p);
+            p.visibility = if drawn {
+                Visibility::Visible
+            } else {
+                Visibility::OffImage
+            };
+            p
+        },
+        |p| gain * scene.look.amplitude(p.azimuth_deg),
+    );
+    let drawn = draw_curve(&scene.camera, &scene.look, sigma_px, &copy);
+    light.iter_mut().zip(drawn).for_each(|(l, r)| *l += r);
 }
 
 /// Renders the same scene with the laser off (its own noise, from `seed`).
