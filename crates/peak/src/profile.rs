@@ -303,13 +303,18 @@ pub(crate) fn detect_reusing(
     })
 }
 
-/// `Err` naming the first sample that is NaN or infinite.
-fn check_finite(samples: &[f64]) -> Result<(), PeakError> {
-    // One branch-free (vectorised) pass for the common case; the index is searched for only
-    // when something is wrong.
-    if !samples
+/// Whether every sample is finite: one branch-free pass (a fold, without the early exit of
+/// `all`, so the compiler vectorises it).
+fn all_finite(samples: &[f64]) -> bool {
+    samples
         .iter()
         .fold(true, |finite, v| finite & v.is_finite())
+}
+
+/// `Err` naming the first sample that is NaN or infinite.
+fn check_finite(samples: &[f64]) -> Result<(), PeakError> {
+    // The index is searched for only when something is wrong.
+    if !all_finite(samples)
         && let Some((index, &value)) = samples.iter().enumerate().find(|(_, v)| !v.is_finite())
     {
         return Err(PeakError::NonFinite { index, value });
@@ -872,8 +877,7 @@ pub fn ni_peaks(y: &[f64], width: usize, threshold: f64) -> Vec<Peak> {
     let blocks = windows.div_ceil(block);
     let block_windows = |b: usize| b * block..((b + 1) * block).min(windows);
     // Skipping needs finite samples and threshold (the bound says nothing about NaN).
-    // (A fold, not `all`: without the early exit the check is vectorised.)
-    let may_skip = threshold.is_finite() && y.iter().fold(true, |f, v| f & v.is_finite());
+    let may_skip = threshold.is_finite() && all_finite(y);
     let overshoot = sums.overshoot();
     let cold = |b: usize| {
         // Every block has samples, all finite when skipping.

@@ -125,7 +125,7 @@ pub(crate) fn write_error(err: csv::Error) -> TableError {
 }
 
 /// The cells of one record, written into one buffer that is reused from record to record: a
-/// table of millions of records would otherwise allocate a string per cell (a tenth of the
+/// table of millions of records would otherwise allocate a string per cell (about 5 % of the
 /// CPU of `detect --all-rows`).
 #[derive(Default)]
 pub(crate) struct Cells {
