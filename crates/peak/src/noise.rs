@@ -223,8 +223,12 @@ pub(crate) fn value_range(samples: &[f64]) -> Option<(f64, f64)> {
         low[k] = if v < low[k] { v } else { low[k] };
         high[k] = if v > high[k] { v } else { high[k] };
     }
-    let low = low.into_iter().fold(f64::INFINITY, f64::min);
-    let high = high.into_iter().fold(f64::NEG_INFINITY, f64::max);
+    // The lanes hold no NaN (a comparison with one is false), so `<` reduces them as
+    // `f64::min` would, without its NaN handling.
+    let lowest = |a: f64, b: f64| if b < a { b } else { a };
+    let highest = |a: f64, b: f64| if b > a { b } else { a };
+    let low = lowest(lowest(low[0], low[1]), lowest(low[2], low[3]));
+    let high = highest(highest(high[0], high[1]), highest(high[2], high[3]));
     (!samples.is_empty()).then_some((low, high))
 }
 

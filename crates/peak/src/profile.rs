@@ -846,9 +846,9 @@ impl NiWalk {
 ///
 /// Only the windows that can matter are fitted: blocks of [`SLIDING_SUM_REFRESH`] windows
 /// whose samples cannot give a fitted amplitude at the threshold
-/// ([`WindowSums::overshoot`]) are skipped while no range is open, so a row with a high
-/// threshold costs little more than a scan of its samples. The peaks are those of fitting
-/// every window, to the bit.
+/// ([`WindowSums::overshoot`]) are skipped (a range open into one is walked until it
+/// closes), so a row with a high threshold costs little more than a scan of its samples. The
+/// peaks are those of fitting every window, to the bit.
 ///
 /// ```
 /// use laserprof_peak::ni_peaks;
@@ -896,14 +896,34 @@ pub fn ni_peaks(y: &[f64], width: usize, threshold: f64) -> Vec<Peak> {
     // The first block skipped since the last one walked.
     let mut skipped_from: Option<usize> = None;
     for b in 0..blocks {
-        if may_skip && walk.closed() && cold(b) {
-            skipped_from.get_or_insert(b);
+        if may_skip && cold(b) {
+            if walk.closed() {
+                skipped_from.get_or_insert(b);
+                continue;
+            }
+            // A range open into a cold block: one of its windows may still be the range's
+            // best, so the block is walked until the range closes (in noise, a window or
+            // two), and the rest skipped like a cold block.
+            let range = block_windows(b);
+            let mut walked = range.start;
+            for f in sums.fits(range.start, range.end) {
+                walk.step(f);
+                walked += 1;
+                if walk.closed() {
+                    break;
+                }
+            }
+            if walked < range.end {
+                skipped_from = Some(b);
+            }
             continue;
         }
         if let Some(first) = skipped_from.take() {
             // A range may have opened in the skipped blocks and reached this one over zero
             // slopes: walk again from the last skipped block with a non-zero slope (ranges
-            // that close inside skipped blocks have no window at the threshold).
+            // that close inside skipped blocks have no window at the threshold; the windows
+            // of a block walked until a range closed are walked again, which changes nothing
+            // for the same reason).
             if let Some(from) = (first..b).rev().find(|&p| has_slope(p)) {
                 for f in sums.fits(from * block, b * block) {
                     walk.step(f);
