@@ -273,29 +273,43 @@ pub(super) fn ring_ellipse(
 
 /// With a second curve in view and the centre inside the ring's ellipse ([`ring_ellipse`]),
 /// the ring refound among the candidates within 4 gates of that ellipse: the curve found first
-/// can be a mix of the ring and its reflection. `None` when it does not apply or finds none.
+/// can be a mix of the ring and its reflection. Then once more within 4 gates of the ellipse
+/// through the refound ring's own points: when the curve found first is no ring at all (the
+/// wall's texture on a lit wall), the first ellipse mixes it in and strays from the ring by
+/// more than 4 gates over whole sectors, whose rays would lose their points. `None` when it
+/// does not apply or finds none.
 pub(super) fn ring_near_its_ellipse(
     pass: &Pass,
     options: &RingOptions,
     ring: &RingFit,
     second: &RingFit,
 ) -> Option<RingFit> {
-    let ellipse = ring_ellipse(pass, options, ring, Some(second))?;
-    if !ellipse.contains(pass.centre) {
-        return None;
-    }
-    let crossings: Vec<Option<f64>> = pass
-        .rays
-        .iter()
-        .map(|scan| {
-            ellipse
-                .line_crossings(pass.centre, scan.angle)
-                .map(|(_, far)| far)
+    let near_ellipse = |ellipse: &Ellipse| -> Option<RingFit> {
+        if !ellipse.contains(pass.centre) {
+            return None;
+        }
+        let crossings: Vec<Option<f64>> = pass
+            .rays
+            .iter()
+            .map(|scan| {
+                ellipse
+                    .line_crossings(pass.centre, scan.angle)
+                    .map(|(_, far)| far)
+            })
+            .collect();
+        find_ring(pass, options, &|k, i| {
+            crossings[k]
+                .is_some_and(|r| (pass.candidates(k)[i].radius - r).abs() <= 4.0 * options.gate)
         })
+    };
+    let refound = near_ellipse(&ring_ellipse(pass, options, ring, Some(second))?)?;
+    let own: Vec<(f64, f64)> = ring_points(pass, &refound)
+        .map(|(_, p)| (p.u, p.v))
         .collect();
-    find_ring(pass, options, &|k, i| {
-        crossings[k].is_some_and(|r| (pass.candidates(k)[i].radius - r).abs() <= 4.0 * options.gate)
-    })
+    match fit_ellipse(&own).and_then(|ellipse| near_ellipse(&ellipse)) {
+        Some(again) if again.support >= refound.support => Some(again),
+        _ => Some(refound),
+    }
 }
 
 /// An ellipse's centre and semi-axes, in pixels.

@@ -138,7 +138,20 @@ fn assert_one_record_per_ray(records: &[RayRecord], rays: usize) {
     for (k, r) in records.iter().enumerate() {
         assert_eq!(r.ray, k);
         assert_eq!(r.point.is_some(), r.status == RayStatus::Ok, "{r:?}");
+        // A ray is off the ring only when its nearest peak lies beyond the gate (the message
+        // gives the distance to 0.1 px).
+        if let Some((nearest, gate)) = nearest_and_gate(&r.message) {
+            assert!(nearest > gate - 0.05, "{r:?}");
+        }
     }
+}
+
+/// The distance of the nearest peak and the gate from an `off_ring` message.
+fn nearest_and_gate(message: &str) -> Option<(f64, f64)> {
+    let rest = message.split("the nearest ").nth(1)?;
+    let (nearest, rest) = rest.split_once(" px off the ring's curve (gate ")?;
+    let gate = rest.split_once(" px)")?.0;
+    Some((nearest.parse().ok()?, gate.parse().ok()?))
 }
 
 /// With a second ring in view: points on 95 % of the rays that see the ring, none more than
