@@ -75,8 +75,11 @@ const MAX_ITERATIONS: usize = 40;
 const MAX_DAMPING_TRIALS: usize = 16;
 /// Convergence: the step in `x0` and `s` is below this many pixels, far below any bias that
 /// matters (0.001 px). The step that falls below it is taken, and near the minimum the error
-/// after a Gauss–Newton step is of the order of the step squared, so the result is far closer.
-const STEP_TOLERANCE: f64 = 1e-6;
+/// after a Gauss–Newton step is of the order of the step squared, so the result is far closer:
+/// against a tolerance of 1e-6 px (an evaluation more in about a third of the fits), the
+/// locations move by at most 3e-7 px on stripe rows and 1e-5 px along the rays of ring frames
+/// with reflections and cables, whose profiles are far from the model.
+const STEP_TOLERANCE: f64 = 1e-5;
 /// Half-width of the fit window in start widths `s0` (see the module docs).
 pub(crate) const WINDOW_SIGMAS: f64 = 5.0;
 /// Fewest unclipped samples for the constant-background fit (4 parameters, 2 left over).
