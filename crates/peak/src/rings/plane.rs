@@ -179,32 +179,60 @@ impl ChannelPlane {
             let first_index = (lo / step - 1e-9).ceil();
             let last_index = (hi / step + 1e-9).floor();
             let count = (last_index - first_index + 1.0).max(0.0) as usize;
-            let mut span = RaySpan {
-                first: first_index * step,
+            let first = first_index * step;
+            profiles.resize(start + count, 0.0);
+            let span = RaySpan {
+                first,
                 exit: Some(hi),
-                clip_level: None,
+                clip_level: self.sample_ray(centre, direction, first, step, &mut profiles[start..]),
             };
-            profiles.reserve(count);
-            // The index as a float counter: exact (below 2^53), and no integer conversion
-            // per sample.
-            let mut index = 0.0;
-            for _ in 0..count {
-                let r = span.first + index * step;
-                index += 1.0;
-                let (value, clipped) =
-                    self.sample(centre.0 + r * direction.0, centre.1 + r * direction.1);
-                if clipped {
-                    span.clip_level = Some(span.clip_level.map_or(value, |l| l.min(value)));
-                }
-                profiles.push(value);
-            }
             spans.push((span, start..start + count));
         }
     }
 
-    /// The bilinear sample at `(u, v)` (clamped to the grid of pixel centres), and whether any
-    /// of its four pixels is clipped.
-    fn sample(&self, u: f64, v: f64) -> (f64, bool) {
+    /// Fills `out` with the samples at distances `first + j step` along the ray from `centre`
+    /// in `direction`, and gives the lowest of those that touch a clipped pixel. Out of line,
+    /// so that its loop keeps its few values in registers.
+    #[inline(never)]
+    fn sample_ray(
+        &self,
+        centre: (f64, f64),
+        direction: (f64, f64),
+        first: f64,
+        step: f64,
+        out: &mut [f64],
+    ) -> Option<f64> {
+        // The index as a float counter: exact (below 2^53), and no integer conversion per
+        // sample.
+        let at = |index: f64| {
+            let r = first + index * step;
+            self.sample(centre.0 + r * direction.0, centre.1 + r * direction.1)
+        };
+        let mut index = 0.0;
+        if self.clipped_cells.is_empty() {
+            // Most frames: no flag to look up.
+            for out in out.iter_mut() {
+                *out = at(index).0;
+                index += 1.0;
+            }
+            return None;
+        }
+        let mut lowest = f64::INFINITY;
+        for out in out.iter_mut() {
+            let (value, cell) = at(index);
+            index += 1.0;
+            *out = value;
+            if self.clipped_cells[cell] && value < lowest {
+                lowest = value;
+            }
+        }
+        (lowest < f64::INFINITY).then_some(lowest)
+    }
+
+    /// The bilinear sample at `(u, v)` (clamped to the grid of pixel centres), and its cell's
+    /// index (of its top-left pixel) in the plane.
+    #[inline(always)]
+    fn sample(&self, u: f64, v: f64) -> (f64, usize) {
         let (max_u, max_v) = ((self.width - 1) as f64, (self.height - 1) as f64);
         // `clamp` without its check of the bounds' order on every sample.
         let within = |x: f64, max: f64| {
@@ -229,9 +257,7 @@ impl ChannelPlane {
         let value = |i: usize| f64::from(cell[i]);
         let top = value(0) + fx * (value(1) - value(0));
         let below = value(w) + fx * (value(w + 1) - value(w));
-        let value = top + fy * (below - top);
-        let clipped = self.clipped_cells.get(at).copied().unwrap_or(false);
-        (value, clipped)
+        (top + fy * (below - top), at)
     }
 }
 
