@@ -186,9 +186,14 @@ pub(super) fn ring_and_second(
 /// A second curve beside `ring`: found among the candidates beyond 4 gates of its curve, on at
 /// least half as many rays.
 pub(super) fn second_beside(pass: &Pass, options: &RingOptions, ring: &RingFit) -> Option<RingFit> {
+    // The ring's radius on each ray once: the search asks for every candidate many times.
+    let ring_radius: Vec<f64> = pass
+        .rays
+        .iter()
+        .map(|scan| ring.curve.radius(scan.angle))
+        .collect();
     let left_out = |k: usize, i: usize| {
-        let r = ring.curve.radius(pass.rays[k].angle);
-        (pass.candidates(k)[i].radius - r).abs() > 4.0 * options.gate
+        (pass.candidates(k)[i].radius - ring_radius[k]).abs() > 4.0 * options.gate
     };
     find_ring(pass, options, &left_out).filter(|second| second.support * 2 >= ring.support)
 }
