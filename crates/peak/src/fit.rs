@@ -263,9 +263,12 @@ struct Window<'a> {
 }
 
 /// One evaluation of the cost: its value, the triangle of the Jacobian and the column norms.
+#[derive(Clone, Copy)]
 struct Evaluation {
     cost: f64,
-    triangle: Triangle,
+    /// The rows of the Jacobian (and residuals) left in the columns buffer, for
+    /// [`Window::triangle`].
+    rows: usize,
     column_norms: [f64; MAX_PARAMS],
     /// Sum of squared residuals of the unclipped samples alone.
     unclipped_cost: f64,
@@ -283,8 +286,9 @@ impl Window<'_> {
             .count()
     }
 
-    /// The cost, the Jacobian's triangle and column norms at `p`; `None` when not finite.
-    /// `columns` is the buffer of [`Window::columns`].
+    /// The cost and the Jacobian's column norms at `p`, the Jacobian and residuals left in
+    /// `columns` (the buffer of [`Window::columns`]) for [`Window::triangle`]; `None` when not
+    /// finite.
     fn evaluate(
         &self,
         p: &[f64; MAX_PARAMS],
@@ -348,10 +352,21 @@ impl Window<'_> {
         }
         cost.is_finite().then(|| Evaluation {
             cost,
-            triangle: Triangle::from_columns::<P>(columns, stride, rows),
+            rows,
             column_norms: column_sq.map(f64::sqrt),
             unclipped_cost,
         })
+    }
+
+    /// The triangle of the Jacobian and residuals that `evaluation` left in `columns`
+    /// (overwritten): made only for the steps taken, not for every trial evaluated.
+    fn triangle(&self, evaluation: &Evaluation, columns: &mut [f64]) -> Triangle {
+        let stride = self.end - self.start + 1;
+        match self.params {
+            4 => Triangle::from_columns::<4>(columns, stride, evaluation.rows),
+            5 => Triangle::from_columns::<5>(columns, stride, evaluation.rows),
+            _ => Triangle::from_columns::<6>(columns, stride, evaluation.rows),
+        }
     }
 
     /// A buffer for [`Window::evaluate`]: room for the Jacobian's columns and the residuals.
@@ -515,6 +530,7 @@ fn levenberg_marquardt(
 ) -> Option<[f64; MAX_PARAMS]> {
     let params = window.params;
     let mut current = window.evaluate(&p, censoring, columns)?;
+    let mut triangle = window.triangle(&current, columns);
     let mut lambda: f64 = 1e-4;
     let mut scale = [0.0f64; MAX_PARAMS];
     for _ in 0..MAX_ITERATIONS {
@@ -527,7 +543,7 @@ fn levenberg_marquardt(
         let mut improved = false;
         // Raise the damping until a step lowers the cost (or the step becomes negligible).
         for _ in 0..MAX_DAMPING_TRIALS {
-            let mut damped = current.triangle;
+            let mut damped = triangle;
             let root = lambda.sqrt();
             for (k, d) in scale.iter().enumerate().take(params) {
                 let mut row = [0.0; MAX_PARAMS];
@@ -550,6 +566,7 @@ fn levenberg_marquardt(
             {
                 p = trial;
                 current = next;
+                triangle = window.triangle(&current, columns);
                 lambda = (lambda / 10.0).max(1e-12);
                 improved = true;
                 break;
