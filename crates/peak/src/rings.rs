@@ -25,7 +25,10 @@
 //! ring twice or not at all, a second coarse pass from the mean of the ring's points, inside the
 //! ring), then the full pass from there. With a second curve on the full pass, the ring is refound
 //! among the candidates within 4 gates of that same ellipse (the curve found first can mix the
-//! ring and its reflection), and the second curve is sought again beside it. The first record
+//! ring and its reflection), then once more within 4 gates of the ellipse through the refound
+//! ring's own points (a first curve that is no ring at all, a lit wall's texture, pulls the
+//! first ellipse off the ring over whole sectors), and the second curve is sought again beside
+//! it. The first record
 //! of each image (ray 0) says which centre was used in its message (`centre U,V (given)` or
 //! `(estimated ...)`).
 //!
