@@ -112,12 +112,23 @@ struct Edge {
     density: f64,
 }
 
+/// From here on `erf` is 1 to the last bit: its tail, below `exp(-36) / 6`, is less than half
+/// the spacing of doubles below 1 (checked against `statrs` in the tests).
+const ERF_IS_ONE: f64 = 6.0;
+
 impl Edge {
     fn at(x: f64, x0: f64, s: f64) -> Self {
         let z = (x - x0) / s;
+        let w = z * std::f64::consts::FRAC_1_SQRT_2;
         Self {
             z,
-            erf: erf(z * std::f64::consts::FRAC_1_SQRT_2),
+            // The far samples of a wide window (a fit that has narrowed its width) skip the
+            // evaluation, whose result is known.
+            erf: if w.abs() >= ERF_IS_ONE {
+                w.signum()
+            } else {
+                erf(w)
+            },
             density: (-0.5 * z * z).exp(),
         }
     }
@@ -583,6 +594,21 @@ fn levenberg_marquardt(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn erf_is_one_to_the_last_bit_beyond_its_cut() {
+        // Every step of 1e-3 from the cut to beyond statrs's last interval (110), and
+        // the cut itself; below it erf is not yet 1.
+        let mut x = ERF_IS_ONE;
+        while x < 120.0 {
+            assert_eq!(erf(x), 1.0, "{x}");
+            assert_eq!(erf(-x), -1.0, "{x}");
+            x += 1e-3;
+        }
+        assert_eq!(erf(f64::MAX), 1.0);
+        assert!(erf(5.9) < 1.0);
+        assert!(Edge::at(10.0, 0.0, 1.0).erf == 1.0 && Edge::at(-10.0, 0.0, 1.0).erf == -1.0);
+    }
 
     fn integrated(n: usize, x0: f64, s: f64, h: f64, b: f64) -> Vec<f64> {
         (0..n)
