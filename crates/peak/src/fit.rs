@@ -122,8 +122,8 @@ impl Edge {
         let w = z * std::f64::consts::FRAC_1_SQRT_2;
         Self {
             z,
-            // The far samples of a wide window (a fit that has narrowed its width) skip the
-            // evaluation, whose result is known.
+            // Edges more than 8.5 widths from the centre (the far samples of a wide window)
+            // skip the evaluation, whose result is known.
             erf: if w.abs() >= ERF_IS_ONE {
                 w.signum()
             } else {
@@ -324,7 +324,7 @@ impl Window<'_> {
     ) -> Option<Evaluation> {
         debug_assert_eq!(P, self.params);
         let (x0, s, h) = (p[0], p[1], p[2]);
-        let stride = self.end - self.start + 1;
+        let stride = self.len();
         let mut rows = 0;
         let mut column_sq = [0.0; MAX_PARAMS];
         let (mut cost, mut unclipped_cost) = (0.0, 0.0);
@@ -372,7 +372,7 @@ impl Window<'_> {
     /// The triangle of the Jacobian and residuals that `evaluation` left in `columns`
     /// (overwritten): made only for the steps taken, not for every trial evaluated.
     fn triangle(&self, evaluation: &Evaluation, columns: &mut [f64]) -> Triangle {
-        let stride = self.end - self.start + 1;
+        let stride = self.len();
         match self.params {
             4 => Triangle::from_columns::<4>(columns, stride, evaluation.rows),
             5 => Triangle::from_columns::<5>(columns, stride, evaluation.rows),
@@ -382,7 +382,12 @@ impl Window<'_> {
 
     /// A buffer for [`Window::evaluate`]: room for the Jacobian's columns and the residuals.
     fn columns(&self) -> Vec<f64> {
-        vec![0.0; (self.params + 1) * (self.end - self.start + 1)]
+        vec![0.0; (self.params + 1) * self.len()]
+    }
+
+    /// The window's count of samples (the stride of the columns buffer).
+    fn len(&self) -> usize {
+        self.end - self.start + 1
     }
 }
 
@@ -463,7 +468,7 @@ pub(crate) fn gauss_fit_at(y: &[f64], c: usize, saturation: Option<f64>) -> Opti
     let h0 = ((y[c] - b0) / at_centre).max(f64::MIN_POSITIVE);
     let start = [start_guess.x0, s0, h0, b0, slope, 0.0];
 
-    let censored = unclipped < window.end - window.start + 1;
+    let censored = unclipped < window.len();
     let mut columns = window.columns();
     let mut p = levenberg_marquardt(&window, start, Censoring::Hard, &mut columns)?;
     if censored {

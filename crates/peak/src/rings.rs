@@ -784,6 +784,11 @@ fn ring_points<'a>(
         .filter_map(move |(k, chosen)| Some((k, pass.point(k, pass.candidates(k)[(*chosen)?]))))
 }
 
+/// The image positions `(u, v)` of a ring's chosen points, in ray order (for an ellipse).
+fn ring_uv(pass: &Pass, ring: &RingFit) -> Vec<(f64, f64)> {
+    ring_points(pass, ring).map(|(_, p)| (p.u, p.v)).collect()
+}
+
 /// Extracts the ring from one image file: one record per ray, in ray order. Never fails and
 /// never panics on bad input: a file that cannot be read gives an error record on every ray.
 ///

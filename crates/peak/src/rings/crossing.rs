@@ -10,7 +10,7 @@
 //! estimated centre) keeps the curve's choice.
 
 use super::curve::{Ellipse, fit_ellipse};
-use super::{Pass, RayRecord, RayStatus, RingFit, RingOptions, nearest, ring_points};
+use super::{Pass, RayRecord, RayStatus, RingFit, RingOptions, nearest, ring_points, ring_uv};
 
 /// Each ray's outcome under the ellipse's crossings.
 pub(super) struct NearerCrossings {
@@ -30,16 +30,13 @@ pub(super) fn nearer_crossings(
     options: &RingOptions,
 ) -> Option<NearerCrossings> {
     let ring = ring?;
-    let uv = |fit: &RingFit| -> Vec<(f64, f64)> {
-        ring_points(pass, fit).map(|(_, p)| (p.u, p.v)).collect()
-    };
     // The ring's points alone can lie on too short an arc for an ellipse; with the second
     // curve's (the far side) they go round the ring.
-    if fit_ellipse(&uv(ring)).is_some_and(|e| e.contains(pass.centre)) {
+    let mut points = ring_uv(pass, ring);
+    if fit_ellipse(&points).is_some_and(|e| e.contains(pass.centre)) {
         return None;
     }
-    let mut points = uv(ring);
-    points.extend(second.map(uv).unwrap_or_default());
+    points.extend(second.map(|s| ring_uv(pass, s)).unwrap_or_default());
     let ellipse = fit_ellipse(&points)?;
     if ellipse.contains(pass.centre) {
         return None;

@@ -7,7 +7,7 @@
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
 
-use super::{Pass, RingFit, RingOptions, find_ring, ring_points};
+use super::{Pass, RingFit, RingOptions, find_ring, ring_uv};
 
 /// A radius curve `r(a) = c0 + sum_k (c_2k-1 cos k a + c_2k sin k a)`, `a` in radians.
 #[derive(Debug, Clone, PartialEq)]
@@ -216,10 +216,8 @@ pub(super) fn ring_ellipse(
         let p = pass.point(k, pass.candidates(k)[i]);
         (p.u, p.v)
     };
-    let ring_only =
-        || -> Vec<(f64, f64)> { ring_points(pass, ring).map(|(_, p)| (p.u, p.v)).collect() };
     let Some(second) = second else {
-        return fit_ellipse(&ring_only());
+        return fit_ellipse(&ring_uv(pass, ring));
     };
     let pairs = || {
         ring.chosen
@@ -246,7 +244,7 @@ pub(super) fn ring_ellipse(
         })
         .collect();
     let Some(mut ellipse) = fit_ellipse(&brighter) else {
-        return fit_ellipse(&ring_only());
+        return fit_ellipse(&ring_uv(pass, ring));
     };
     // Per ray the candidates either curve chose, each once, by index.
     let either: Vec<(usize, (f64, f64))> = pairs()
@@ -308,10 +306,7 @@ pub(super) fn ring_near_its_ellipse(
         })
     };
     let refound = near_ellipse(&ring_ellipse(pass, options, ring, Some(second))?)?;
-    let own: Vec<(f64, f64)> = ring_points(pass, &refound)
-        .map(|(_, p)| (p.u, p.v))
-        .collect();
-    match fit_ellipse(&own).and_then(|ellipse| near_ellipse(&ellipse)) {
+    match fit_ellipse(&ring_uv(pass, &refound)).and_then(|ellipse| near_ellipse(&ellipse)) {
         Some(again) if again.support >= refound.support => Some(again),
         _ => Some(refound),
     }
@@ -487,7 +482,7 @@ fn sampson(c: &[f64; 6], (x, y): (f64, f64)) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::super::{Candidate, RayScan, plane::RaySpan};
+    use super::super::{Candidate, RayScan, plane::RaySpan, ring_points};
     use super::*;
 
     #[test]
