@@ -397,11 +397,17 @@ impl<'a> LineCounter<'a> {
             byte += 1;
         }
         if byte > self.byte {
-            let newlines = self.text[self.byte..byte]
-                .iter()
-                .filter(|&&b| b == b'\n')
+            // Line ends as the csv reader ends records: `\n`, `\r\n` (one end) or a lone `\r`.
+            // A counted stretch ends after a run of them, so no `\r\n` is split between two.
+            let text = self.text;
+            let ends = (self.byte..byte)
+                .filter(|&i| match text[i] {
+                    b'\n' => true,
+                    b'\r' => text.get(i + 1) != Some(&b'\n'),
+                    _ => false,
+                })
                 .count();
-            self.line += newlines as u64;
+            self.line += ends as u64;
             self.byte = byte;
         }
         self.line
@@ -653,6 +659,13 @@ mod tests {
         assert_eq!(t.headers(), ["x", "y"]);
         assert_eq!(t.rows().len(), 2);
         assert_eq!((t.rows()[1].line, t.rows()[1].cell(1)), (4, "4.5"));
+    }
+
+    #[test]
+    fn a_lone_carriage_return_ends_a_line_as_it_ends_a_record() {
+        let t = parse("x,y\r1,2\r\n3,4\r\r5,6\n").unwrap();
+        let lines: Vec<u64> = t.rows().iter().map(|r| r.line).collect();
+        assert_eq!(lines, [2, 3, 5]);
     }
 
     #[test]
