@@ -55,6 +55,13 @@
 //! the column norms (Moré's scaling). The erf and exp of each pixel edge are computed once and
 //! shared by the two pixels that meet there.
 //!
+//! A fit still running after its 40 iterations fails, with one exception on rows: a stripe
+//! narrower than the model allows (one or two bright samples) draws the width toward zero
+//! ever more slowly while the centre stays put, and such a fit is taken once its width is
+//! below 0.5 px and its centre moved by less than 0.001 px in its last step (see
+//! `UnderSampled`). On exact beams of sigma 0.1 to 0.5 px every fit then gives a centre, within
+//! 0.063 px of the truth at sigma 0.1 and 0.0062 px at 0.15 (the fits from 0.2 px converge).
+//!
 //! # Why not `laserprof_stats::nls`
 //!
 //! The workspace's general solver fits the same model from the same start to the same minimum,
@@ -80,6 +87,27 @@ const MAX_DAMPING_TRIALS: usize = 16;
 /// locations move by at most 3e-7 px on stripe rows and 1e-5 px along the rays of ring frames
 /// with reflections and cables, whose profiles are far from the model.
 const STEP_TOLERANCE: f64 = 1e-5;
+/// See [`UnderSampled::Settled`]: the largest step of the centre, and the widest width, of a
+/// settled fit (px).
+const SETTLED_CENTRE_STEP: f64 = 1e-3;
+const UNDER_SAMPLED_WIDTH: f64 = 0.5;
+
+/// What becomes of a fit still running after [`MAX_ITERATIONS`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum UnderSampled {
+    /// Taken where its width has narrowed from the start to below 0.5 px and its last step
+    /// moved the centre by less than 0.001 px; failed otherwise. A stripe narrower than the
+    /// beam model allows (one or two bright samples, or a flank cut by the `red-line` channel's
+    /// gate) draws the width toward zero at under 1 % an iteration while the centre stays put:
+    /// on the two-pixel rows of the wood photograph the last steps moved it by 2e-4 px. The
+    /// rule for rows.
+    Settled,
+    /// Failed. The rule for rays: on a ring frame with stripe noise, taking such fits made a
+    /// second curve 9 px inside the ring on 140 rays, and the ring's choice then lost 500 of
+    /// its rays.
+    Failed,
+}
+
 /// Half-width of the fit window in start widths `s0` (see the module docs).
 pub(crate) const WINDOW_SIGMAS: f64 = 5.0;
 /// Fewest unclipped samples for the constant-background fit (4 parameters, 2 left over).
@@ -271,6 +299,7 @@ struct Window<'a> {
     u_scale: f64,
     saturation: Option<f64>,
     params: usize,
+    under_sampled: UnderSampled,
 }
 
 /// One evaluation of the cost: its value, the triangle of the Jacobian and the column norms.
@@ -427,8 +456,14 @@ fn censored_row(excess: f64, censoring: Censoring) -> Option<(f64, f64, f64)> {
 
 /// Fits the model around candidate maximum `c` (see the module docs), clipped samples (at or
 /// above `saturation`) entering as censored. `None` when there are too few unclipped samples
-/// or the fit fails to converge to a peak inside its window.
-pub(crate) fn gauss_fit_at(y: &[f64], c: usize, saturation: Option<f64>) -> Option<Peak> {
+/// or the fit fails to converge to a peak inside its window (a fit that runs out of iterations
+/// as `under_sampled` says).
+pub(crate) fn gauss_fit_at(
+    y: &[f64],
+    c: usize,
+    saturation: Option<f64>,
+    under_sampled: UnderSampled,
+) -> Option<Peak> {
     let n = y.len();
     let start_guess = half_maximum_start(y, c);
     let half_window = (WINDOW_SIGMAS * start_guess.s).ceil() as usize;
@@ -440,6 +475,7 @@ pub(crate) fn gauss_fit_at(y: &[f64], c: usize, saturation: Option<f64>) -> Opti
         u_scale: 1.0 / half_window as f64,
         saturation,
         params: 0,
+        under_sampled,
     };
     let unclipped = window.unclipped_count();
     window.params = match unclipped {
@@ -545,6 +581,8 @@ fn levenberg_marquardt(
     columns: &mut [f64],
 ) -> Option<[f64; MAX_PARAMS]> {
     let params = window.params;
+    let start_width = p[1];
+    let mut centre_step = f64::INFINITY;
     let mut current = window.evaluate(&p, censoring, columns)?;
     let mut triangle = window.triangle(&current, columns);
     let mut lambda: f64 = 1e-4;
@@ -580,6 +618,7 @@ fn levenberg_marquardt(
                 && let Some(next) = window.evaluate(&trial, censoring, columns)
                 && next.cost <= current.cost
             {
+                centre_step = delta[0].abs();
                 p = trial;
                 current = next;
                 triangle = window.triangle(&current, columns);
@@ -593,7 +632,8 @@ fn levenberg_marquardt(
             return Some(p);
         }
     }
-    None
+    let settled = centre_step < SETTLED_CENTRE_STEP && p[1] < start_width.min(UNDER_SAMPLED_WIDTH);
+    (window.under_sampled == UnderSampled::Settled && settled).then_some(p)
 }
 
 #[cfg(test)]
@@ -625,7 +665,52 @@ mod tests {
     /// still reaches both flanks).
     fn fit_at_maximum(y: &[f64], saturation: Option<f64>) -> Peak {
         let c = (0..y.len()).max_by(|&a, &b| y[a].total_cmp(&y[b])).unwrap();
-        gauss_fit_at(y, c, saturation).unwrap()
+        gauss_fit_at(y, c, saturation, UnderSampled::Settled).unwrap()
+    }
+
+    #[test]
+    fn under_sampled_beams_give_a_centre_on_rows_and_fail_on_rays() {
+        // Beams lighting one or two pixels, the centre stepped across a pixel. Their fits
+        // crawl toward zero width; on rows every one is taken, on rays those that run out of
+        // iterations fail (at sigma 0.1 px all but one of the 20).
+        for (s, within) in [
+            (0.1, 0.07),
+            (0.15, 0.007),
+            (0.2, 1e-6),
+            (0.3, 1e-6),
+            (0.5, 1e-6),
+        ] {
+            let (mut worst, mut failed_on_rays): (f64, usize) = (0.0, 0);
+            for k in 0..20 {
+                let x0 = 20.0 + f64::from(k) / 20.0;
+                let y = integrated(41, x0, s, 500.0, 10.0);
+                let c = (0..y.len()).max_by(|&a, &b| y[a].total_cmp(&y[b])).unwrap();
+                let fit = gauss_fit_at(&y, c, None, UnderSampled::Settled).unwrap();
+                worst = worst.max((fit.location - x0).abs());
+                failed_on_rays +=
+                    usize::from(gauss_fit_at(&y, c, None, UnderSampled::Failed).is_none());
+            }
+            assert!(worst < within, "sigma {s}: {worst}");
+            if s == 0.1 {
+                assert!(failed_on_rays >= 18, "{failed_on_rays}");
+            } else if s >= 0.2 {
+                assert_eq!(failed_on_rays, 0, "sigma {s}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_two_pixel_stripe_of_a_real_photograph_is_fitted() {
+        // A row of the wood scene's `red-line` channel (crates/peak/tests/data/real-stripes)
+        // about its line: two bright samples and a cut flank. Its fit ran all 40 iterations,
+        // the width shrinking from 0.54 px to 0.27 px, and failed; the row then gave a
+        // far dimmer peak off the line.
+        let y = [
+            23.0, 29.0, 26.0, 26.0, 26.0, 16.0, 0.0, 8.0, 14.0, 32.0, 89.0, 455.0, 524.0, 0.0,
+            42.0, 40.0, 65.0, 47.0, 50.0, 66.0, 69.0, 44.0, 0.2, 0.0, 0.0,
+        ];
+        let fit = fit_at_maximum(&y, None);
+        assert!((fit.location - 11.53).abs() < 0.05, "{fit:?}");
     }
 
     #[test]

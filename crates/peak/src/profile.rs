@@ -8,7 +8,7 @@ use std::ops::Range;
 use std::str::FromStr;
 
 use crate::PeakError;
-use crate::fit;
+use crate::fit::{self, UnderSampled};
 use crate::noise::{NoiseScratch, RowNoise, median_in_place, value_range};
 
 /// The most candidates [`Method::GaussFit`] fits in one profile: the local maxima with the
@@ -377,14 +377,17 @@ pub(crate) fn screen_reusing(
 }
 
 /// The `gauss-fit` peak of a screened candidate ([`screen_reusing`]) with the rules of
-/// [`find_peaks`]: `None` when the fit fails or its amplitude falls below `threshold`.
+/// [`find_peaks`], except that a fit still running after its iterations fails (rays keep that
+/// rule: [`UnderSampled::Failed`]): `None` when the fit fails or its amplitude falls below
+/// `threshold`.
 pub(crate) fn refine_screened(
     samples: &[f64],
     screened: &Screened,
     threshold: f64,
     saturation: Option<f64>,
 ) -> Option<Peak> {
-    fit::gauss_fit_at(samples, screened.sample, saturation).filter(|p| p.amplitude >= threshold)
+    fit::gauss_fit_at(samples, screened.sample, saturation, UnderSampled::Failed)
+        .filter(|p| p.amplitude >= threshold)
 }
 
 /// Keeps the peaks `selection` asks for; `peaks` must be in order of location.
@@ -428,7 +431,7 @@ pub fn find_peaks(y: &[f64], method: Method, threshold: f64, saturation: Option<
             Method::Parabolic3 => Some(parabolic3_at(y, c)),
             Method::Gauss3 => Some(gauss3_at(y, c)),
             Method::BlaisRioux => blais_rioux_at(y, c),
-            _ => fit::gauss_fit_at(y, c, saturation),
+            _ => fit::gauss_fit_at(y, c, saturation, UnderSampled::Settled),
         })
         .filter(|p| p.amplitude >= threshold)
         .collect()

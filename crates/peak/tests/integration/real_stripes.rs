@@ -370,9 +370,10 @@ fn board_with_the_laser_off_frame() {
 }
 
 #[test]
-#[ignore = "goal missed: gauss-fit on red-line finds the line on 96.4 % of the board's rows, \
-            3.6 % of its points off it (scatter 0.32 px, 0.69 x the argmax's): where a dim line \
-            on black ink meets a white gap, the fit leaves the line"]
+#[ignore = "goal missed: gauss-fit on red-line finds the line on 98.1 % of the board's rows, \
+            1.9 % of its points off it (scatter 0.35 px, 0.75 x the argmax's): where a dim line \
+            on black ink meets a white gap, the channel's gate takes in the gap's edge, a \
+            narrow bright top-hat beside the line that every method picks in the same rows"]
 fn board_without_a_laser_off_frame() {
     let [board, _] = scenes();
     goals_without_a_laser_off_frame(board);
@@ -384,10 +385,11 @@ fn wood_with_the_laser_off_frame() {
     goals_with_the_laser_off_frame(wood);
 }
 
+/// Its two-pixel rows (the line's flank cut by the channel's gate) are what `gauss-fit`'s
+/// settled fits of under-sampled stripes are for (`UnderSampled` in `src/fit.rs`): before
+/// them, 7 rows' fits ran out of iterations and the rows gave far dimmer peaks off the line
+/// (98.5 % found, 1.46 % off).
 #[test]
-#[ignore = "goal missed: gauss-fit on red-line finds the line on 98.5 % of the wood scene's \
-            rows, 1.46 % of its points off it (scatter 0.087 px, 0.35 x the argmax's); com on \
-            red-line meets every goal there (99.6 % / 0.4 % / 0.13 px)"]
 fn wood_without_a_laser_off_frame() {
     let [_, wood] = scenes();
     goals_without_a_laser_off_frame(wood);
