@@ -8,7 +8,10 @@
 //! `G(i) = ∫ exp(-(x - x0)^2 / (2 s^2)) dx` over the pixel
 //! `= s sqrt(pi/2) [erf(z+ / sqrt 2) - erf(z- / sqrt 2)]`, `z± = (i ± 0.5 - x0) / s`.
 //! Parameters `(x0, s, h, b0[, b1[, b2]])`: centre, width, peak height of the continuous beam,
-//! and the background across the fit window.
+//! and the background across the fit window. A peak's amplitude is the model over a pixel
+//! centred on `x0`, `h G + b(x0)`, the profile's value at the peak: 0.99 `h` + `b` for a beam of
+//! sigma 2 px, 0.49 `h` + `b` for one of 0.2 px (whose `h` no sample comes near), so that a
+//! one-pixel spike does not outrank a stripe by a height no pixel shows.
 //!
 //! # Window and background order
 //!
@@ -522,9 +525,14 @@ pub(crate) fn gauss_fit_at(
     }
     let u0 = (x0 - c as f64) * window.u_scale;
     let scale_sq = window.u_scale * window.u_scale;
+    // The profile's value at the peak: the beam integrated over a pixel centred on it (a beam
+    // far narrower than a pixel has a height far above any sample of it).
+    let centred_pixel = Edge::at(x0 - 0.5, x0, s)
+        .pixel(&Edge::at(x0 + 0.5, x0, s), s)
+        .0;
     Some(Peak {
         location: x0,
-        amplitude: h + b0 + b1 * u0 + b2 * u0 * u0,
+        amplitude: h * centred_pixel + b0 + b1 * u0 + b2 * u0 * u0,
         second_derivative: -h / (s * s) + 2.0 * b2 * scale_sq,
     })
 }
@@ -700,6 +708,26 @@ mod tests {
     }
 
     #[test]
+    fn amplitude_is_the_profile_value_at_the_peak_so_a_spike_does_not_outrank_a_stripe() {
+        // A stripe of sigma 1.5 px, height 30, and a spike of sigma 0.2 px, height 40, on a
+        // background of 10. The spike's beam is the higher, but its pixels show half of it.
+        let stripe = integrated(41, 20.0, 1.5, 30.0, 10.0);
+        let spike = integrated(41, 20.0, 0.2, 40.0, 10.0);
+        let (stripe_fit, spike_fit) = (fit_at_maximum(&stripe, None), fit_at_maximum(&spike, None));
+        // Centred on a pixel, each peak's amplitude is that pixel's value.
+        assert!(
+            (stripe_fit.amplitude - stripe[20]).abs() < 1e-6,
+            "{stripe_fit:?}"
+        );
+        assert!(
+            (spike_fit.amplitude - spike[20]).abs() < 1e-6,
+            "{spike_fit:?}"
+        );
+        assert!(spike[20] < 31.0 && stripe[20] > 39.0);
+        assert!(stripe_fit.amplitude > spike_fit.amplitude);
+    }
+
+    #[test]
     fn a_two_pixel_stripe_of_a_real_photograph_is_fitted() {
         // A row of the wood scene's `red-line` channel (crates/peak/tests/data/real-stripes)
         // about its line: two bright samples and a cut flank. Its fit ran all 40 iterations,
@@ -789,7 +817,13 @@ mod tests {
                     "s {s} x0 {x0}: {}",
                     p.location
                 );
-                assert!((p.amplitude - 162.0).abs() < 1e-6);
+                // The beam over a pixel centred on its peak, on the background.
+                let height = 150.0 * pixel_integral(x0, x0, s).0 + 12.0;
+                assert!(
+                    (p.amplitude - height).abs() < 1e-6,
+                    "{} {height}",
+                    p.amplitude
+                );
                 assert!((p.second_derivative + 150.0 / (s * s)).abs() < 1e-5);
             }
         }

@@ -370,8 +370,8 @@ fn board_with_the_laser_off_frame() {
 }
 
 #[test]
-#[ignore = "goal missed: gauss-fit on red-line finds the line on 98.1 % of the board's rows, \
-            1.9 % of its points off it (scatter 0.35 px, 0.75 x the argmax's): where a dim line \
+#[ignore = "goal missed: gauss-fit on red-line finds the line on 98.5 % of the board's rows, \
+            1.5 % of its points off it (scatter 0.34 px, 0.75 x the argmax's): where a dim line \
             on black ink meets a white gap, the channel's gate takes in the gap's edge, a \
             narrow bright top-hat beside the line that every method picks in the same rows"]
 fn board_without_a_laser_off_frame() {
