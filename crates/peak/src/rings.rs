@@ -22,8 +22,9 @@
 //! through the brighter of the two curves' points on each ray both are on, whichever curve
 //! holds it, then through the points of either curve near that ellipse), the ellipse's centre
 //! (when that ellipse is missing or does not contain the image's centre, whose rays cross the
-//! ring twice or not at all, a second coarse pass from the mean of the ring's points, inside the
-//! ring), then the full pass from there. With a second curve on the full pass, the ring is refound
+//! ring twice or not at all, coarse passes from inside the ring: the first from the mean of the
+//! ring's points, each next one from the last one's ellipse centre, until that centre lies within
+//! 2 px of its pass's start, at most 4), then the full pass from there. With a second curve on the full pass, the ring is refound
 //! among the candidates within 4 gates of that same ellipse (the curve found first can mix the
 //! ring and its reflection), then once more within 4 gates of the ellipse through the refound
 //! ring's own points (a first curve that is no ring at all, a lit wall's texture, pulls the
@@ -103,6 +104,11 @@ pub const RING_COLUMNS: [&str; 10] = [
 
 /// Rays of the coarse pass that estimates the centre.
 pub const COARSE_RAYS: usize = 180;
+/// Most coarse passes from inside the ring when the image's centre lies outside it.
+const INSIDE_PASSES: usize = 4;
+/// A coarse pass from inside the ring whose ellipse centre lies this near its start (px)
+/// ends the passes.
+const SETTLED_CENTRE_PX: f64 = 2.0;
 /// The fewest rays that must agree on a curve for an image to have a ring (and at least 5 % of
 /// the rays).
 pub const MIN_RING_RAYS: usize = 12;
@@ -713,9 +719,9 @@ enum CentreSource {
 /// Estimates the centre: a coarse pass from the image's centre, the ellipse through the ring's
 /// points on it, and its centre. Rays from a point outside the ring cross it twice or not at
 /// all while the curve holds one crossing per ray, so when that ellipse is missing or does not
-/// contain the image's centre, a second coarse pass starts from the mean of the ring's points
-/// (inside the ring's convex hull, so inside it), and its ellipse is taken if it contains that
-/// start (else the first ellipse, if any).
+/// contain the image's centre, coarse passes start from the mean of the ring's points (inside
+/// the ring's convex hull, so inside it) and then from each pass's ellipse centre, and the last
+/// ellipse that contains its start is taken (else the first ellipse, if any).
 fn estimate_centre(
     plane: &ChannelPlane,
     options: &RingOptions,
@@ -732,12 +738,24 @@ fn estimate_centre(
     if let Some(e) = first.filter(|e| e.contains(image_centre)) {
         return (e.centre, CentreSource::Estimated);
     }
-    let inside = mean
-        .and_then(|start| {
-            let (again, _) = coarse_ellipse(plane, start, options, scratch);
-            again.filter(|e| near_the_image(e) && e.contains(start))
-        })
-        .or(first);
+    // From inside the ring, each pass's ellipse centre is the next pass's start while it moves:
+    // the mean of the points of an arc seen from outside lies near the arc itself, and rays
+    // from near the ring see it at every radius from 0 to its diameter, whose curve a few
+    // harmonics may not follow (on a ring partly off the image, one candidate more or less
+    // on the first pass put the estimate 170 px from the centre).
+    let mut inside = None;
+    let mut start = mean;
+    for _ in 0..INSIDE_PASSES {
+        let Some(from) = start else { break };
+        let (again, _) = coarse_ellipse(plane, from, options, scratch);
+        let Some(e) = again.filter(|e| near_the_image(e) && e.contains(from)) else {
+            break;
+        };
+        let moved = (e.centre.0 - from.0).hypot(e.centre.1 - from.1);
+        start = (moved > SETTLED_CENTRE_PX).then_some(e.centre);
+        inside = Some(e);
+    }
+    let inside = inside.or(first);
     match inside {
         Some(e) => (e.centre, CentreSource::Estimated),
         None => (image_centre, CentreSource::ImageCentre),

@@ -280,6 +280,19 @@ fn a_ring_partly_off_the_image_and_a_centre_outside_it_give_records_that_say_so(
     assert_one_record_per_ray(&records, 1080);
     let s = score(&records, &truth);
     println!("ring partly off the image: {s:?}");
+    // The image's centre lies outside the ring: the centre is estimated by coarse passes from
+    // inside it, each from the last one's ellipse centre. It lands near the ring's own centre
+    // (the mean of its true points, every azimuth's), where one pass from the mean of the arc
+    // seen from outside had left it 27 px away.
+    let ring: Vec<[f64; 2]> = truth.points().iter().filter_map(|p| p.uv).collect();
+    let n = ring.len() as f64;
+    let truth_centre = ring
+        .iter()
+        .fold((0.0, 0.0), |(u, v), p| (u + p[0] / n, v + p[1] / n));
+    let centre = centre_of(&records);
+    let off = (centre.0 - truth_centre.0).hypot(centre.1 - truth_centre.1);
+    println!("estimated centre {centre:?}, the ring's {truth_centre:?}: {off:.2} px apart");
+    assert!(off < 3.0, "{centre:?} against {truth_centre:?}");
     assert!(s.visible < 1000 && s.visible > 300, "{s:?}");
     assert!(s.found * 100 >= s.visible * 95, "{s:?}");
     assert!(s.worst_off_ring <= 2.0, "{s:?}");
