@@ -90,9 +90,9 @@ const MAX_DAMPING_TRIALS: usize = 16;
 /// locations move by at most 3e-7 px on stripe rows and 1e-5 px along the rays of ring frames
 /// with reflections and cables, whose profiles are far from the model.
 const STEP_TOLERANCE: f64 = 1e-5;
-/// See [`UnderSampled::Settled`]: the largest step of the centre, and the widest width, of a
-/// settled fit (px).
+/// The largest last step of the centre of a settled fit (px; see [`UnderSampled::Settled`]).
 const SETTLED_CENTRE_STEP: f64 = 1e-3;
+/// The widest width of a settled fit (px; see [`UnderSampled::Settled`]).
 const UNDER_SAMPLED_WIDTH: f64 = 0.5;
 
 /// What becomes of a fit still running after [`MAX_ITERATIONS`].
@@ -105,9 +105,9 @@ pub(crate) enum UnderSampled {
     /// on the two-pixel rows of the wood photograph the last steps moved it by 2e-4 px. The
     /// rule for rows.
     Settled,
-    /// Failed. The rule for rays: on a ring frame with stripe noise, taking such fits made a
-    /// second curve 9 px inside the ring on 140 rays, and the ring's choice then lost 500 of
-    /// its rays.
+    /// Failed. The rule for rays: on the integration tests' ring partly off the image, taking
+    /// such fits made a second curve 9 px inside the ring on 140 rays and pulled the ring's
+    /// curve 2.4 px off on 526 rays.
     Failed,
 }
 
