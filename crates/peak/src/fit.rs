@@ -105,9 +105,10 @@ pub(crate) enum UnderSampled {
     /// on the two-pixel rows of the wood photograph the last steps moved it by 2e-4 px. The
     /// rule for rows.
     Settled,
-    /// Failed. The rule for rays: on the integration tests' ring partly off the image, taking
-    /// such fits made a second curve 9 px inside the ring on 140 rays and pulled the ring's
-    /// curve 2.4 px off on 526 rays.
+    /// Failed. The rule for rays: taking such fits changes which candidates the ring's choice
+    /// sees, and on the integration tests' frame with reflections and cables stored as JPEG
+    /// (quality 75) the choice then settled on the reflection (848 of 920 rays with a point,
+    /// 154 on hidden rays, 33 px RMS off the ring).
     Failed,
 }
 
