@@ -22,9 +22,10 @@
 //! through the brighter of the two curves' points on each ray both are on, whichever curve
 //! holds it, then through the points of either curve near that ellipse), the ellipse's centre
 //! (when that ellipse is missing or does not contain the image's centre, whose rays cross the
-//! ring twice or not at all, coarse passes from inside the ring: the first from the mean of the
-//! ring's points, each next one from the last one's ellipse centre, until that centre lies within
-//! 2 px of its pass's start, at most 4), then the full pass from there. With a second curve on the full pass, the ring is refound
+//! ring twice or not at all, coarse passes from inside the ring: the first from the centre of
+//! the circle through the ring's points (else their mean), each next one from the last one's
+//! ellipse centre, until that centre lies within 2 px of its pass's start, at most 4), then the
+//! full pass from there. With a second curve on the full pass, the ring is refound
 //! among the candidates within 4 gates of that same ellipse (the curve found first can mix the
 //! ring and its reflection), then once more within 4 gates of the ellipse through the refound
 //! ring's own points (a first curve that is no ring at all, a lit wall's texture, pulls the
@@ -719,9 +720,10 @@ enum CentreSource {
 /// Estimates the centre: a coarse pass from the image's centre, the ellipse through the ring's
 /// points on it, and its centre. Rays from a point outside the ring cross it twice or not at
 /// all while the curve holds one crossing per ray, so when that ellipse is missing or does not
-/// contain the image's centre, coarse passes start from the mean of the ring's points (inside
-/// the ring's convex hull, so inside it) and then from each pass's ellipse centre, and the last
-/// ellipse that contains its start is taken (else the first ellipse, if any).
+/// contain the image's centre, coarse passes start from the centre of the circle through the
+/// ring's points (else their mean, inside the ring's convex hull, so inside it) and then from
+/// each pass's ellipse centre, and the last ellipse that contains its start is taken (else the
+/// first ellipse, if any).
 fn estimate_centre(
     plane: &ChannelPlane,
     options: &RingOptions,
@@ -733,18 +735,18 @@ fn estimate_centre(
     let near_the_image = |e: &curve::Ellipse| {
         (e.centre.0 - image_centre.0).abs() < reach && (e.centre.1 - image_centre.1).abs() < reach
     };
-    let (first, mean) = coarse_ellipse(plane, image_centre, options, scratch);
+    let (first, inner_start) = coarse_ellipse(plane, image_centre, options, scratch);
     let first = first.filter(near_the_image);
     if let Some(e) = first.filter(|e| e.contains(image_centre)) {
         return (e.centre, CentreSource::Estimated);
     }
     // From inside the ring, each pass's ellipse centre is the next pass's start while it moves:
-    // the mean of the points of an arc seen from outside lies near the arc itself, and rays
-    // from near the ring see it at every radius from 0 to its diameter, whose curve a few
-    // harmonics may not follow (on a ring partly off the image, one candidate more or less
-    // on the first pass put the estimate 170 px from the centre).
+    // a start near the ring (the mean of the points of an arc seen from outside lies near the
+    // arc itself) sees it at every radius from 0 to its diameter, whose curve a few harmonics
+    // may not follow (on a ring partly off the image, one candidate more or less on the first
+    // pass put the estimate 236 px from the centre).
     let mut inside = None;
-    let mut start = mean;
+    let mut start = inner_start;
     for _ in 0..INSIDE_PASSES {
         let Some(from) = start else { break };
         let (again, _) = coarse_ellipse(plane, from, options, scratch);
@@ -762,8 +764,9 @@ fn estimate_centre(
     }
 }
 
-/// The ring's ellipse on a coarse pass from `origin` ([`curve::ring_ellipse`]), and the mean of
-/// the ring's points.
+/// The ring's ellipse on a coarse pass from `origin` ([`curve::ring_ellipse`]), and a start
+/// inside the ring for another pass: the centre of the circle through the ring's points (else
+/// their mean).
 fn coarse_ellipse(
     plane: &ChannelPlane,
     origin: (f64, f64),
@@ -782,12 +785,15 @@ fn coarse_ellipse(
     let Some(ring) = decision.ring else {
         return (None, None);
     };
+    // A start inside the ring: the centre of the circle through its points, which an arc seen
+    // from outside still fixes, else their mean.
     let n = ring.support as f64;
     let mean =
         ring_points(&coarse, &ring).fold((0.0, 0.0), |(u, v), (_, p)| (u + p.u / n, v + p.v / n));
+    let start = curve::circle_centre(&ring_uv(&coarse, &ring)).unwrap_or(mean);
     (
         curve::ring_ellipse(&coarse, options, &ring, decision.second.as_ref()),
-        Some(mean),
+        Some(start),
     )
 }
 

@@ -378,26 +378,7 @@ const ELLIPSE_REJECT_SIGMAS: f64 = 3.0;
 /// deviations (at least 0.5 px). `None` when fewer than 6 points remain or the conic is not an
 /// ellipse.
 pub(crate) fn fit_ellipse(points: &[(f64, f64)]) -> Option<Ellipse> {
-    if points.len() < 6 {
-        return None;
-    }
-    let n = points.len() as f64;
-    let (mu, mv) = points
-        .iter()
-        .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
-    let spread = points
-        .iter()
-        .map(|p| ((p.0 - mu).powi(2) + (p.1 - mv).powi(2)).sqrt())
-        .sum::<f64>()
-        / n;
-    if spread.is_nan() || spread <= 0.0 {
-        return None;
-    }
-    let scale = std::f64::consts::SQRT_2 / spread;
-    let normalised: Vec<(f64, f64)> = points
-        .iter()
-        .map(|p| ((p.0 - mu) * scale, (p.1 - mv) * scale))
-        .collect();
+    let ((mu, mv), scale, normalised) = hartley(points, 6)?;
     let mut keep = vec![true; points.len()];
     let mut conic = None;
     for _ in 0..ELLIPSE_PASSES {
@@ -413,15 +394,7 @@ pub(crate) fn fit_ellipse(points: &[(f64, f64)]) -> Option<Ellipse> {
             let (x, y) = *kept[i];
             [x * x, x * y, y * y, x, y, 1.0][j]
         });
-        let svd = design.svd(false, true);
-        let v_t = svd.v_t?;
-        let smallest = svd
-            .singular_values
-            .iter()
-            .enumerate()
-            .min_by(|a, b| a.1.total_cmp(b.1))?
-            .0;
-        let c: [f64; 6] = std::array::from_fn(|j| v_t[(smallest, j)]);
+        let c: [f64; 6] = smallest_right_singular_vector(design)?;
         let distances: Vec<f64> = normalised.iter().map(|&p| sampson(&c, p)).collect();
         let mut kept_distances: Vec<f64> = distances
             .iter()
@@ -465,6 +438,68 @@ pub(crate) fn fit_ellipse(points: &[(f64, f64)]) -> Option<Ellipse> {
         origin: (mu, mv),
         scale,
     })
+}
+
+/// Points as [`hartley`] gives them: their mean, the scale, the moved points.
+type Normalised = ((f64, f64), f64, Vec<(f64, f64)>);
+
+/// `points` moved to their mean and scaled to a mean distance of `sqrt 2` from it (Hartley's
+/// normalisation, which keeps the algebraic fits' design matrices well conditioned). `None` for
+/// fewer than `fewest` points or points all in one place.
+fn hartley(points: &[(f64, f64)], fewest: usize) -> Option<Normalised> {
+    if points.len() < fewest.max(1) {
+        return None;
+    }
+    let n = points.len() as f64;
+    let (mu, mv) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+    let spread = points
+        .iter()
+        .map(|p| ((p.0 - mu).powi(2) + (p.1 - mv).powi(2)).sqrt())
+        .sum::<f64>()
+        / n;
+    if spread.is_nan() || spread <= 0.0 {
+        return None;
+    }
+    let scale = std::f64::consts::SQRT_2 / spread;
+    let moved = points
+        .iter()
+        .map(|p| ((p.0 - mu) * scale, (p.1 - mv) * scale))
+        .collect();
+    Some(((mu, mv), scale, moved))
+}
+
+/// The right singular vector of `design` (`N` columns) of its smallest singular value: the unit
+/// coefficients of least algebraic residual.
+fn smallest_right_singular_vector<const N: usize>(design: DMatrix<f64>) -> Option<[f64; N]> {
+    let svd = design.svd(false, true);
+    let v_t = svd.v_t?;
+    let smallest = svd
+        .singular_values
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))?
+        .0;
+    Some(std::array::from_fn(|j| v_t[(smallest, j)]))
+}
+
+/// The centre of the circle through `points` (u, v) of least algebraic residual: `A (x^2 +
+/// y^2) + D x + E y + F = 0` on normalised coordinates, by the SVD. Unlike an ellipse, a circle
+/// through an arc of a few tens of degrees is still well fixed. `None` for fewer than 3 points
+/// or points on a line.
+pub(crate) fn circle_centre(points: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let ((mu, mv), scale, normalised) = hartley(points, 3)?;
+    let design = DMatrix::from_fn(normalised.len(), 4, |i, j| {
+        let (x, y) = normalised[i];
+        [x * x + y * y, x, y, 1.0][j]
+    });
+    let [a, d, e, _] = smallest_right_singular_vector::<4>(design)?;
+    // A line through the points has A = 0: no centre.
+    if a.is_nan() || a.abs() < 1e-9 {
+        return None;
+    }
+    Some((-d / (2.0 * a) / scale + mu, -e / (2.0 * a) / scale + mv))
 }
 
 /// The first-order (Sampson) distance of `p` from the conic `c`.
@@ -611,6 +646,29 @@ mod tests {
         for (_, p) in ring_points(&pass, &refound) {
             assert!((p.radius - 200.0).abs() < 1e-9, "{p:?}");
         }
+    }
+
+    #[test]
+    fn a_circle_through_a_short_arc_finds_its_centre() {
+        // 40 degrees of a circle of radius 270 about (180, 150): the arc a coarse pass from
+        // outside the ring sees.
+        let arc: Vec<(f64, f64)> = (0..20)
+            .map(|k| {
+                let a = (300.0 + 2.0 * f64::from(k)).to_radians();
+                (180.0 + 270.0 * a.cos(), 150.0 - 270.0 * a.sin())
+            })
+            .collect();
+        let (u, v) = circle_centre(&arc).unwrap();
+        assert!(
+            (u - 180.0).abs() < 1e-6 && (v - 150.0).abs() < 1e-6,
+            "{u} {v}"
+        );
+        // No centre for points on a line, or too few points.
+        let line: Vec<(f64, f64)> = (0..10)
+            .map(|k| (f64::from(k), 2.0 * f64::from(k)))
+            .collect();
+        assert_eq!(circle_centre(&line), None);
+        assert_eq!(circle_centre(&arc[..2]), None);
     }
 
     #[test]
