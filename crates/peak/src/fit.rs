@@ -129,7 +129,6 @@ const INV_SQRT_2PI: f64 = 0.398_942_280_401_432_7;
 
 /// Value of the beam integrated over pixel `i` and its derivatives in `x0` and `s`
 /// (per unit height).
-#[cfg(test)]
 fn pixel_integral(i: f64, x0: f64, s: f64) -> (f64, f64, f64) {
     let lower = Edge::at(i - 0.5, x0, s);
     let upper = Edge::at(i + 0.5, x0, s);
@@ -502,9 +501,7 @@ pub(crate) fn gauss_fit_at(
         ys.min(ye)
     };
     let s0 = start_guess.s;
-    let at_centre = Edge::at(c as f64 - 0.5, start_guess.x0, s0)
-        .pixel(&Edge::at(c as f64 + 0.5, start_guess.x0, s0), s0)
-        .0;
+    let at_centre = pixel_integral(c as f64, start_guess.x0, s0).0;
     let h0 = ((y[c] - b0) / at_centre).max(f64::MIN_POSITIVE);
     let start = [start_guess.x0, s0, h0, b0, slope, 0.0];
 
@@ -528,9 +525,7 @@ pub(crate) fn gauss_fit_at(
     let scale_sq = window.u_scale * window.u_scale;
     // The profile's value at the peak: the beam integrated over a pixel centred on it (a beam
     // far narrower than a pixel has a height far above any sample of it).
-    let centred_pixel = Edge::at(x0 - 0.5, x0, s)
-        .pixel(&Edge::at(x0 + 0.5, x0, s), s)
-        .0;
+    let centred_pixel = pixel_integral(x0, x0, s).0;
     Some(Peak {
         location: x0,
         amplitude: h * centred_pixel + b0 + b1 * u0 + b2 * u0 * u0,
@@ -670,11 +665,15 @@ mod tests {
             .collect()
     }
 
-    /// The fit around the highest sample (on a clipped plateau the last of them: the window
-    /// still reaches both flanks).
+    /// The highest sample (on a clipped plateau the last of them: the window still reaches
+    /// both flanks).
+    fn highest(y: &[f64]) -> usize {
+        (0..y.len()).max_by(|&a, &b| y[a].total_cmp(&y[b])).unwrap()
+    }
+
+    /// The fit of a row around its highest sample.
     fn fit_at_maximum(y: &[f64], saturation: Option<f64>) -> Peak {
-        let c = (0..y.len()).max_by(|&a, &b| y[a].total_cmp(&y[b])).unwrap();
-        gauss_fit_at(y, c, saturation, UnderSampled::Settled).unwrap()
+        gauss_fit_at(y, highest(y), saturation, UnderSampled::Settled).unwrap()
     }
 
     #[test]
@@ -693,7 +692,7 @@ mod tests {
             for k in 0..20 {
                 let x0 = 20.0 + f64::from(k) / 20.0;
                 let y = integrated(41, x0, s, 500.0, 10.0);
-                let c = (0..y.len()).max_by(|&a, &b| y[a].total_cmp(&y[b])).unwrap();
+                let c = highest(&y);
                 let fit = gauss_fit_at(&y, c, None, UnderSampled::Settled).unwrap();
                 worst = worst.max((fit.location - x0).abs());
                 failed_on_rays +=

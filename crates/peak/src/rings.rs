@@ -787,10 +787,13 @@ fn coarse_ellipse(
     };
     // A start inside the ring: the centre of the circle through its points, which an arc seen
     // from outside still fixes, else their mean.
-    let n = ring.support as f64;
-    let mean =
-        ring_points(&coarse, &ring).fold((0.0, 0.0), |(u, v), (_, p)| (u + p.u / n, v + p.v / n));
-    let start = curve::circle_centre(&ring_uv(&coarse, &ring)).unwrap_or(mean);
+    let points = ring_uv(&coarse, &ring);
+    let start = curve::circle_centre(&points).unwrap_or_else(|| {
+        let n = points.len() as f64;
+        points
+            .iter()
+            .fold((0.0, 0.0), |(u, v), p| (u + p.0 / n, v + p.1 / n))
+    });
     (
         curve::ring_ellipse(&coarse, options, &ring, decision.second.as_ref()),
         Some(start),
