@@ -23,7 +23,12 @@
 //!    `r+g+b` (the sum less its morphological opening over 2 x [`TOP_HAT_HALF_PX`] + 1
 //!    pixels): the scene's own level, flat or sloped, is removed and the stripe's shape kept.
 //!    Outside the gate the top-hat is scaled down by [`OUTSIDE_WEIGHT`] (so the row keeps a
-//!    texture for the detectors' noise-based default threshold).
+//!    texture for the detectors' noise-based default threshold). In a run's weak ends (beyond
+//!    its first and last pixel above the strong threshold) the top-hat is capped at
+//!    [`TAIL_RATIO`] times the redness: where a dim line on black ink runs beside a narrow white
+//!    gap, the gap's edge pixel takes a little of the line's colour (enough to stay in the
+//!    run) and its top-hat, several times the line's, made it the row's peak. Between the
+//!    strong pixels (a white-ish clipped core between two redness humps) the top-hat is kept.
 //! 3. **Clipping.** No sample of the channel counts as clipped (its clip probe is 0): where
 //!    the laser clips the red, green and blue still rise, so the sum keeps its peak at the
 //!    core; censoring those samples by their red (as `gauss-fit` does with a clipped
@@ -49,6 +54,16 @@ pub(crate) const WEAK_FRACTION: f64 = 0.1;
 /// keeps a texture, so the detectors' default threshold measures a noise (a profile of exact
 /// zeros and a few stripes would make its noise one of the stripes' steps).
 pub(crate) const OUTSIDE_WEIGHT: f64 = 1.0 / 32.0;
+/// In a run's weak ends (beyond its first and last strongly red pixel) the top-hat is at most
+/// this many times the smoothed redness above the row's median. A red laser on neutral paper
+/// or ink raises the sum `r+g+b` by about its redness (by `(1 + 2e) / (1 - e)` times it where
+/// a share `e` of its light spills into green and blue: 2.5 at `e = 1/3`), so its flanks keep
+/// their top-hat; the edge of a white gap beside the line, which takes only a little of the
+/// line's colour, has a top-hat many times its redness. On the board photograph without its
+/// laser-off frame, `gauss-fit` on this channel: 98.5 % of the line's rows found, 1.5 % of the
+/// points off it without the cap; 99.6 % and 0.4 % with it (99.8 % and 0.2 % at a ratio of 2,
+/// 99.2 % and 0.8 % at 4, back to 98.5 % and 1.5 % at 6).
+pub(crate) const TAIL_RATIO: f64 = 2.5;
 /// Half-width of the top-hat's structuring element (px).
 pub(crate) const TOP_HAT_HALF_PX: usize = 6;
 
@@ -69,31 +84,43 @@ pub(crate) fn red_line_row(
         .map(|u| 0.5 * (3.0 * red[u] - intensity[u]))
         .collect();
     let smoothed = box_mean(&redness, 1);
-    let gate = red_runs(&redness, &smoothed);
+    let (gate, level) = red_runs(&redness, &smoothed);
     let background = opening(&intensity, TOP_HAT_HALF_PX);
     profile.clear();
     probe.clear();
     for u in 0..width {
-        let open = gate[u];
         let top_hat = intensity[u] - background[u];
-        profile.push(if open {
-            top_hat
-        } else {
-            OUTSIDE_WEIGHT * top_hat
+        let outside = OUTSIDE_WEIGHT * top_hat;
+        profile.push(match gate[u] {
+            Gate::Closed => outside,
+            Gate::Core => top_hat,
+            Gate::Tail => top_hat.min((TAIL_RATIO * (smoothed[u] - level)).max(outside)),
         });
         probe.push(0.0);
     }
 }
 
+/// Where a pixel lies with respect to the gate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Gate {
+    /// Outside every run that opens the gate.
+    Closed,
+    /// Between the first and the last strongly red pixel of a run.
+    Core,
+    /// Beyond them, in the run's weak ends.
+    Tail,
+}
+
 /// The gate: the runs of `smoothed` redness above the weak threshold that hold a pixel above
-/// the strong one (see the module's docs); the noise is that of the unsmoothed `redness`.
-fn red_runs(redness: &[f64], smoothed: &[f64]) -> Vec<bool> {
+/// the strong one (see the module's docs), each split into its core and weak ends, and the
+/// row's level (the median redness); the noise is that of the unsmoothed `redness`.
+fn red_runs(redness: &[f64], smoothed: &[f64]) -> (Vec<Gate>, f64) {
     let level = median(&mut redness.to_vec());
     let sigma = ((noise_threshold(redness) - level) / NOISE_THRESHOLD_SIGMAS).max(0.0);
     let strongest = smoothed.iter().copied().fold(f64::NEG_INFINITY, f64::max) - level;
     let strong = level + (NOISE_THRESHOLD_SIGMAS * sigma).max(STRONG_FRACTION * strongest);
     let weak = level + (WEAK_SIGMAS * sigma).max(WEAK_FRACTION * strongest);
-    let mut gate = vec![false; smoothed.len()];
+    let mut gate = vec![Gate::Closed; smoothed.len()];
     let mut start = 0;
     while start < smoothed.len() {
         if smoothed[start] <= weak {
@@ -105,12 +132,17 @@ fn red_runs(redness: &[f64], smoothed: &[f64]) -> Vec<bool> {
                 .iter()
                 .position(|&x| x <= weak)
                 .unwrap_or(smoothed.len() - start);
-        if smoothed[start..end].iter().any(|&x| x > strong) {
-            gate[start..end].fill(true);
+        let run = &smoothed[start..end];
+        if let (Some(first), Some(last)) = (
+            run.iter().position(|&x| x > strong),
+            run.iter().rposition(|&x| x > strong),
+        ) {
+            gate[start..end].fill(Gate::Tail);
+            gate[start + first..=start + last].fill(Gate::Core);
         }
         start = end;
     }
-    gate
+    (gate, level)
 }
 
 /// The median of `values` (reordered); 0 for none.
@@ -203,6 +235,39 @@ mod tests {
         // No sample counts as clipped, though the red is.
         assert_eq!(r[40], 255.0);
         assert!(probe.iter().all(|&p| p == 0.0));
+    }
+
+    #[test]
+    fn the_edge_of_a_white_gap_beside_a_dim_line_on_black_ink_does_not_outrank_the_line() {
+        // Row 304 of the board photograph (crates/peak/tests/data/real-stripes), u 258-300:
+        // the line on black ink at u 274-277 (samples 16-19), a pixel at 279 (21) that is half
+        // the white gap beside it and takes a little of the line's redness, then the gap.
+        let r = [
+            112.0, 22.0, 32.0, 32.0, 29.0, 29.0, 33.0, 43.0, 83.0, 166.0, 175.0, 175.0, 166.0,
+            88.0, 20.0, 31.0, 84.0, 89.0, 103.0, 90.0, 54.0, 121.0, 171.0, 179.0, 171.0, 151.0,
+            54.0, 20.0, 37.0, 58.0, 148.0, 181.0, 171.0, 169.0, 141.0, 35.0, 23.0, 22.0, 23.0,
+            23.0, 26.0, 26.0, 27.0,
+        ];
+        let g = [
+            119.0, 28.0, 33.0, 33.0, 30.0, 30.0, 23.0, 34.0, 79.0, 162.0, 182.0, 182.0, 173.0,
+            95.0, 17.0, 27.0, 18.0, 22.0, 16.0, 3.0, 32.0, 100.0, 172.0, 180.0, 179.0, 159.0, 61.0,
+            28.0, 36.0, 57.0, 152.0, 184.0, 183.0, 180.0, 144.0, 38.0, 24.0, 23.0, 24.0, 24.0,
+            25.0, 25.0, 26.0,
+        ];
+        let b = [
+            135.0, 44.0, 44.0, 44.0, 38.0, 38.0, 40.0, 51.0, 90.0, 172.0, 194.0, 194.0, 184.0,
+            106.0, 25.0, 35.0, 36.0, 40.0, 36.0, 23.0, 40.0, 107.0, 176.0, 184.0, 185.0, 165.0,
+            73.0, 39.0, 43.0, 64.0, 157.0, 190.0, 195.0, 192.0, 152.0, 46.0, 28.0, 27.0, 28.0,
+            28.0, 30.0, 30.0, 31.0,
+        ];
+        let (profile, _) = row(&r, &g, &b);
+        let peak = (0..r.len())
+            .max_by(|&a, &c| profile[a].total_cmp(&profile[c]))
+            .unwrap();
+        // The gap's edge is in the gate's weak end, and its top-hat (some 270 DN against the
+        // line's 70) is cut to a few times its redness: it was the row's peak.
+        assert!((16..=19).contains(&peak), "peak at {peak}: {profile:?}");
+        assert!(profile[21] < profile[17].min(profile[18]), "{profile:?}");
     }
 
     #[test]

@@ -369,11 +369,11 @@ fn board_with_the_laser_off_frame() {
     goals_with_the_laser_off_frame(board);
 }
 
+/// Where the line, dim on black ink, runs beside a narrow white gap, the gap's edge was the
+/// peak of the `red-line` channel in every method (98.5 % found, 1.5 % off); the channel's cap
+/// on the top-hat in a red run's weak ends (`TAIL_RATIO` in `src/red_line.rs`) keeps it below
+/// the line.
 #[test]
-#[ignore = "goal missed: gauss-fit on red-line finds the line on 98.5 % of the board's rows, \
-            1.5 % of its points off it (scatter 0.34 px, 0.75 x the argmax's): where a dim line \
-            on black ink meets a white gap, the channel's gate takes in the gap's edge, a \
-            narrow bright top-hat beside the line that every method picks in the same rows"]
 fn board_without_a_laser_off_frame() {
     let [board, _] = scenes();
     goals_without_a_laser_off_frame(board);
