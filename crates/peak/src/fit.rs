@@ -58,11 +58,15 @@
 //! the column norms (Moré's scaling). The erf and exp of each pixel edge are computed once and
 //! shared by the two pixels that meet there.
 //!
+//! The fit ends on a step of the centre and the width below 1e-5 px, taken without evaluating
+//! it; on rows also on a step after which the next, at the rate of this one over the last,
+//! would be (see `FitRules::Row`).
+//!
 //! A fit still running after its 40 iterations fails, with one exception on rows: a stripe
 //! narrower than the model allows (one or two bright samples) draws the width toward zero
 //! ever more slowly while the centre stays put, and such a fit is taken once its width is
 //! below 0.5 px and its centre moved by less than 0.001 px in its last step (see
-//! `UnderSampled`). On exact beams of sigma 0.1 to 0.5 px every fit then gives a centre, within
+//! `FitRules::Row`). On exact beams of sigma 0.1 to 0.5 px every fit then gives a centre, within
 //! 0.063 px of the truth at sigma 0.1 and 0.0062 px at 0.15 (the fits from 0.2 px converge).
 //!
 //! # Why not `laserprof_stats::nls`
@@ -84,32 +88,45 @@ const MAX_ITERATIONS: usize = 40;
 /// Damping increases tried within one iteration before the fit is declared stuck.
 const MAX_DAMPING_TRIALS: usize = 16;
 /// Convergence: the step in `x0` and `s` is below this many pixels, far below any bias that
-/// matters (0.001 px). The step that falls below it is taken, and near the minimum the error
-/// after a Gauss–Newton step is of the order of the step squared, so the result is far closer:
+/// matters (0.001 px). The step that falls below it is taken, and near the minimum each step
+/// is a small fraction of the last (about 1/30 on noisy simulated stripes, whose residuals
+/// make the convergence linear; the square of it on exact data), so the result is far closer:
 /// against a tolerance of 1e-6 px (an evaluation more in about a third of the fits), the
 /// locations move by at most 3e-7 px on stripe rows and 1e-5 px along the rays of ring frames
 /// with reflections and cables, whose profiles are far from the model.
 const STEP_TOLERANCE: f64 = 1e-5;
-/// The largest last step of the centre of a settled fit (px; see [`UnderSampled::Settled`]).
+/// The largest last step of the centre of a settled fit (px; see [`FitRules::Row`]).
 const SETTLED_CENTRE_STEP: f64 = 1e-3;
-/// The widest width of a settled fit (px; see [`UnderSampled::Settled`]).
+/// The widest width of a settled fit (px; see [`FitRules::Row`]).
 const UNDER_SAMPLED_WIDTH: f64 = 0.5;
 
-/// What becomes of a fit still running after [`MAX_ITERATIONS`].
+/// The rules a fit runs by, which differ between a row's candidates and a ray's.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum UnderSampled {
-    /// Taken where its width has narrowed from the start to below 0.5 px and its last step
-    /// moved the centre by less than 0.001 px; failed otherwise. A stripe narrower than the
-    /// beam model allows (one or two bright samples, or a flank cut by the `red-line` channel's
-    /// gate) draws the width toward zero at under 1 % an iteration while the centre stays put:
-    /// on the two-pixel rows of the wood photograph the last steps moved it by 2e-4 px. The
-    /// rule for rows.
-    Settled,
-    /// Failed. The rule for rays: taking such fits changes which candidates the ring's choice
-    /// sees, and on the integration tests' frame with reflections and cables stored as JPEG
-    /// (quality 75) the choice then settled on the reflection (848 of 920 rays with a point,
-    /// 154 on hidden rays, 33 px RMS off the ring).
-    Failed,
+pub(crate) enum FitRules {
+    /// For rows, two rules more than for rays:
+    ///
+    /// - **Settled fits.** A fit still running after [`MAX_ITERATIONS`] is taken where its
+    ///   width has narrowed from the start to below 0.5 px and its last step moved the centre by
+    ///   less than 0.001 px. A stripe narrower than the beam model allows (one or two bright
+    ///   samples, or a flank cut by the `red-line` channel's gate) draws the width toward zero
+    ///   at under 1 % an iteration while the centre stays put: on the two-pixel rows of the
+    ///   wood photograph the last steps moved it by 2e-4 px.
+    /// - **A predicted stop.** Besides a step below [`STEP_TOLERANCE`], a step is taken without
+    ///   evaluating it, and the fit ends, when the next step at the rate of this one over the
+    ///   last (`step^2 / last`) would be below the tolerance. Near its minimum the fit converges
+    ///   linearly on noisy data (each step about 1/30 of the last on the simulated stripes), so
+    ///   this saves the evaluation that would only confirm it: 3.77 -> 2.79 evaluations a
+    ///   fit, the locations within 2e-5 px of the fit to the tolerance itself.
+    Row,
+    /// For rays: a fit still running after its iterations fails, and the fit stops on a step
+    /// below the tolerance alone. Either rule of rows changes which candidates' fits succeed,
+    /// and the ring's choice is sensitive to that (on the integration tests' frame with
+    /// reflections and cables stored as JPEG at quality 75): with settled fits the choice
+    /// settled on the reflection (848 of 920 rays with a point, 154 on hidden rays, 33 px RMS
+    /// off the ring); with the predicted stop 2 of the coarse pass's 2,058 candidates fared
+    /// otherwise, its later rounds decided other curves, and 326 rays went `off_ring`
+    /// against 156.
+    Ray,
 }
 
 /// Half-width of the fit window in start widths `s0` (see the module docs).
@@ -302,7 +319,7 @@ struct Window<'a> {
     u_scale: f64,
     saturation: Option<f64>,
     params: usize,
-    under_sampled: UnderSampled,
+    rules: FitRules,
 }
 
 /// One evaluation of the cost: its value, the triangle of the Jacobian and the column norms.
@@ -460,12 +477,12 @@ fn censored_row(excess: f64, censoring: Censoring) -> Option<(f64, f64, f64)> {
 /// Fits the model around candidate maximum `c` (see the module docs), clipped samples (at or
 /// above `saturation`) entering as censored. `None` when there are too few unclipped samples
 /// or the fit fails to converge to a peak inside its window (a fit that runs out of iterations
-/// as `under_sampled` says).
+/// as `rules` say).
 pub(crate) fn gauss_fit_at(
     y: &[f64],
     c: usize,
     saturation: Option<f64>,
-    under_sampled: UnderSampled,
+    rules: FitRules,
 ) -> Option<Peak> {
     let n = y.len();
     let start_guess = half_maximum_start(y, c);
@@ -478,7 +495,7 @@ pub(crate) fn gauss_fit_at(
         u_scale: 1.0 / half_window as f64,
         saturation,
         params: 0,
-        under_sampled,
+        rules,
     };
     let unclipped = window.unclipped_count();
     window.params = match unclipped {
@@ -587,6 +604,8 @@ fn levenberg_marquardt(
     let params = window.params;
     let start_width = p[1];
     let mut centre_step = f64::INFINITY;
+    // The larger of the last taken step's moves of the centre and the width (none yet).
+    let mut last_step = f64::NAN;
     let mut current = window.evaluate(&p, censoring, columns)?;
     let mut triangle = window.triangle(&current, columns);
     let mut lambda: f64 = 1e-4;
@@ -613,9 +632,14 @@ fn levenberg_marquardt(
             for (t, d) in trial.iter_mut().zip(&delta) {
                 *t += d;
             }
-            if delta[0].abs() < STEP_TOLERANCE && delta[1].abs() < STEP_TOLERANCE {
-                // Converged: a step this small moves the centre by less than the tolerance
-                // whether or not it lowers the cost, so it is taken without evaluating it.
+            let step = delta[0].abs().max(delta[1].abs());
+            // Converged: a step this small moves the centre by less than the tolerance
+            // whether or not it lowers the cost, so it is taken without evaluating it; on rows
+            // so is a step after which the next would be (see `FitRules::Row`).
+            let predicted = window.rules == FitRules::Row
+                && step < last_step
+                && step * step < STEP_TOLERANCE * last_step;
+            if step < STEP_TOLERANCE || predicted {
                 return trial[1].is_finite().then_some(trial);
             }
             if trial[1] > 0.0
@@ -623,6 +647,7 @@ fn levenberg_marquardt(
                 && next.cost <= current.cost
             {
                 centre_step = delta[0].abs();
+                last_step = step;
                 p = trial;
                 current = next;
                 triangle = window.triangle(&current, columns);
@@ -637,7 +662,7 @@ fn levenberg_marquardt(
         }
     }
     let settled = centre_step < SETTLED_CENTRE_STEP && p[1] < start_width.min(UNDER_SAMPLED_WIDTH);
-    (window.under_sampled == UnderSampled::Settled && settled).then_some(p)
+    (window.rules == FitRules::Row && settled).then_some(p)
 }
 
 #[cfg(test)]
@@ -673,7 +698,7 @@ mod tests {
 
     /// The fit of a row around its highest sample.
     fn fit_at_maximum(y: &[f64], saturation: Option<f64>) -> Peak {
-        gauss_fit_at(y, highest(y), saturation, UnderSampled::Settled).unwrap()
+        gauss_fit_at(y, highest(y), saturation, FitRules::Row).unwrap()
     }
 
     #[test]
@@ -693,10 +718,9 @@ mod tests {
                 let x0 = 20.0 + f64::from(k) / 20.0;
                 let y = integrated(41, x0, s, 500.0, 10.0);
                 let c = highest(&y);
-                let fit = gauss_fit_at(&y, c, None, UnderSampled::Settled).unwrap();
+                let fit = gauss_fit_at(&y, c, None, FitRules::Row).unwrap();
                 worst = worst.max((fit.location - x0).abs());
-                failed_on_rays +=
-                    usize::from(gauss_fit_at(&y, c, None, UnderSampled::Failed).is_none());
+                failed_on_rays += usize::from(gauss_fit_at(&y, c, None, FitRules::Ray).is_none());
             }
             assert!(worst < within, "sigma {s}: {worst}");
             if s == 0.1 {
@@ -817,10 +841,12 @@ mod tests {
                     "s {s} x0 {x0}: {}",
                     p.location
                 );
-                // The beam over a pixel centred on its peak, on the background.
+                // The beam over a pixel centred on its peak, on the background: to 1e-5 DN,
+                // as the fit stops on the steps of the centre and the width, not the height's
+                // (at most 1.6e-6 DN off here).
                 let height = 150.0 * pixel_integral(x0, x0, s).0 + 12.0;
                 assert!(
-                    (p.amplitude - height).abs() < 1e-6,
+                    (p.amplitude - height).abs() < 1e-5,
                     "{} {height}",
                     p.amplitude
                 );

@@ -8,7 +8,7 @@ use std::ops::Range;
 use std::str::FromStr;
 
 use crate::PeakError;
-use crate::fit::{self, UnderSampled};
+use crate::fit::{self, FitRules};
 use crate::noise::{NoiseScratch, RowNoise, median_in_place, value_range};
 
 /// The most candidates [`Method::GaussFit`] fits in one profile: the local maxima with the
@@ -377,16 +377,15 @@ pub(crate) fn screen_reusing(
 }
 
 /// The `gauss-fit` peak of a screened candidate ([`screen_reusing`]) with the rules of
-/// [`find_peaks`], except that a fit still running after its iterations fails (rays keep that
-/// rule: [`UnderSampled::Failed`]): `None` when the fit fails or its amplitude falls below
-/// `threshold`.
+/// [`find_peaks`], except that the fit runs by the rules of rays ([`FitRules::Ray`]): `None`
+/// when the fit fails or its amplitude falls below `threshold`.
 pub(crate) fn refine_screened(
     samples: &[f64],
     screened: &Screened,
     threshold: f64,
     saturation: Option<f64>,
 ) -> Option<Peak> {
-    fit::gauss_fit_at(samples, screened.sample, saturation, UnderSampled::Failed)
+    fit::gauss_fit_at(samples, screened.sample, saturation, FitRules::Ray)
         .filter(|p| p.amplitude >= threshold)
 }
 
@@ -431,7 +430,7 @@ pub fn find_peaks(y: &[f64], method: Method, threshold: f64, saturation: Option<
             Method::Parabolic3 => Some(parabolic3_at(y, c)),
             Method::Gauss3 => Some(gauss3_at(y, c)),
             Method::BlaisRioux => blais_rioux_at(y, c),
-            _ => fit::gauss_fit_at(y, c, saturation, UnderSampled::Settled),
+            _ => fit::gauss_fit_at(y, c, saturation, FitRules::Row),
         })
         .filter(|p| p.amplitude >= threshold)
         .collect()

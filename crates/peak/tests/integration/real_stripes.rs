@@ -386,7 +386,7 @@ fn wood_with_the_laser_off_frame() {
 }
 
 /// Its two-pixel rows (the line's flank cut by the channel's gate) are what `gauss-fit`'s
-/// settled fits of under-sampled stripes are for (`UnderSampled` in `src/fit.rs`): before
+/// settled fits of under-sampled stripes are for (`FitRules::Row` in `src/fit.rs`): before
 /// them, 7 rows' fits ran out of iterations and the rows gave far dimmer peaks off the line
 /// (98.5 % found, 1.46 % off).
 #[test]
