@@ -19,10 +19,10 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use laserprof_peak::{DetectorOptions, Method, Selection, detect};
 use laserprof_sim::stripes::stripe_profile;
 use laserprof_stats::nls::{Evaluation, NlsOptions, levenberg_marquardt};
+use libm::erf;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use statrs::function::erf::erf;
 
 /// Rows per batch.
 const ROWS: usize = 64;

@@ -56,7 +56,8 @@
 //! wait on a square root and two divisions per column. A damped step adds the rows
 //! `sqrt(lambda) D` to a copy of that triangle by Givens rotations, `D` the running maximum of
 //! the column norms (Moré's scaling). The erf and exp of each pixel edge are computed once and
-//! shared by the two pixels that meet there.
+//! shared by the two pixels that meet there; the erf from a table of Taylor expansions
+//! (`erf_table`), within 1.2e-16 of `libm`'s and without branches on the argument's range.
 //!
 //! The fit ends on a step of the centre and the width below 1e-5 px, taken without evaluating
 //! it; on rows also on a step after which the next, at the rate of this one over the last,
@@ -77,7 +78,7 @@
 //! a covariance a peak location does not need. `cargo bench -p laserprof-peak --bench
 //! gauss_fit` compares the two on the same rows.
 
-use statrs::function::erf::erf;
+use crate::erf_table::erf;
 
 use crate::Peak;
 
@@ -160,23 +161,13 @@ struct Edge {
     density: f64,
 }
 
-/// From here on `erf` is 1 to the last bit: its tail, below `exp(-36) / 6`, is less than half
-/// the spacing of doubles below 1 (checked against `statrs` in the tests).
-const ERF_IS_ONE: f64 = 6.0;
-
 impl Edge {
     fn at(x: f64, x0: f64, s: f64) -> Self {
         let z = (x - x0) / s;
         let w = z * std::f64::consts::FRAC_1_SQRT_2;
         Self {
             z,
-            // Edges more than 8.5 widths from the centre (the far samples of a wide window)
-            // skip the evaluation, whose result is known.
-            erf: if w.abs() >= ERF_IS_ONE {
-                w.signum()
-            } else {
-                erf(w)
-            },
+            erf: erf(w),
             density: (-0.5 * z * z).exp(),
         }
     }
@@ -460,7 +451,7 @@ fn censored_row(excess: f64, censoring: Censoring) -> Option<(f64, f64, f64)> {
                     -z / correction,
                 )
             } else {
-                let cdf = 0.5 * statrs::function::erf::erfc(-z * std::f64::consts::FRAC_1_SQRT_2);
+                let cdf = 0.5 * libm::erfc(-z * std::f64::consts::FRAC_1_SQRT_2);
                 (cdf.ln(), INV_SQRT_2PI * (-0.5 * z * z).exp() / cdf)
             };
             let w = mills * (z + mills);
@@ -668,21 +659,6 @@ fn levenberg_marquardt(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn erf_is_one_to_the_last_bit_beyond_its_cut() {
-        // Every step of 1e-3 from the cut to beyond statrs's last interval (110), and
-        // the cut itself; below it erf is not yet 1.
-        let mut x = ERF_IS_ONE;
-        while x < 120.0 {
-            assert_eq!(erf(x), 1.0, "{x}");
-            assert_eq!(erf(-x), -1.0, "{x}");
-            x += 1e-3;
-        }
-        assert_eq!(erf(f64::MAX), 1.0);
-        assert!(erf(5.9) < 1.0);
-        assert!(Edge::at(10.0, 0.0, 1.0).erf == 1.0 && Edge::at(-10.0, 0.0, 1.0).erf == -1.0);
-    }
 
     fn integrated(n: usize, x0: f64, s: f64, h: f64, b: f64) -> Vec<f64> {
         (0..n)

@@ -116,6 +116,7 @@ mod channel_expr;
 #[cfg(feature = "cli")]
 pub mod cli;
 mod completeness;
+mod erf_table;
 mod error;
 mod fit;
 mod folder;
