@@ -303,12 +303,18 @@ pub(crate) fn detect_reusing(
     })
 }
 
-/// Whether every sample is finite: one branch-free pass (a fold, without the early exit of
-/// `all`, so the compiler vectorises it).
+/// Whether every sample is finite: one branch-free pass of integer operations, which the
+/// compiler vectorises with SSE2 alone (a fold of `is_finite`, a float comparison per sample,
+/// it did not: 3.8 instructions a sample). A double is not finite when its exponent bits are
+/// all ones; adding one to the lowest of them then carries into the sign bit, which no finite
+/// double's exponent reaches.
 fn all_finite(samples: &[f64]) -> bool {
-    samples
-        .iter()
-        .fold(true, |finite, v| finite & v.is_finite())
+    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+    const EXPONENT_ONE: u64 = 1 << 52;
+    let carried = samples.iter().fold(0u64, |carried, v| {
+        carried | ((v.to_bits() & EXPONENT) + EXPONENT_ONE)
+    });
+    carried >> 63 == 0
 }
 
 /// `Err` naming the first sample that is NaN or infinite.
@@ -952,6 +958,32 @@ mod tests {
         (0..n)
             .map(|i| height * (-(i as f64 - x0).powi(2) / (2.0 * sigma * sigma)).exp())
             .collect()
+    }
+
+    #[test]
+    fn all_finite_finds_every_non_finite_sample_wherever_it_is() {
+        let finite = [
+            0.0,
+            -0.0,
+            1.0,
+            -3.5,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            5e-324,
+        ];
+        for n in [1, 2, 3, 7, 8, 9, 31, 64] {
+            let clean: Vec<f64> = (0..n).map(|i| finite[i % finite.len()]).collect();
+            assert!(all_finite(&clean));
+            for bad in [f64::NAN, -f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                for at in 0..n {
+                    let mut y = clean.clone();
+                    y[at] = bad;
+                    assert!(!all_finite(&y), "{bad} at {at} of {n}");
+                }
+            }
+        }
+        assert!(all_finite(&[]));
     }
 
     #[test]
