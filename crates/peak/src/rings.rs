@@ -229,7 +229,9 @@ pub enum RayStatus {
     Ok,
     /// No peak on the ray (the ring hidden, beyond the image, or the ray outside it).
     NoPeak,
-    /// Peaks, but none on the ring's curve (within the gate): a reflection, a highlight.
+    /// Peaks, but none on the ring's curve (within the gate): a reflection, a highlight; or
+    /// one on it that stands alone amid rays without a point (an isolated point: the message
+    /// says so).
     OffRing,
     /// The image has no ring: too few rays agree on a curve.
     NoRing,
@@ -962,6 +964,7 @@ fn extract_with(
             second = None;
         }
     }
+    drop_isolated_points(&mut records);
     // Ray 0 names the centre, and a second ring left out.
     let mut note = format!(
         "centre {:.3},{:.3} ({})",
@@ -995,6 +998,49 @@ fn extract_with(
         format!("{note}; {}", first.message)
     };
     records
+}
+
+/// A run of rays with a point no longer than this (degrees) ...
+const ISOLATED_RUN_DEG: f64 = 1.0;
+/// ... between at least this many degrees of rays without one on each side gives no point.
+const ISOLATED_FLANK_DEG: f64 = 3.0;
+
+/// Drops the points of isolated runs: at most [`ISOLATED_RUN_DEG`] of rays with a point (3 of
+/// 1080) amid at least [`ISOLATED_FLANK_DEG`] without one on each side (9 of 1080), the ray
+/// order read round the circle. Where the ring is hidden (a cable, the mount), rays hold the
+/// cable's light, speckle or compression noise, and across the gap the curve passes some of
+/// it within the gate: on the rendered scenes with cables, every point so dropped lay on a
+/// ray the truth marks hidden, up to 2.7 px off the ring, and no point on a visible ray was
+/// dropped (BENCHMARKS.md, "Isolated points").
+fn drop_isolated_points(records: &mut [RayRecord]) {
+    let n = records.len();
+    let run_max = ((n as f64 * ISOLATED_RUN_DEG / 360.0).round() as usize).max(1);
+    let flank = ((n as f64 * ISOLATED_FLANK_DEG / 360.0).ceil() as usize).max(2);
+    if n <= run_max + 2 * flank {
+        return;
+    }
+    let has = |k: usize| records[k % n].status == RayStatus::Ok;
+    let mut isolated = Vec::new();
+    for start in (0..n).filter(|&k| has(k) && !has(k + n - 1)) {
+        let len = (0..=run_max).take_while(|&i| has(start + i)).count();
+        let alone = len <= run_max
+            && (1..=flank).all(|i| !has(start + n - i))
+            && (0..flank).all(|i| !has(start + len + i));
+        if alone {
+            isolated.push((start, len));
+        }
+    }
+    for (start, len) in isolated {
+        for i in 0..len {
+            let record = &mut records[(start + i) % n];
+            record.status = RayStatus::OffRing;
+            record.point = None;
+            record.message = format!(
+                "a peak on the ring's curve, not taken: an isolated point ({len} ray(s) with \
+                 one, amid {flank} or more rays without on each side)"
+            );
+        }
+    }
 }
 
 /// The median of the second curve's radius less the first's, over the rays.
@@ -1092,6 +1138,62 @@ mod tests {
         for (_, p) in ring_points(&pass, &ring) {
             assert!((p.radius - 30.0).abs() < 0.2, "{p:?}");
         }
+    }
+
+    #[test]
+    fn isolated_points_in_a_gap_are_dropped_and_the_ring_beside_it_kept() {
+        // 1080 rays: the ring on every ray but a gap of 60-139 (and one across ray 0,
+        // 1065-1079 and 0-14, with a point on ray 0 alone); in the gap, runs of 1 and 3 rays with a point amid 9 or more
+        // without (dropped), a run of 4 (kept), and a run of 2 only 5 rays from the gap's end
+        // (kept: the ring's own edge, a short flank).
+        let point = RayPoint {
+            u: 0.0,
+            v: 0.0,
+            radius: 100.0,
+            amplitude: 50.0,
+        };
+        let ok = |k: usize| (15..1065).contains(&k) && !(60..140).contains(&k);
+        let in_gap_with_point = [80, 100, 101, 102, 120, 121, 122, 123, 133, 134];
+        let mut records: Vec<RayRecord> = (0..1080)
+            .map(|k| {
+                let has = ok(k) || in_gap_with_point.contains(&k) || k == 0;
+                RayRecord {
+                    path: PathBuf::from("frame.png"),
+                    ray: k,
+                    angle_deg: k as f64 / 3.0,
+                    status: if has {
+                        RayStatus::Ok
+                    } else {
+                        RayStatus::OffRing
+                    },
+                    point: has.then_some(point),
+                    width_used: None,
+                    message: String::new(),
+                }
+            })
+            .collect();
+        drop_isolated_points(&mut records);
+        let with_point: Vec<usize> = (0..1080).filter(|&k| records[k].point.is_some()).collect();
+        let expected: Vec<usize> = (0..1080)
+            .filter(|&k| ok(k) || [120, 121, 122, 123, 133, 134].contains(&k))
+            .collect();
+        assert_eq!(with_point, expected);
+        for k in [0, 80, 100, 101, 102] {
+            assert_eq!(records[k].status, RayStatus::OffRing);
+            assert!(
+                records[k].message.contains("isolated"),
+                "{}",
+                records[k].message
+            );
+        }
+        // A ring seen everywhere loses nothing.
+        let mut whole = records.clone();
+        whole.iter_mut().for_each(|r| {
+            r.status = RayStatus::Ok;
+            r.point = Some(point);
+        });
+        drop_isolated_points(&mut whole);
+        assert!(whole.iter().all(|r| r.point.is_some()));
     }
 
     #[test]

@@ -558,6 +558,9 @@ fn reflections_and_cables_give_no_point_off_the_ring() {
         );
         assert!(s.visible > 850 && s.visible < 1000, "{s:?}");
         assert_ring_kept_and_second_named(&records, &s);
+        // Behind the cables a lone ray whose peak the curve passes within the gate gives no
+        // point (an isolated point): on the lit wall 5 rays did, up to 1.9 px off the ring.
+        assert!(s.hidden_points <= 2, "{s:?}");
         assert!(
             records[0].message.contains("(estimated"),
             "{}",
@@ -621,6 +624,9 @@ fn cables_in_the_laser_plane_give_no_point_off_the_wall() {
             );
             // The arcs on the cables are seen, as peaks off the ring's curve.
             assert!(arcs >= arcs_plain + 10, "{arcs} {arcs_plain}");
+            // And no lone ray behind them keeps a peak the curve passes (an isolated point):
+            // on the lit wall 4 and 5 rays did.
+            assert!(s.hidden_points <= 2, "{s:?}");
             assert_ring_kept_and_second_named(&lit_records, &s);
         }
     }
