@@ -6,8 +6,8 @@
 //! `erf` chooses among rational approximations by the argument's range, so along a window its
 //! branches change every few edges: `statrs`'s was a tenth of the fit's cycles (`perf`), and
 //! off by up to 5e-11 on [0.5, 3) (its constants are decimal copies of single-precision
-//! ones; against mpmath: -4.9e-11 at 0.5, -7.0e-12 at 1, 2.0e-13 at 2). `libm`'s is accurate
-//! to an ulp but slower still (27 against 17 ns a call on the window's edges).
+//! ones; against mpmath: -4.9e-11 just above 0.5, -7.0e-12 at 1, 2.0e-13 at 2). `libm`'s is
+//! accurate to an ulp but slower still (27 against 17 ns a call on the window's edges).
 //!
 //! Here `erf(w)` for `0 <= w < 6` is the Taylor polynomial of degree [`DEGREE`] about the
 //! centre of the interval of width 1/16 that holds `w` (96 intervals), its coefficients made
@@ -25,7 +25,7 @@ const DEGREE: usize = 9;
 const PER_UNIT: f64 = 16.0;
 /// From here on `erf` is 1 to the last bit: its tail, below `exp(-36) / 6`, is less than half
 /// the spacing of doubles below 1.
-pub(crate) const ERF_IS_ONE: f64 = 6.0;
+const ERF_IS_ONE: f64 = 6.0;
 /// Intervals on `[0, ERF_IS_ONE)`.
 const INTERVALS: usize = 96;
 

@@ -1143,9 +1143,9 @@ mod tests {
     #[test]
     fn isolated_points_in_a_gap_are_dropped_and_the_ring_beside_it_kept() {
         // 1080 rays: the ring on every ray but a gap of 60-139 (and one across ray 0,
-        // 1065-1079 and 0-14, with a point on ray 0 alone); in the gap, runs of 1 and 3 rays with a point amid 9 or more
-        // without (dropped), a run of 4 (kept), and a run of 2 only 5 rays from the gap's end
-        // (kept: the ring's own edge, a short flank).
+        // 1065-1079 and 0-14, with a point on ray 0 alone). In the gap: runs of 1 and 3 rays
+        // with a point amid 9 or more without (dropped), a run of 4 (kept), and a run of 2
+        // only 5 rays from the gap's end (kept: a short flank, the ring's own edge).
         let point = RayPoint {
             u: 0.0,
             v: 0.0,
