@@ -1002,23 +1002,27 @@ fn extract_with(
 
 /// A run of rays with a point no longer than this (degrees) ...
 const ISOLATED_RUN_DEG: f64 = 1.0;
-/// ... between at least this many degrees of rays without one on each side gives no point.
+/// ... between at least this many degrees of rays without one on each side gives no point ...
 const ISOLATED_FLANK_DEG: f64 = 3.0;
+/// ... when the rays are at most a degree apart.
+const ISOLATED_FINEST_RAYS: usize = 360;
 
 /// Drops the points of isolated runs: at most [`ISOLATED_RUN_DEG`] of rays with a point (3 of
 /// 1080) amid at least [`ISOLATED_FLANK_DEG`] without one on each side (9 of 1080), the ray
-/// order read round the circle. Where the ring is hidden (a cable, the mount), rays hold the
+/// order read round the circle; with at least [`ISOLATED_FINEST_RAYS`] rays. Where the ring is hidden (a cable, the mount), rays hold the
 /// cable's light, speckle or compression noise, and across the gap the curve passes some of
 /// it within the gate: on the rendered scenes with cables, every point so dropped lay on a
 /// ray the truth marks hidden, up to 2.7 px off the ring, and no point on a visible ray was
 /// dropped (BENCHMARKS.md, "Isolated points").
 fn drop_isolated_points(records: &mut [RayRecord]) {
     let n = records.len();
-    let run_max = ((n as f64 * ISOLATED_RUN_DEG / 360.0).round() as usize).max(1);
-    let flank = ((n as f64 * ISOLATED_FLANK_DEG / 360.0).ceil() as usize).max(2);
-    if n <= run_max + 2 * flank {
+    // Rays more than a degree apart (fewer than 360) see too little of a gap to call a ray in
+    // it alone.
+    if n < ISOLATED_FINEST_RAYS {
         return;
     }
+    let run_max = ((n as f64 * ISOLATED_RUN_DEG / 360.0).round() as usize).max(1);
+    let flank = (n as f64 * ISOLATED_FLANK_DEG / 360.0).ceil() as usize;
     let has = |k: usize| records[k % n].status == RayStatus::Ok;
     let mut isolated = Vec::new();
     for start in (0..n).filter(|&k| has(k) && !has(k + n - 1)) {
@@ -1194,6 +1198,15 @@ mod tests {
         });
         drop_isolated_points(&mut whole);
         assert!(whole.iter().all(|r| r.point.is_some()));
+        // Rays 3 degrees apart: a ray alone in a gap is kept.
+        let mut coarse: Vec<RayRecord> = records.iter().step_by(9).cloned().collect();
+        coarse[10].status = RayStatus::Ok;
+        coarse[10].point = Some(point);
+        let before: Vec<bool> = coarse.iter().map(|r| r.point.is_some()).collect();
+        drop_isolated_points(&mut coarse);
+        let after: Vec<bool> = coarse.iter().map(|r| r.point.is_some()).collect();
+        assert_eq!(before, after);
+        assert!(coarse[9].point.is_none() && coarse[11].point.is_none());
     }
 
     #[test]
