@@ -783,14 +783,19 @@ fn fit_scaled(basis: Basis, raw: Vec<f64>, y: &[f64]) -> Result<LinearFit, Stats
     }
 
     // Exact fit (NIST Wampler1/2): when every residual is within the rounding of the data,
-    // |r_i| <= 4 eps max(|y_i|, eps max|y|), the data cannot tell the model from an exact one
-    // (Wampler2's decimal y, rounded to binary, leave residuals of up to 1.6 ulp); they are
-    // set to zero, so SS_res = 0 and F = inf as NIST certifies.
+    // |r_i| <= 4 eps max(|y_i|, sqrt(eps) max|y|), the data cannot tell the model from an
+    // exact one (Wampler2's decimal y, rounded to binary, leave residuals of up to 1.6 ulp);
+    // they are set to zero, so SS_res = 0 and F = inf as NIST certifies. The floor is for a
+    // y_i of 0 (or near it), whose residual is the double-double solve's own rounding, about
+    // cond(X) eps^2 max|y|: an integer quintic through a zero of its own left 3e-27 against
+    // a floor of 4 eps^2 max|y| = 1e-28; this floor covers a condition number to 1/sqrt(eps).
     let mut res = residual_of(&b);
     let y_scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let exact = res.iter().zip(y).all(|(r, yi)| {
-        r.to_f64().abs() <= 4.0 * f64::EPSILON * yi.abs().max(f64::EPSILON * y_scale)
-    });
+    let floor = f64::EPSILON.sqrt() * y_scale;
+    let exact = res
+        .iter()
+        .zip(y)
+        .all(|(r, yi)| r.to_f64().abs() <= 4.0 * f64::EPSILON * yi.abs().max(floor));
     if exact {
         res = vec![Dd::ZERO; n];
     }
