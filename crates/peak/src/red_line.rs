@@ -193,6 +193,13 @@ fn opening(values: &[f64], half: usize) -> Vec<f64> {
 mod tests {
     use super::*;
 
+    /// The sample of the profile's largest value.
+    fn peak_of(profile: &[f64]) -> usize {
+        (0..profile.len())
+            .max_by(|&a, &c| profile[a].total_cmp(&profile[c]))
+            .unwrap()
+    }
+
     /// One row from red, green and blue rows.
     fn row(r: &[f64], g: &[f64], b: &[f64]) -> (Vec<f64>, Vec<f64>) {
         let (mut profile, mut probe) = (Vec::new(), Vec::new());
@@ -219,9 +226,7 @@ mod tests {
             profile[5].abs() < 1.0 && profile[75].abs() < 1.0,
             "{profile:?}"
         );
-        let peak = (0..n)
-            .max_by(|&a, &c| profile[a].total_cmp(&profile[c]))
-            .unwrap();
+        let peak = peak_of(&profile);
         assert_eq!(peak, 40);
         // The paper's slope is gone: the stripe's centroid is the beam's centre.
         let mass: f64 = profile.iter().sum();
@@ -261,9 +266,7 @@ mod tests {
             28.0, 30.0, 30.0, 31.0,
         ];
         let (profile, _) = row(&r, &g, &b);
-        let peak = (0..r.len())
-            .max_by(|&a, &c| profile[a].total_cmp(&profile[c]))
-            .unwrap();
+        let peak = peak_of(&profile);
         // The gap's edge is in the gate's weak end, and its top-hat (some 270 DN against the
         // line's 70) is cut to a few times its redness: it was the row's peak.
         assert!((16..=19).contains(&peak), "peak at {peak}: {profile:?}");

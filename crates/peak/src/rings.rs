@@ -790,12 +790,7 @@ fn coarse_ellipse(
     // A start inside the ring: the centre of the circle through its points, which an arc seen
     // from outside still fixes, else their mean.
     let points = ring_uv(&coarse, &ring);
-    let start = curve::circle_centre(&points).unwrap_or_else(|| {
-        let n = points.len() as f64;
-        points
-            .iter()
-            .fold((0.0, 0.0), |(u, v), p| (u + p.0 / n, v + p.1 / n))
-    });
+    let start = curve::circle_centre(&points).unwrap_or_else(|| curve::mean_point(&points));
     (
         curve::ring_ellipse(&coarse, options, &ring, decision.second.as_ref()),
         Some(start),
@@ -1009,11 +1004,11 @@ const ISOLATED_FINEST_RAYS: usize = 360;
 
 /// Drops the points of isolated runs: at most [`ISOLATED_RUN_DEG`] of rays with a point (3 of
 /// 1080) amid at least [`ISOLATED_FLANK_DEG`] without one on each side (9 of 1080), the ray
-/// order read round the circle; with at least [`ISOLATED_FINEST_RAYS`] rays. Where the ring is hidden (a cable, the mount), rays hold the
-/// cable's light, speckle or compression noise, and across the gap the curve passes some of
-/// it within the gate: on the rendered scenes with cables, every point so dropped lay on a
-/// ray the truth marks hidden, up to 2.7 px off the ring, and no point on a visible ray was
-/// dropped (BENCHMARKS.md, "Isolated points").
+/// order read round the circle; with at least [`ISOLATED_FINEST_RAYS`] rays. Where the ring is
+/// hidden (a cable, the mount), rays hold the cable's light, speckle or compression noise, and
+/// across the gap the curve passes some of it within the gate: on the rendered scenes with
+/// cables, every point so dropped lay on a ray the truth marks hidden, up to 2.7 px off the
+/// ring, and no point on a visible ray was dropped (BENCHMARKS.md, "Isolated points").
 fn drop_isolated_points(records: &mut [RayRecord]) {
     let n = records.len();
     // Rays more than a degree apart (fewer than 360) see too little of a gap to call a ray in
@@ -1021,7 +1016,8 @@ fn drop_isolated_points(records: &mut [RayRecord]) {
     if n < ISOLATED_FINEST_RAYS {
         return;
     }
-    let run_max = ((n as f64 * ISOLATED_RUN_DEG / 360.0).round() as usize).max(1);
+    // With 360 rays or more both are at least 1 and 3.
+    let run_max = (n as f64 * ISOLATED_RUN_DEG / 360.0).round() as usize;
     let flank = (n as f64 * ISOLATED_FLANK_DEG / 360.0).ceil() as usize;
     let has = |k: usize| records[k % n].status == RayStatus::Ok;
     let mut isolated = Vec::new();

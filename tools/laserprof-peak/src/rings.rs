@@ -23,9 +23,9 @@ use crate::detect::{Format, collect_paths, exit_code, finish_output, open_output
 /// agree on: each ray keeps the candidate within --gate px of it. Columns:
 /// path,ray,angle_deg,status,u,v,radius_px,amplitude,width_used,message
 /// with status ok, no_peak (nothing on the ray: hidden, or beyond the image), off_ring (peaks,
-/// none on the ring's curve, or an isolated one amid rays without), no_ring (the image has no ring) or error. Ray 0's message names
-/// the centre used. Exit 0 when every record is ok, 1 when some are not, 2 on usage or fatal
-/// errors.
+/// none on the ring's curve, or an isolated one amid rays without), no_ring (the image has no
+/// ring) or error. Ray 0's message names the centre used. Exit 0 when every record is ok, 1
+/// when some are not, 2 on usage or fatal errors.
 #[derive(Debug, clap::Args)]
 #[command(
     mut_arg("method", |a| a.default_value("gauss-fit")),

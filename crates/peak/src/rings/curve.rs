@@ -440,6 +440,14 @@ pub(crate) fn fit_ellipse(points: &[(f64, f64)]) -> Option<Ellipse> {
     })
 }
 
+/// The mean of `points` (NaN for none).
+pub(crate) fn mean_point(points: &[(f64, f64)]) -> (f64, f64) {
+    let n = points.len() as f64;
+    points
+        .iter()
+        .fold((0.0, 0.0), |(u, v), p| (u + p.0 / n, v + p.1 / n))
+}
+
 /// Points as [`hartley`] gives them: their mean, the scale, the moved points.
 type Normalised = ((f64, f64), f64, Vec<(f64, f64)>);
 
@@ -451,9 +459,7 @@ fn hartley(points: &[(f64, f64)], fewest: usize) -> Option<Normalised> {
         return None;
     }
     let n = points.len() as f64;
-    let (mu, mv) = points
-        .iter()
-        .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+    let (mu, mv) = mean_point(points);
     let spread = points
         .iter()
         .map(|p| ((p.0 - mu).powi(2) + (p.1 - mv).powi(2)).sqrt())
