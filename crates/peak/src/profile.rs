@@ -273,10 +273,11 @@ pub(crate) fn detect_reusing(
     };
     let (mut peaks, width_used) = if options.method == Method::Ni {
         let mut width = options.width.max(3);
-        let mut peaks = ni_peaks(y, width, threshold);
+        // `check_finite` passed above: the skipping need not scan the samples again.
+        let mut peaks = ni_peaks_of(y, width, threshold, true);
         while peaks.is_empty() && options.fallback && width > 3 {
             width -= 1;
-            peaks = ni_peaks(y, width, threshold);
+            peaks = ni_peaks_of(y, width, threshold, true);
         }
         (peaks, Some(width))
     } else if let (Method::Com, Some(noise)) = (options.method, noise) {
@@ -867,6 +868,11 @@ impl NiWalk {
 /// assert!((peaks[1].amplitude - 5.0).abs() < 1e-12);
 /// ```
 pub fn ni_peaks(y: &[f64], width: usize, threshold: f64) -> Vec<Peak> {
+    ni_peaks_of(y, width, threshold, all_finite(y))
+}
+
+/// [`ni_peaks`] of samples known to be all finite (`finite`) or not.
+fn ni_peaks_of(y: &[f64], width: usize, threshold: f64, finite: bool) -> Vec<Peak> {
     let width = width.max(3);
     let mut walk = NiWalk {
         rising: false,
@@ -885,7 +891,7 @@ pub fn ni_peaks(y: &[f64], width: usize, threshold: f64) -> Vec<Peak> {
     let blocks = windows.div_ceil(block);
     let block_windows = |b: usize| b * block..((b + 1) * block).min(windows);
     // Skipping needs finite samples and threshold (the bound says nothing about NaN).
-    let may_skip = threshold.is_finite() && all_finite(y);
+    let may_skip = threshold.is_finite() && finite;
     let overshoot = sums.overshoot();
     let cold = |b: usize| {
         // Every block has samples, all finite when skipping.
