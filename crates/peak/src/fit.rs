@@ -465,16 +465,25 @@ fn censored_row(excess: f64, censoring: Censoring) -> Option<(f64, f64, f64)> {
     }
 }
 
+/// A fitted peak and the fitted beam's width `s` (samples).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FittedPeak {
+    pub(crate) peak: Peak,
+    pub(crate) width: f64,
+}
+
 /// Fits the model around candidate maximum `c` (see the module docs), clipped samples (at or
 /// above `saturation`) entering as censored. `None` when there are too few unclipped samples
 /// or the fit fails to converge to a peak inside its window (a fit that runs out of iterations
-/// as `rules` say).
+/// as `rules` say). The peak can lie far from `c`: a wide window (a candidate on a bright,
+/// textured background, whose half-maximum crossings lie far out) can hold a brighter stripe,
+/// and the fit walks to it.
 pub(crate) fn gauss_fit_at(
     y: &[f64],
     c: usize,
     saturation: Option<f64>,
     rules: FitRules,
-) -> Option<Peak> {
+) -> Option<FittedPeak> {
     let n = y.len();
     let start_guess = half_maximum_start(y, c);
     let half_window = (WINDOW_SIGMAS * start_guess.s).ceil() as usize;
@@ -534,10 +543,13 @@ pub(crate) fn gauss_fit_at(
     // The profile's value at the peak: the beam integrated over a pixel centred on it (a beam
     // far narrower than a pixel has a height far above any sample of it).
     let centred_pixel = pixel_integral(x0, x0, s).0;
-    Some(Peak {
-        location: x0,
-        amplitude: h * centred_pixel + b0 + b1 * u0 + b2 * u0 * u0,
-        second_derivative: -h / (s * s) + 2.0 * b2 * scale_sq,
+    Some(FittedPeak {
+        peak: Peak {
+            location: x0,
+            amplitude: h * centred_pixel + b0 + b1 * u0 + b2 * u0 * u0,
+            second_derivative: -h / (s * s) + 2.0 * b2 * scale_sq,
+        },
+        width: s,
     })
 }
 
@@ -674,7 +686,9 @@ mod tests {
 
     /// The fit of a row around its highest sample.
     fn fit_at_maximum(y: &[f64], saturation: Option<f64>) -> Peak {
-        gauss_fit_at(y, highest(y), saturation, FitRules::Row).unwrap()
+        gauss_fit_at(y, highest(y), saturation, FitRules::Row)
+            .unwrap()
+            .peak
     }
 
     #[test]
@@ -694,7 +708,7 @@ mod tests {
                 let x0 = 20.0 + f64::from(k) / 20.0;
                 let y = integrated(41, x0, s, 500.0, 10.0);
                 let c = highest(&y);
-                let fit = gauss_fit_at(&y, c, None, FitRules::Row).unwrap();
+                let fit = gauss_fit_at(&y, c, None, FitRules::Row).unwrap().peak;
                 worst = worst.max((fit.location - x0).abs());
                 failed_on_rays += usize::from(gauss_fit_at(&y, c, None, FitRules::Ray).is_none());
             }

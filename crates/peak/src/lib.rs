@@ -45,7 +45,11 @@
 //! plateau) at or above the threshold that have a lower sample on each side (`com`: from the
 //! runs of samples at or above the threshold) and report a peak only when its amplitude is at
 //! or above the threshold. `gauss-fit` fits at most [`GAUSS_FIT_MAX_CANDIDATES`] (16)
-//! candidates per profile, those with the highest samples.
+//! candidates per profile, those with the highest samples, and gives one peak per stripe: two
+//! fits closer than the larger of their fitted widths (sigma) and of one sample are one stripe
+//! (speckle splits a stripe's top into several local maxima, and a candidate's wide window can
+//! walk its fit to a brighter stripe beside it), of which the brighter is kept. Every method
+//! gives its peaks in order of location.
 //!
 //! # The threshold
 //!

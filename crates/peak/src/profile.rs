@@ -393,6 +393,7 @@ pub(crate) fn refine_screened(
     saturation: Option<f64>,
 ) -> Option<Peak> {
     fit::gauss_fit_at(samples, screened.sample, saturation, FitRules::Ray)
+        .map(|fitted| fitted.peak)
         .filter(|p| p.amplitude >= threshold)
 }
 
@@ -431,16 +432,52 @@ pub fn find_peaks(y: &[f64], method: Method, threshold: f64, saturation: Option<
         candidates.truncate(GAUSS_FIT_MAX_CANDIDATES);
         candidates.sort_unstable();
     }
+    if method == Method::GaussFit {
+        let fitted = candidates
+            .into_iter()
+            .filter_map(|c| fit::gauss_fit_at(y, c, saturation, FitRules::Row))
+            .filter(|f| f.peak.amplitude >= threshold)
+            .collect();
+        return one_peak_per_stripe(fitted);
+    }
     candidates
         .into_iter()
         .filter_map(|c| match method {
             Method::Parabolic3 => Some(parabolic3_at(y, c)),
             Method::Gauss3 => Some(gauss3_at(y, c)),
-            Method::BlaisRioux => blais_rioux_at(y, c),
-            _ => fit::gauss_fit_at(y, c, saturation, FitRules::Row),
+            _ => blais_rioux_at(y, c),
         })
         .filter(|p| p.amplitude >= threshold)
         .collect()
+}
+
+/// The `gauss-fit` peaks of a profile's candidates, one per stripe and in order of location.
+/// Two candidates on one stripe (speckle or texture gives its top several local maxima), or a
+/// candidate whose wide window walks its fit to a brighter stripe beside it, give two fits of
+/// the same stripe, a few hundredths of a pixel apart or the same to the bit. Two peaks
+/// closer than the larger of their fitted widths (sigma) and of one sample are one stripe: a
+/// second Gaussian that near shows no dip between the two (two beams of width `s` need more
+/// than `2 s`), and two beams less than a sample apart light the same samples, so neither
+/// has a local maximum of its own. The peak of larger amplitude is kept (the first of
+/// equals), so the default selection, the largest amplitude, is the same as without the
+/// merging.
+fn one_peak_per_stripe(mut fitted: Vec<fit::FittedPeak>) -> Vec<Peak> {
+    // Stable: of fits at one location, the first candidate's comes first.
+    fitted.sort_by(|a, b| a.peak.location.total_cmp(&b.peak.location));
+    let mut kept: Vec<fit::FittedPeak> = Vec::with_capacity(fitted.len());
+    for f in fitted {
+        match kept.last_mut() {
+            Some(last)
+                if f.peak.location - last.peak.location < last.width.max(f.width).max(1.0) =>
+            {
+                if f.peak.amplitude > last.peak.amplitude {
+                    *last = f;
+                }
+            }
+            _ => kept.push(f),
+        }
+    }
+    kept.into_iter().map(|f| f.peak).collect()
 }
 
 /// Indices of local maxima at or above `threshold` with a lower sample on each side; a
@@ -1446,6 +1483,42 @@ mod tests {
             );
         }
         assert_eq!(find_peaks(&y, Method::Parabolic3, 0.0, None).len(), 30);
+    }
+
+    #[test]
+    fn gauss_fit_gives_one_peak_per_stripe_in_order_of_location() {
+        // A wide stripe whose top a speckle dip splits into two local maxima (samples 99 and
+        // 101), and a narrow stripe 14 px beside it: three candidates, two stripes.
+        let mut y = vec![10.0; 200];
+        for (x0, sigma, height) in [(100.2, 3.0, 200.0), (114.0, 1.5, 120.0)] {
+            for (v, s) in y.iter_mut().zip(point_gaussian(200, x0, sigma, height)) {
+                *v += s;
+            }
+        }
+        y[100] -= 20.0;
+        assert_eq!(local_maxima(&y, 50.0), [99, 101, 114]);
+        let peaks = find_peaks(&y, Method::GaussFit, 50.0, None);
+        assert_eq!(peaks.len(), 2, "{peaks:?}");
+        // The dip pulls the wide stripe's centre (0.2 px); the wide stripe's flank under the
+        // narrow one's window pulls that (0.06 px).
+        assert!((peaks[0].location - 100.2).abs() < 0.3, "{peaks:?}");
+        assert!((peaks[1].location - 114.0).abs() < 0.1, "{peaks:?}");
+        // The wide stripe's two fits (from windows about either maximum) lie 0.15 px apart,
+        // within their widths; the brighter is kept, so the default selection is the one it
+        // would be without the merging.
+        let fit_at = |c| fit::gauss_fit_at(&y, c, None, FitRules::Row).unwrap();
+        let (left, right) = (fit_at(99), fit_at(101));
+        let apart = (left.peak.location - right.peak.location).abs();
+        assert!(
+            apart > 0.01 && apart < left.width.min(right.width),
+            "{left:?} {right:?}"
+        );
+        let brighter = if right.peak.amplitude > left.peak.amplitude {
+            right
+        } else {
+            left
+        };
+        assert_eq!(peaks[0], brighter.peak);
     }
 
     #[test]

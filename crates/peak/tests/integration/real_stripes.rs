@@ -422,3 +422,36 @@ fn a_batch_pairs_each_photograph_with_its_own_laser_off_frame() {
         assert!(records.iter().filter(|r| r.status == RowStatus::Ok).count() > 400);
     }
 }
+
+/// With `--select all`, `gauss-fit` lists each stripe of a row once and in order of location:
+/// on these photographs speckle splits the line's top into several local maxima, and on the
+/// textured paper and wood the wide windows of many candidates hold the line, so their fits
+/// walked to it (before one peak per stripe, 40-80 % of the rows listed the line two or more
+/// times, up to the same location to the bit, and a third or more were out of order).
+#[test]
+fn every_peak_of_a_row_is_a_stripe_of_its_own_and_in_order() {
+    for (name, laser, _) in scenes() {
+        for channel in [Channel::Red, RED_DIFFERENCE, Channel::RedLine] {
+            let mut peak_options = options(Method::GaussFit, channel, None);
+            peak_options.detector.selection = laserprof_peak::Selection::All;
+            let records = detect_file(&laser, &peak_options);
+            let mut peaks = 0;
+            for record in &records {
+                let at: Vec<f64> = record.peaks.iter().map(|p| p.location).collect();
+                assert_eq!(record.peaks_found, at.len(), "{name} {channel} {record:?}");
+                for pair in at.windows(2) {
+                    assert!(
+                        pair[1] - pair[0] >= 1.0,
+                        "{name} {channel} row {:?}: {at:?}",
+                        record.row
+                    );
+                }
+                peaks += at.len();
+            }
+            println!(
+                "{name}, {channel}, gauss-fit, every peak: {peaks} in {} rows",
+                records.len()
+            );
+        }
+    }
+}
