@@ -47,7 +47,9 @@
 //! most of those fits fail) are never run. The ring is the smooth closed curve `r(angle)` (a Fourier series
 //! of at most [`RingOptions::harmonics`] harmonics about the centre) that the most rays agree
 //! on: a seeded random-sample search of second-order curves through 5 candidates of rays spread
-//! around the circle, scored on a subset of rays within 4 gates, then least-squares refits
+//! around the circle (each ray's candidate drawn with probability in proportion to its height
+//! beyond the ray's threshold, so that the ring's peaks are drawn far more often than a lit
+//! wall's many faint maxima), scored on a subset of rays within 4 gates, then least-squares refits
 //! (Givens QR) over the nearest candidates, the gate narrowing to 3 robust standard deviations of
 //! the residuals and never below [`RingOptions::gate`], the order raised as far as the widest
 //! gap between the rays that see the ring allows (`pi / gap` harmonics). Each ray then keeps the
@@ -523,13 +525,48 @@ fn refine(pass: &mut Pass, profiles: &[f64], options: &RingOptions, wanted: &[bo
 struct SplitMix(u64);
 
 impl SplitMix {
-    fn below(&mut self, n: usize) -> usize {
+    /// A uniform draw from `[0, 1)`.
+    fn unit(&mut self) -> f64 {
         self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
         z ^= z >> 31;
-        ((z >> 11) as f64 / (1u64 << 53) as f64 * n as f64) as usize % n.max(1)
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// A uniform draw from `0..n` (0 when `n` is 0).
+    fn below(&mut self, n: usize) -> usize {
+        (self.unit() * n as f64) as usize % n.max(1)
+    }
+
+    /// An item of `items` drawn with probability proportional to its `weight` (uniformly when
+    /// every weight is 0); `None` when there are none.
+    fn weighted<T: Copy>(
+        &mut self,
+        items: impl Iterator<Item = T> + Clone,
+        weight: impl Fn(T) -> f64,
+    ) -> Option<T> {
+        let total: f64 = items.clone().map(&weight).sum();
+        if total > 0.0 {
+            let mut left = self.unit() * total;
+            // The last item with a weight when rounding leaves `left` a hair above the sum.
+            let mut last = None;
+            for item in items {
+                let w = weight(item);
+                if w > 0.0 {
+                    left -= w;
+                    last = Some(item);
+                    if left < 0.0 {
+                        break;
+                    }
+                }
+            }
+            last
+        } else {
+            let count = items.clone().count();
+            items.into_iter().nth(self.below(count))
+        }
     }
 }
 
@@ -599,6 +636,16 @@ fn find_ring(
             })
             .sum()
     };
+    // A candidate is drawn with probability in proportion to how far it stands beyond its
+    // ray's threshold (guided sampling, as PROSAC orders its draws by quality). On a lit,
+    // textured wall most candidates are the wall's, barely beyond the threshold: with `m` of
+    // them on a ray, a uniform draw put all of a trial's points on the ring in about one trial
+    // in `m^5`, and the search settled on a curve through the ring on some sectors and its
+    // reflection on others, or on the reflection alone.
+    let height = |k: usize| {
+        let threshold = pass.rays[k].threshold;
+        move |c: Candidate| (c.amplitude - threshold).abs()
+    };
     let mut random = SplitMix(0x005e_ed0f_419e);
     let mut best: Option<(f64, RadiusCurve)> = None;
     let strata = 5;
@@ -612,8 +659,9 @@ fn find_ring(
             let from = s * with.len() / strata;
             let to = ((s + 1) * with.len() / strata).max(from + 1);
             let k = with[(offset + from + random.below(to - from)) % with.len()];
-            let pick = random.below(usable_of(k).count());
-            let c = usable_of(k).nth(pick).unwrap_or(pass.candidates(k)[0]);
+            let c = random
+                .weighted(usable_of(k), height(k))
+                .unwrap_or(pass.candidates(k)[0]);
             *point = (pass.rays[k].angle, c.radius);
         }
         let Some(curve) = fit_radius_curve(sample, 2) else {
@@ -1203,6 +1251,35 @@ mod tests {
         let after: Vec<bool> = coarse.iter().map(|r| r.point.is_some()).collect();
         assert_eq!(before, after);
         assert!(coarse[9].point.is_none() && coarse[11].point.is_none());
+    }
+
+    #[test]
+    fn weighted_draws_follow_the_weights() {
+        let mut random = SplitMix(11);
+        let items = [0usize, 1, 2];
+        let mut counts = [0usize; 3];
+        let draws = 30_000;
+        for _ in 0..draws {
+            let pick = random.weighted(items.iter().copied(), |i| [1.0, 0.0, 3.0][i]);
+            counts[pick.unwrap()] += 1;
+        }
+        // Binomial SDs of the shares: 0.0025; 0.02 is 8 of them.
+        assert_eq!(counts[1], 0);
+        assert!(
+            (counts[0] as f64 / draws as f64 - 0.25).abs() < 0.02,
+            "{counts:?}"
+        );
+        // No weight: uniform.
+        let mut counts = [0usize; 3];
+        for _ in 0..draws {
+            counts[random.weighted(items.iter().copied(), |_| 0.0).unwrap()] += 1;
+        }
+        assert!(
+            counts
+                .iter()
+                .all(|&c| (c as f64 / draws as f64 - 1.0 / 3.0).abs() < 0.02)
+        );
+        assert_eq!(random.weighted(std::iter::empty::<usize>(), |_| 1.0), None);
     }
 
     #[test]

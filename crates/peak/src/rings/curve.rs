@@ -523,7 +523,7 @@ fn sampson(c: &[f64; 6], (x, y): (f64, f64)) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::super::{Candidate, RayScan, plane::RaySpan, ring_points};
+    use super::super::{Candidate, RayScan, SplitMix, plane::RaySpan, ring_points};
     use super::*;
 
     #[test]
@@ -652,6 +652,55 @@ mod tests {
         for (_, p) in ring_points(&pass, &refound) {
             assert!((p.radius - 200.0).abs() < 1e-9, "{p:?}");
         }
+    }
+
+    #[test]
+    fn the_ring_and_its_reflection_are_found_among_many_weak_candidates() {
+        // A coarse pass of 180 rays: the ring (radius 272, 100 above the threshold) hidden on
+        // 250-290 degrees and where two cables cross (20-30, 130-140), its reflection (240,
+        // 50 above) and a second one (294, 40 above) all round, and on every ray 10 maxima of
+        // a lit wall's texture, 1-3 above. The search must name the ring and, beside it, the
+        // reflection; drawing the candidates uniformly it settled on the reflection alone.
+        let mut random = SplitMix(7);
+        let candidate = |radius: f64, amplitude: f64| Candidate {
+            radius,
+            amplitude,
+            screened: None,
+        };
+        let per_ray: Vec<Vec<Candidate>> = (0..180)
+            .map(|k| {
+                let degrees = 2.0 * f64::from(k);
+                let hidden = [(20.0, 30.0), (130.0, 140.0), (250.0, 290.0)]
+                    .iter()
+                    .any(|(from, to)| (*from..*to).contains(&degrees));
+                let mut found: Vec<Candidate> = (0..10)
+                    .map(|_| candidate(30.0 + 500.0 * random.unit(), 1.0 + 2.0 * random.unit()))
+                    .collect();
+                found.extend([candidate(240.0, 50.0), candidate(294.0, 40.0)]);
+                if !hidden {
+                    found.push(candidate(272.0, 100.0));
+                }
+                found.sort_by(|a, b| a.radius.total_cmp(&b.radius));
+                found
+            })
+            .collect();
+        let pass = pass_of((480.0, 360.0), &per_ray);
+        let (ring, second) = ring_and_second(&pass, &RingOptions::default());
+        let (ring, second) = (ring.unwrap(), second.unwrap());
+        let radii = |fit: &RingFit| -> Vec<f64> {
+            fit.chosen
+                .iter()
+                .enumerate()
+                .filter_map(|(k, c)| Some(pass.candidates(k)[(*c)?].radius))
+                .collect()
+        };
+        // Every ray the ring shows on (150), and a texture maximum that happens to lie within
+        // the gate on a hidden ray or two.
+        assert!((150..=153).contains(&ring.support), "{}", ring.support);
+        assert!(radii(&ring).iter().all(|&r| (r - 272.0).abs() <= 2.0));
+        assert!(second.support >= 170, "{}", second.support);
+        let on_a_reflection = |r: f64| (r - 240.0).abs() <= 2.0 || (r - 294.0).abs() <= 2.0;
+        assert!(radii(&second).into_iter().all(on_a_reflection));
     }
 
     #[test]
