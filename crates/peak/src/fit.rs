@@ -60,8 +60,8 @@
 //! (`erf_table`), within 1.2e-16 of `libm`'s and without branches on the argument's range.
 //!
 //! The fit ends on a step of the centre and the width below 1e-5 px, taken without evaluating
-//! it; on rows also on a step after which the next, at the rate of this one over the last,
-//! would be (see `FitRules::Row`).
+//! it, or on a step after which the next, at the rate of this one over the last, would be (see
+//! `STEP_TOLERANCE`).
 //!
 //! A fit still running after its 40 iterations fails, with one exception on rows: a stripe
 //! narrower than the model allows (one or two bright samples) draws the width toward zero
@@ -95,6 +95,14 @@ const MAX_DAMPING_TRIALS: usize = 16;
 /// against a tolerance of 1e-6 px (an evaluation more in about a third of the fits), the
 /// locations move by at most 3e-7 px on stripe rows and 1e-5 px along the rays of ring frames
 /// with reflections and cables, whose profiles are far from the model.
+///
+/// **A predicted stop.** Besides a step below the tolerance, a step is taken without
+/// evaluating it, and the fit ends, when the next step at the rate of this one over the last
+/// (`step^2 / last`) would be below the tolerance. Near its minimum the fit converges linearly
+/// on noisy data (each step about 1/30 of the last on the simulated stripes), so this saves the
+/// evaluation that would only confirm it: on rows 3.77 -> 2.79 evaluations a fit, the locations
+/// within 2e-5 px of the fit to the tolerance itself; on a ring scan frame 5 % of the
+/// instructions, the points within 1.4e-5 px.
 const STEP_TOLERANCE: f64 = 1e-5;
 /// The largest last step of the centre of a settled fit (px; see [`FitRules::Row`]).
 const SETTLED_CENTRE_STEP: f64 = 1e-3;
@@ -104,29 +112,20 @@ const UNDER_SAMPLED_WIDTH: f64 = 0.5;
 /// The rules a fit runs by, which differ between a row's candidates and a ray's.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum FitRules {
-    /// For rows, two rules more than for rays:
-    ///
-    /// - **Settled fits.** A fit still running after [`MAX_ITERATIONS`] is taken where its
-    ///   width has narrowed from the start to below 0.5 px and its last step moved the centre by
-    ///   less than 0.001 px. A stripe narrower than the beam model allows (one or two bright
-    ///   samples, or a flank cut by the `red-line` channel's gate) draws the width toward zero
-    ///   at under 1 % an iteration while the centre stays put: on the two-pixel rows of the
-    ///   wood photograph the last steps moved it by 2e-4 px.
-    /// - **A predicted stop.** Besides a step below [`STEP_TOLERANCE`], a step is taken without
-    ///   evaluating it, and the fit ends, when the next step at the rate of this one over the
-    ///   last (`step^2 / last`) would be below the tolerance. Near its minimum the fit converges
-    ///   linearly on noisy data (each step about 1/30 of the last on the simulated stripes), so
-    ///   this saves the evaluation that would only confirm it: 3.77 -> 2.79 evaluations a
-    ///   fit, the locations within 2e-5 px of the fit to the tolerance itself.
+    /// For rows, one rule more than for rays, **settled fits**: a fit still running after
+    /// [`MAX_ITERATIONS`] is taken where its width has narrowed from the start to below 0.5 px
+    /// and its last step moved the centre by less than 0.001 px. A stripe narrower than the
+    /// beam model allows (one or two bright samples, or a flank cut by the `red-line` channel's
+    /// gate) draws the width toward zero at under 1 % an iteration while the centre stays put:
+    /// on the two-pixel rows of the wood photograph the last steps moved it by 2e-4 px.
     Row,
-    /// For rays: a fit still running after its iterations fails, and the fit stops on a step
-    /// below the tolerance alone. Either rule of rows changes which candidates' fits succeed,
-    /// and the ring's choice is sensitive to that (on the integration tests' frame with
-    /// reflections and cables stored as JPEG at quality 75): with settled fits the choice
-    /// settled on the reflection (848 of 920 rays with a point, 154 on hidden rays, 33 px RMS
-    /// off the ring); with the predicted stop 2 of the coarse pass's 2,058 candidates fared
-    /// otherwise, its later rounds decided other curves, and 326 rays went `off_ring`
-    /// against 156.
+    /// For rays: a fit still running after its iterations fails. Settled fits change which
+    /// candidates' fits succeed, and with them the ring's choice changed on the integration
+    /// tests' frame with reflections and cables stored as JPEG at quality 75: it settled on
+    /// the reflection (848 of 920 rays with a point, 154 on hidden rays, 33 px RMS off the
+    /// ring). (The predicted stop of [`STEP_TOLERANCE`] had changed that choice too, 326 rays
+    /// `off_ring` against 156, until the curve search drew each ray's candidate by its
+    /// height; since, it moves no ring test's score beyond the last digits.)
     Ray,
 }
 
@@ -637,11 +636,9 @@ fn levenberg_marquardt(
             }
             let step = delta[0].abs().max(delta[1].abs());
             // Converged: a step this small moves the centre by less than the tolerance
-            // whether or not it lowers the cost, so it is taken without evaluating it; on rows
-            // so is a step after which the next would be (see `FitRules::Row`).
-            let predicted = window.rules == FitRules::Row
-                && step < last_step
-                && step * step < STEP_TOLERANCE * last_step;
+            // whether or not it lowers the cost, so it is taken without evaluating it; so is a
+            // step after which the next would be (see `STEP_TOLERANCE`).
+            let predicted = step < last_step && step * step < STEP_TOLERANCE * last_step;
             if step < STEP_TOLERANCE || predicted {
                 return trial[1].is_finite().then_some(trial);
             }
