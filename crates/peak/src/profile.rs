@@ -445,6 +445,7 @@ pub fn find_peaks(y: &[f64], method: Method, threshold: f64, saturation: Option<
         .filter_map(|c| match method {
             Method::Parabolic3 => Some(parabolic3_at(y, c)),
             Method::Gauss3 => Some(gauss3_at(y, c)),
+            // `blais-rioux`: `ni`, `com` and `gauss-fit` returned above.
             _ => blais_rioux_at(y, c),
         })
         .filter(|p| p.amplitude >= threshold)

@@ -544,7 +544,7 @@ impl SplitMix {
     /// every weight is 0); `None` when there are none.
     fn weighted<T: Copy>(
         &mut self,
-        items: impl Iterator<Item = T> + Clone,
+        mut items: impl Iterator<Item = T> + Clone,
         weight: impl Fn(T) -> f64,
     ) -> Option<T> {
         let total: f64 = items.clone().map(&weight).sum();
@@ -565,7 +565,7 @@ impl SplitMix {
             last
         } else {
             let count = items.clone().count();
-            items.into_iter().nth(self.below(count))
+            items.nth(self.below(count))
         }
     }
 }
